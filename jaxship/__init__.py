@@ -1,0 +1,27 @@
+"""jaxship: differentiable 4-DOF ship manoeuvring models in JAX.
+
+Precision: jaxship follows JAX's global setting. Simulation works in float32
+and float64; identification and linearisation need float64, and
+`jaxship.enable_x64()` (called by `import identification` and by the CLI)
+switches it on. Call it before creating any array.
+"""
+
+import jax
+
+from jaxship.errors import NonFiniteRolloutError, ShipFileError, StateError, TrialLogError
+from jaxship.ship import Ship, constant_control, load_ship
+from jaxship.ships import builtin_ships
+from jaxship.simulate import simulate
+from jaxship.state import CONTROL_FIELDS, STATE_FIELDS, Control, State, Trajectory
+
+
+def enable_x64(enabled: bool = True):
+    """Switch JAX to double precision (needed for identification and linearisation)."""
+    jax.config.update("jax_enable_x64", enabled)
+
+
+__all__ = [
+    "Control", "State", "Trajectory", "Ship", "load_ship", "simulate", "constant_control",
+    "builtin_ships", "enable_x64", "STATE_FIELDS", "CONTROL_FIELDS",
+    "NonFiniteRolloutError", "ShipFileError", "StateError", "TrialLogError",
+]

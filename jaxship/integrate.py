@@ -1,0 +1,32 @@
+"""Fixed-step integrators over pytrees, with the control held over each step
+(zero-order hold, as a trial's logged inputs and a digital autopilot are)."""
+
+from __future__ import annotations
+
+import jax
+
+
+def _axpy(a, dx, x):
+    return jax.tree.map(lambda xi, di: xi + a * di, x, dx)
+
+
+def euler_step(f, x, c, dt):
+    return _axpy(dt, f(x, c), x)
+
+
+def rk4_step(f, x, c, dt):
+    k1 = f(x, c)
+    k2 = f(_axpy(dt / 2, k1, x), c)
+    k3 = f(_axpy(dt / 2, k2, x), c)
+    k4 = f(_axpy(dt, k3, x), c)
+    return jax.tree.map(lambda xi, a, b, cc, d: xi + dt / 6 * (a + 2 * b + 2 * cc + d), x, k1, k2, k3, k4)
+
+
+STEPPERS = {"rk4": rk4_step, "euler": euler_step}
+
+
+def get_stepper(method):
+    try:
+        return STEPPERS[method]
+    except KeyError:
+        raise ValueError(f"unknown integration method {method!r}; choose one of {sorted(STEPPERS)}") from None

@@ -1,0 +1,102 @@
+"""Rigid-body equations of motion in 6 and 4 DOF (seed eq. 4-6, 14-19).
+
+Body frame at the origin O_B (SNAME axes: x forward, y starboard, z down),
+centre of gravity at r_G = (x_G, y_G, z_G), principal axes so no products of
+inertia. Velocities nu = [u v w p q r] (m/s, rad/s), forces tau = [X Y Z K M N]
+(N, N m).
+
+    M_RB nu_dot + C_RB(nu) nu = tau_RB                       (eq. 6)
+
+The 4-DOF form (eq. 14-18) keeps nu4 = [u v p r] and tau4 = [X Y K N] with
+w = q = 0 and y_G = 0:
+
+    M_RB4 = [[m, 0, 0, 0], [0, m, -m z_G, m x_G],
+             [0, -m z_G, I_x, 0], [0, m x_G, 0, I_z]]        (eq. 16)
+    C_RB4 = [[0, 0, m z_G r, -m(x_G r + v)], [0, 0, 0, m u],
+             [-m z_G r, 0, 0, 0], [m(x_G r + v), -m u, 0, 0]] (eq. 17)
+
+Eq. 19 prints the sway Coriolis term as -m u r; eq. 4, eq. 17 and Newton's law
+give +m u r, which is what is implemented (see the SR108 reference note).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+
+def newton_euler_6dof(m, r_g, inertia, nu, nu_dot):
+    """Left-hand sides of eq. 4-5: the generalised force needed for nu_dot.
+
+    inertia = (I_x, I_y, I_z). Returns [X Y Z K M N].
+    """
+    xg, yg, zg = r_g
+    ix, iy, iz = inertia
+    u, v, w, p, q, r = nu
+    ud, vd, wd, pd, qd, rd = nu_dot
+    X = m * (ud - r * v + q * w - (q**2 + r**2) * xg + (p * q - rd) * yg + (r * p + qd) * zg)
+    Y = m * (vd - p * w + r * u - (r**2 + p**2) * yg + (q * r - pd) * zg + (p * q + rd) * xg)
+    Z = m * (wd - q * u + p * v - (p**2 + q**2) * zg + (r * p - qd) * xg + (q * r + pd) * yg)
+    K = ix * pd + (iz - iy) * r * q + m * (yg * (wd + p * v - q * u) - zg * (vd + r * u - p * w))
+    M = iy * qd + (ix - iz) * r * p + m * (zg * (ud + q * w - r * v) - xg * (wd + p * v - q * u))
+    N = iz * rd + (iy - ix) * p * q + m * (xg * (vd + r * u - p * w) - yg * (ud + q * w - r * v))
+    return jnp.stack([X, Y, Z, K, M, N])
+
+
+def mass_matrix_6dof(m, r_g, inertia):
+    """M_RB of eq. 6 (principal axes)."""
+    xg, yg, zg = r_g
+    ix, iy, iz = inertia
+    return jnp.array([
+        [m, 0, 0, 0, m * zg, -m * yg],
+        [0, m, 0, -m * zg, 0, m * xg],
+        [0, 0, m, m * yg, -m * xg, 0],
+        [0, -m * zg, m * yg, ix, 0, 0],
+        [m * zg, 0, -m * xg, 0, iy, 0],
+        [-m * yg, m * xg, 0, 0, 0, iz],
+    ])
+
+
+def coriolis_6dof(m, r_g, inertia, nu):
+    """C_RB(nu) of eq. 6 in the skew-symmetric form C = [[0, C12], [-C12^T, C22]]."""
+    xg, yg, zg = r_g
+    ix, iy, iz = inertia
+    u, v, w, p, q, r = nu
+    c12 = jnp.array([
+        [m * (yg * q + zg * r), -m * (xg * q - w), -m * (xg * r + v)],
+        [-m * (yg * p + w), m * (zg * r + xg * p), -m * (yg * r - u)],
+        [-m * (zg * p - v), -m * (zg * q + u), m * (xg * p + yg * q)],
+    ])
+    c22 = jnp.array([
+        [0, iz * r, -iy * q],
+        [-iz * r, 0, ix * p],
+        [iy * q, -ix * p, 0],
+    ])
+    top = jnp.concatenate([jnp.zeros((3, 3)), c12], axis=1)
+    bottom = jnp.concatenate([-c12.T, c22], axis=1)
+    return jnp.concatenate([top, bottom], axis=0)
+
+
+def mass_matrix_4dof(m, x_g, z_g, i_x, i_z):
+    """M_RB of eq. 16 for nu4 = [u v p r]."""
+    return jnp.array([
+        [m, 0.0, 0.0, 0.0],
+        [0.0, m, -m * z_g, m * x_g],
+        [0.0, -m * z_g, i_x, 0.0],
+        [0.0, m * x_g, 0.0, i_z],
+    ])
+
+
+def coriolis_4dof(m, x_g, z_g, nu4):
+    """C_RB(nu) of eq. 17 for nu4 = [u v p r]."""
+    u, v, p, r = nu4
+    return jnp.array([
+        [0.0, 0.0, m * z_g * r, -m * (x_g * r + v)],
+        [0.0, 0.0, 0.0, m * u],
+        [-m * z_g * r, 0.0, 0.0, 0.0],
+        [m * (x_g * r + v), -m * u, 0.0, 0.0],
+    ])
+
+
+def solve_accelerations(mass, tau):
+    """nu_dot = M^-1 tau for a (possibly batched over tau) 4x4 mass matrix."""
+    return jnp.linalg.solve(mass, tau)

@@ -1,0 +1,138 @@
+"""A ship: a model structure (equations) joined to its data (a params pytree).
+
+`Ship` is a pytree whose leaves are the parameters, so jax.grad, jax.vmap and
+jax.jit see every hydrodynamic coefficient as a differentiable leaf, while the
+model module, name and grouping travel as static data.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxship import dynamics, ships
+from jaxship.errors import StateError
+from jaxship.state import STATE_FIELDS, Control, State, as_control, as_state
+
+
+@jax.tree_util.register_pytree_node_class
+class Ship:
+    def __init__(self, model, params: dict, groups: dict | None = None, meta: dict | None = None):
+        self.model = model
+        self.params = dict(params)
+        self.groups = dict(groups or {})
+        self.meta = dict(meta or {})
+
+    # pytree protocol: params are the children; the rest is static.
+    def tree_flatten(self):
+        keys = tuple(sorted(self.params))
+        aux = (self.model, keys, tuple(sorted(self.groups.items())), _Frozen(self.meta))
+        return tuple(self.params[k] for k in keys), aux
+
+    @classmethod
+    def tree_unflatten(cls, aux, children):
+        model, keys, groups, meta = aux
+        return cls(model, dict(zip(keys, children)), dict(groups), meta.value)
+
+    @property
+    def name(self) -> str:
+        return self.meta.get("name", "")
+
+    def __repr__(self):
+        return f"Ship({self.name!r}, model={self.model.NAME!r}, {len(self.params)} parameters)"
+
+    def replace(self, params=None, **overrides) -> "Ship":
+        """A copy with params replaced (a whole dict) and/or single overrides."""
+        new = dict(self.params if params is None else params)
+        for key, value in overrides.items():
+            if key not in self.params:
+                raise KeyError(f"{key!r} is not a parameter of {self.name}; see ship.params")
+            new[key] = value
+        return Ship(self.model, new, self.groups, self.meta)
+
+    def names(self, *groups) -> list[str]:
+        """Parameter names, optionally only those in the given sections (hull, rudder, ...)."""
+        if not groups:
+            return sorted(self.params)
+        unknown = set(groups) - set(self.groups.values())
+        if unknown:
+            raise KeyError(f"unknown parameter group(s) {sorted(unknown)}; groups: {sorted(set(self.groups.values()))}")
+        return [k for k in sorted(self.params) if self.groups.get(k) in groups]
+
+    def initial_state(self, **fields) -> State:
+        """A State with the named fields set and the rest zero (SI, radians, rpm).
+
+        Raises StateError naming the field for unknown names, NaN/inf, or a value
+        that makes the model singular (e.g. U = 0 in the prime system).
+        """
+        unknown = set(fields) - set(STATE_FIELDS)
+        if unknown:
+            raise StateError(f"unknown state field(s) {sorted(unknown)}; fields: {list(STATE_FIELDS)}")
+        values = {}
+        for name in STATE_FIELDS:
+            value = fields.get(name, 0.0)
+            arr = np.asarray(value, dtype=float)
+            if not np.all(np.isfinite(arr)):
+                raise StateError(f"initial state field {name!r} is not finite ({value})")
+            values[name] = jnp.asarray(arr)
+        state = State(**values)
+        self.check_state(state)
+        return state
+
+    def check_state(self, state: State):
+        """Raise StateError if a concrete state is non-finite or singular for the model."""
+        for name, value in zip(STATE_FIELDS, state):
+            if isinstance(value, jax.core.Tracer):
+                return
+            if not np.all(np.isfinite(np.asarray(value))):
+                raise StateError(f"state field {name!r} is not finite ({np.asarray(value)})")
+        if np.ndim(state.u) == 0 and hasattr(self.model, "validate_state"):
+            problems = self.model.validate_state(self.params, state)
+            if problems:
+                raise StateError(f"{self.name}: " + "; ".join(problems))
+
+    def derivatives(self, x, control):
+        """dx/dt. x: State or vector [u v r x y psi p phi delta n]; control: Control or [delta_c, n_c].
+
+        Returns the same type as x (State, or a vector in the same order).
+        """
+        s = as_state(x)
+        xdot = dynamics.derivatives(self.model, self.params, s, as_control(control))
+        return xdot if isinstance(x, State) else xdot.to_vector()
+
+    def to_toml(self, path=None, comments=None) -> str:
+        """Write (or return) a ship file that load_ship reads back to these params."""
+        text = ships.dump(self.model, self.params, self.groups, self.meta, comments)
+        if path is not None:
+            Path(path).write_text(text)
+        return text
+
+    def froude(self, U):
+        return U / math.sqrt(float(self.params["g"]) * float(self.params["L"]))
+
+
+class _Frozen:
+    """Hashable wrapper so metadata can ride along as static pytree aux data."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def __hash__(self):
+        return hash(self.value.get("name", ""))
+
+    def __eq__(self, other):
+        return isinstance(other, _Frozen) and self.value.get("name") == other.value.get("name")
+
+
+def load_ship(name_or_path) -> Ship:
+    """A built-in ship by name ("sr108", "sr108-mss") or a ship file path."""
+    model, params, groups, meta = ships.load(name_or_path)
+    return Ship(model, params, groups, meta)
+
+
+def constant_control(delta_c=0.0, n_c=0.0) -> Control:
+    return Control(jnp.asarray(delta_c, dtype=float), jnp.asarray(n_c, dtype=float))
