@@ -1,0 +1,1 @@
+"""Subcommands of the `jaxship` command line, one module each."""
