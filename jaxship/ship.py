@@ -85,11 +85,12 @@ class Ship:
 
     def check_state(self, state: State):
         """Raise StateError if a concrete state is non-finite or singular for the model."""
+        if any(isinstance(value, jax.core.Tracer) for value in state):
+            return
+        state = State(*(np.asarray(value) for value in state))  # NumPy: no tracing under jit
         for name, value in zip(STATE_FIELDS, state):
-            if isinstance(value, jax.core.Tracer):
-                return
-            if not np.all(np.isfinite(np.asarray(value))):
-                raise StateError(f"state field {name!r} is not finite ({np.asarray(value)})")
+            if not np.all(np.isfinite(value)):
+                raise StateError(f"state field {name!r} is not finite ({value})")
         if np.ndim(state.u) == 0 and hasattr(self.model, "validate_state"):
             problems = self.model.validate_state(self.params, state)
             if problems:

@@ -166,7 +166,7 @@ def body_accelerations(P, s):
 def validate_state(P, s):
     """Names the field that makes the prime system or J singular (concrete values)."""
     problems = []
-    if float(jnp.sqrt(s.u**2 + s.v**2)) <= 0.0:
+    if math.hypot(float(s.u), float(s.v)) <= 0.0:
         problems.append(
             "u, v: speed U = sqrt(u^2 + v^2) must be > 0; the Son & Nomoto model is "
             "non-dimensional in U (prime system) and is singular at U = 0")
