@@ -10,6 +10,7 @@ import jax
 
 from jaxship.errors import NonFiniteRolloutError, ShipFileError, StateError, TrialLogError
 from jaxship.ship import Ship, constant_control, load_ship
+from jaxship.linear import linearize
 from jaxship.ships import builtin_ships
 from jaxship.simulate import simulate
 from jaxship.state import CONTROL_FIELDS, STATE_FIELDS, Control, State, Trajectory
@@ -22,6 +23,6 @@ def enable_x64(enabled: bool = True):
 
 __all__ = [
     "Control", "State", "Trajectory", "Ship", "load_ship", "simulate", "constant_control",
-    "builtin_ships", "enable_x64", "STATE_FIELDS", "CONTROL_FIELDS",
+    "builtin_ships", "enable_x64", "linearize", "STATE_FIELDS", "CONTROL_FIELDS",
     "NonFiniteRolloutError", "ShipFileError", "StateError", "TrialLogError",
 ]
