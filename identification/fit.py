@@ -1,0 +1,366 @@
+"""Optimisers for the losses in identification.losses.
+
+    fit(problem, method="lm" | "gn" | "lbfgs" | "adam" | "optimistix-lm", ...)
+
+Levenberg-Marquardt and Gauss-Newton are implemented here rather than taken
+whole from optimistix because a fit must show progress (tqdm: iteration,
+loss, step size), write a checkpoint every iteration, stop cleanly on Ctrl-C
+and resume. optimistix runs its loop inside one jitted while_loop, which
+allows none of that. So the Python loop is ours and every heavy piece is
+jitted JAX: the residuals and their jacobian (jax.jacfwd; cheap for tens of
+parameters, one pass gives both). The linear solve uses the scaled
+Marquardt damping (J^T J + lambda diag(J^T J)) with Nielsen's lambda update.
+"optimistix-lm" runs optimistix.LevenbergMarquardt in one jitted call, as a
+cross-check (no progress bar, checkpoint or resume).
+
+"lbfgs" and "adam" use optax on the cost 0.5 |r|^2 (jax.value_and_grad).
+
+All methods work on z, the scaled parameters (see losses.ParameterSet).
+Bounds are enforced by projecting z into its box after each step. Priors
+make the result a MAP estimate, and the result says so.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+METHODS = ("lm", "gn", "lbfgs", "adam", "optimistix-lm")
+
+
+@dataclass
+class FitResult:
+    problem: object
+    z: np.ndarray
+    cost: float
+    iterations: int
+    status: str                      # converged | max_iter | interrupted | failed
+    method: str
+    history: list = field(default_factory=list)
+    z_start: np.ndarray | None = None
+    elapsed: float = 0.0
+    message: str = ""
+
+    @property
+    def names(self):
+        return self.problem.params.names
+
+    @property
+    def values(self) -> dict:
+        return self.problem.params.values(self.z[: self.problem.params.size])
+
+    @property
+    def start_values(self) -> dict:
+        z0 = np.zeros(self.problem.params.size) if self.z_start is None else self.z_start[: self.problem.params.size]
+        return self.problem.params.values(z0)
+
+    @property
+    def is_map(self) -> bool:
+        return bool(self.problem.params.priors)
+
+    @property
+    def estimate_kind(self) -> str:
+        return ("MAP (maximum a posteriori: Gaussian priors on " + ", ".join(self.problem.params.priors) + ")"
+                if self.is_map else "maximum likelihood (weighted least squares, no priors)")
+
+    def ship(self):
+        """The fitted Ship (a concrete copy with float64 leaves)."""
+        s = self.problem.params.ship_at(jnp.asarray(self.z[: self.problem.params.size]))
+        return s.replace(params={k: np.float64(np.asarray(v)) for k, v in s.params.items()})
+
+
+def _project(z, lo, hi):
+    return np.clip(z, lo, hi)
+
+
+class _Checkpoint:
+    def __init__(self, path, problem, method):
+        self.path = Path(path) if path else None
+        self.key = {"method": method, "kind": problem.kind, "names": list(problem.params.names),
+                    "size": int(problem.size), "logs": [getattr(l, "name", "") for l in problem.logs]}
+
+    def save(self, **state):
+        if self.path is None:
+            return
+        arrays = {k: np.asarray(v) for k, v in state.items() if isinstance(v, (np.ndarray, jnp.ndarray))}
+        scalars = {k: v for k, v in state.items() if k not in arrays}
+        tmp = self.path.with_name(self.path.name + ".tmp.npz")
+        np.savez(tmp, __meta__=json.dumps({"key": self.key, "state": scalars}), **arrays)
+        os.replace(tmp, self.path)
+
+    def load(self):
+        if self.path is None or not self.path.is_file():
+            return None
+        with np.load(self.path, allow_pickle=False) as f:
+            meta = json.loads(str(f["__meta__"]))
+            arrays = {k: f[k] for k in f.files if k != "__meta__"}
+        if meta["key"] != self.key:
+            raise ValueError(f"checkpoint {self.path} belongs to another fit ({meta['key']}); "
+                             f"delete it or choose another --checkpoint")
+        return {**meta["state"], **arrays}
+
+
+def fit(problem, method="lm", z0=None, max_iter=100, tol=1e-10, gtol=1e-8, checkpoint=None, resume=False,
+        progress=True, callback=None, learning_rate=1e-2, lam0=1e-3):
+    """Minimise 0.5 |problem.residuals(z)|^2 and return a FitResult.
+
+    z0: start (default problem.z0(): the reference parameters); checkpoint:
+    file written after every iteration; resume: continue from it if present.
+    callback(iteration, z, cost) is called each iteration (raise
+    KeyboardInterrupt in it to stop, as Ctrl-C does). tol: relative cost
+    change and relative step that count as converged; gtol: gradient
+    infinity-norm.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
+    z0 = np.asarray(problem.z0() if z0 is None else z0, dtype=float)
+    ck = _Checkpoint(checkpoint, problem, method)
+    saved = ck.load() if resume else None
+    t0 = time.perf_counter()
+    if method in ("lm", "gn"):
+        res = _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0)
+    elif method == "optimistix-lm":
+        res = _optimistix(problem, z0, max_iter, tol)
+    else:
+        res = _optax(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, learning_rate)
+    res.z_start = z0 if saved is None else np.asarray(saved.get("z_start", z0))
+    res.elapsed = time.perf_counter() - t0 + (saved.get("elapsed", 0.0) if saved else 0.0)
+    return res
+
+
+_JITS = {}
+
+
+def _jitted(problem):
+    """Jitted residual and (jacobian, residual) functions, cached per problem."""
+    key = id(problem)
+    if key not in _JITS or _JITS[key][0] is not problem:
+        res = jax.jit(problem.residuals)
+        jac = jax.jit(jax.jacfwd(lambda z: (problem.residuals(z),) * 2, has_aux=True))
+        _JITS.clear()
+        _JITS[key] = (problem, res, jac)
+    return _JITS[key][1], _JITS[key][2]
+
+
+class _SigintGuard:
+    """Turn SIGINT into KeyboardInterrupt only between iterations (so a
+    checkpoint is never half-written)."""
+
+    def __enter__(self):
+        self.hit = False
+        try:
+            self.old = signal.signal(signal.SIGINT, self._handler)
+        except ValueError:  # not the main thread
+            self.old = None
+        return self
+
+    def _handler(self, *_):
+        self.hit = True
+
+    def check(self):
+        if self.hit:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGINT, self.old)
+        return False
+
+
+def _bar(progress, total, initial, desc):
+    if not progress:
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, initial=initial, desc=desc, unit="it", dynamic_ncols=True)
+
+
+def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0):
+    res_fn, jac_fn = _jitted(problem)
+    lo, hi = problem.params.z_bounds() if problem.size == problem.params.size else (
+        np.concatenate([problem.params.z_bounds()[0], np.full(problem.size - problem.params.size, -np.inf)]),
+        np.concatenate([problem.params.z_bounds()[1], np.full(problem.size - problem.params.size, np.inf)]))
+    if saved is not None:
+        z = np.asarray(saved["z"], dtype=float)
+        lam, nu, it = float(saved["lam"]), float(saved["nu"]), int(saved["iteration"])
+        history = list(saved["history"])
+    else:
+        z = _project(z0.copy(), lo, hi)
+        lam, nu, it, history = lam0, 2.0, 0, []
+    J, r = jac_fn(jnp.asarray(z))
+    J, r = np.asarray(J), np.asarray(r)
+    cost = 0.5 * float(r @ r)
+    if not history:
+        history.append({"iteration": 0, "cost": cost, "step": 0.0, "lambda": lam, "accepted": True})
+    status, message = "max_iter", f"stopped after {max_iter} iterations without meeting the tolerances"
+    bar = _bar(progress, max_iter, it, f"fit {method}")
+    try:
+        with _SigintGuard() as guard:
+            while it < max_iter:
+                g = J.T @ r
+                if np.max(np.abs(g)) < gtol:
+                    status, message = "converged", f"gradient below {gtol:g}"
+                    break
+                H = J.T @ J
+                if method == "lm":
+                    D = np.maximum(np.diag(H), 1e-12 * max(np.max(np.diag(H)), 1e-300))
+                    accepted, tries = False, 0
+                    while not accepted and tries < 30:
+                        dz = -_solve(H + lam * np.diag(D), g)
+                        z_new = _project(z + dz, lo, hi)
+                        dz = z_new - z
+                        r_new = np.asarray(res_fn(jnp.asarray(z_new)))
+                        c_new = 0.5 * float(r_new @ r_new) if np.all(np.isfinite(r_new)) else np.inf
+                        pred = -(g @ dz + 0.5 * dz @ H @ dz)
+                        rho = (cost - c_new) / pred if pred > 0 else -1.0
+                        if rho > 0:
+                            accepted = True
+                            lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                            nu = 2.0
+                        else:
+                            lam *= nu
+                            nu *= 2.0
+                            tries += 1
+                    if not accepted:
+                        status, message = "converged", "no damped step reduces the cost (at a minimum to precision)"
+                        break
+                else:  # Gauss-Newton with a backtracking line search
+                    step = -_solve(H, g)
+                    a, c_new = 1.0, np.inf
+                    for _ in range(30):
+                        z_new = _project(z + a * step, lo, hi)
+                        r_new = np.asarray(res_fn(jnp.asarray(z_new)))
+                        c_new = 0.5 * float(r_new @ r_new) if np.all(np.isfinite(r_new)) else np.inf
+                        if c_new <= cost:
+                            break
+                        a *= 0.5
+                    if not c_new <= cost:
+                        status, message = "converged", "no Gauss-Newton step reduces the cost"
+                        break
+                    dz = z_new - z
+                step_norm = float(np.max(np.abs(dz)))
+                z_old_norm = float(np.max(np.abs(z)))
+                cost_old = cost
+                z = z_new
+                it += 1
+                J, r = jac_fn(jnp.asarray(z))
+                J, r = np.asarray(J), np.asarray(r)
+                cost = 0.5 * float(r @ r)
+                history.append({"iteration": it, "cost": cost, "step": step_norm, "lambda": lam, "accepted": True})
+                ck.save(z=z, lam=lam, nu=nu, iteration=it, history=history, z_start=z0)
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(loss=f"{cost:.6g}", step=f"{step_norm:.2e}", lam=f"{lam:.1e}")
+                if callback is not None:
+                    callback(it, z, cost)
+                guard.check()
+                if abs(cost_old - cost) <= tol * max(cost, 1e-300) or step_norm <= tol * (z_old_norm + tol):
+                    status, message = "converged", "relative cost change or step below tolerance"
+                    break
+    except KeyboardInterrupt:
+        status, message = "interrupted", "stopped by the user; resume from the checkpoint"
+        ck.save(z=z, lam=lam, nu=nu, iteration=it, history=history, z_start=z0)
+    finally:
+        if bar is not None:
+            bar.close()
+    return FitResult(problem, z, cost, it, status, method, history, message=message)
+
+
+def _solve(A, b):
+    try:
+        return np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
+def _optax(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, learning_rate):
+    import optax
+
+    lo, hi = problem.params.z_bounds()
+    if problem.size != problem.params.size:
+        lo = np.concatenate([lo, np.full(problem.size - problem.params.size, -np.inf)])
+        hi = np.concatenate([hi, np.full(problem.size - problem.params.size, np.inf)])
+    opt = optax.lbfgs() if method == "lbfgs" else optax.adam(learning_rate)
+    cost_fn = problem.cost
+    value_and_grad = optax.value_and_grad_from_state(cost_fn) if method == "lbfgs" else jax.value_and_grad(cost_fn)
+
+    @jax.jit
+    def step(z, state):
+        if method == "lbfgs":
+            value, grad = value_and_grad(z, state=state)
+            updates, state = opt.update(grad, state, z, value=value, grad=grad, value_fn=cost_fn)
+        else:
+            value, grad = value_and_grad(z)
+            updates, state = opt.update(grad, state, z)
+        z_new = jnp.clip(optax.apply_updates(z, updates), lo, hi)
+        return z_new, state, value, jnp.max(jnp.abs(grad)), jnp.max(jnp.abs(z_new - z))
+
+    z = jnp.asarray(z0)
+    state = opt.init(z)
+    it, history = 0, []
+    if saved is not None:
+        z = jnp.asarray(saved["z"])
+        leaves, tree = jax.tree.flatten(state)
+        state = jax.tree.unflatten(tree, [jnp.asarray(saved[f"leaf{i}"]).astype(jnp.asarray(l).dtype)
+                                          for i, l in enumerate(leaves)])
+        it, history = int(saved["iteration"]), list(saved["history"])
+    status, message = "max_iter", f"stopped after {max_iter} iterations without meeting the tolerances"
+    bar = _bar(progress, max_iter, it, f"fit {method}")
+    prev = None
+    try:
+        with _SigintGuard() as guard:
+            while it < max_iter:
+                z, state, value, gmax, stepmax = step(z, state)
+                value, gmax, stepmax = float(value), float(gmax), float(stepmax)
+                it += 1
+                history.append({"iteration": it, "cost": value, "step": stepmax, "lambda": None, "accepted": True})
+                leaves = jax.tree.leaves(state)
+                ck.save(z=np.asarray(z), iteration=it, history=history, z_start=z0,
+                        **{f"leaf{i}": np.asarray(l) for i, l in enumerate(leaves)})
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(loss=f"{value:.6g}", step=f"{stepmax:.2e}")
+                if callback is not None:
+                    callback(it, np.asarray(z), value)
+                guard.check()
+                if gmax < gtol or (prev is not None and abs(prev - value) <= tol * max(value, 1e-300)
+                                   and method == "lbfgs"):
+                    status, message = "converged", "gradient or cost change below tolerance"
+                    break
+                prev = value
+    except KeyboardInterrupt:
+        status, message = "interrupted", "stopped by the user; resume from the checkpoint"
+        leaves = jax.tree.leaves(state)
+        ck.save(z=np.asarray(z), iteration=it, history=history, z_start=z0,
+                **{f"leaf{i}": np.asarray(l) for i, l in enumerate(leaves)})
+    finally:
+        if bar is not None:
+            bar.close()
+    z = np.asarray(z)
+    cost = float(problem.cost(jnp.asarray(z)))
+    return FitResult(problem, z, cost, it, status, method, history, message=message)
+
+
+def _optimistix(problem, z0, max_iter, tol):
+    import optimistix as optx
+
+    solver = optx.LevenbergMarquardt(rtol=tol, atol=tol)
+
+    @jax.jit
+    def run(z0):
+        sol = optx.least_squares(lambda z, _: problem.residuals(z), solver, z0, max_steps=max_iter, throw=False)
+        return sol.value, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+
+    z, steps, ok = run(jnp.asarray(z0))
+    z = np.asarray(z)
+    cost = float(problem.cost(jnp.asarray(z)))
+    return FitResult(problem, z, cost, int(steps), "converged" if bool(ok) else "failed", "optimistix-lm",
+                     [{"iteration": int(steps), "cost": cost, "step": None, "lambda": None, "accepted": True}],
+                     message="optimistix.LevenbergMarquardt")

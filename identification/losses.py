@@ -1,0 +1,503 @@
+"""Losses for identification, as residual vectors r(z) over a flat vector z of
+scaled free parameters (the cost is 0.5 |r|^2).
+
+Parameter scaling (ParameterSet): coefficients span five orders of
+magnitude, so the optimiser sees z with
+
+    theta_i = theta_ref_i + scale_i * z_i,   scale_i = |theta_ref_i|
+
+i.e. z is the relative change from the reference (the start), and the
+multiplier s_i = theta_i / theta_ref_i = 1 + sign * z_i. A reference of 0
+gets a scale from its group's typical magnitude.
+
+Losses (any Ship, any model module; several logs fit jointly):
+
+  OutputError       simulate every trial from its logged inputs and its
+                    approach state; compare every measured channel at the
+                    log's sample times (the simulation is interpolated
+                    linearly), weighted by 1/sigma. Heading residuals are
+                    wrapped to (-pi, pi].
+  MultipleShooting  the same, with each trial cut into segments whose
+                    initial states are free; continuity defects
+                    (x_end(segment i) - x0(segment i+1)) / state_scale * w
+                    are residuals too. Better behaved for long or unstable
+                    trials.
+  EquationError     regression of the model's accelerations on numerically
+                    differentiated, smoothed measured states; needs u v r p
+                    phi (and the rudder, rpm) measured. Fast, biased by the
+                    smoothing: an initial guess.
+
+Priors (optional): Gaussian on theta, appended as residuals
+(theta - mean)/sd; a fit with priors is a MAP estimate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import jaxship
+from jaxship.simulate import simulate
+from jaxship.state import STATE_FIELDS, Control, State
+
+DEFAULT_GROUPS = ("hull", "rudder", "propeller", "roll")
+
+# Natural sizes of the state fields, for continuity defects and smoothing.
+STATE_SCALES = {"u": 0.1, "v": 0.1, "r": 1e-3, "x": 1.0, "y": 1.0, "psi": 1e-2, "p": 1e-3, "phi": 1e-3,
+                "delta": 1e-2, "n": 1.0}
+
+
+def free_names(ship, free=None) -> list[str]:
+    """Resolve a free-parameter spec: None (default groups the ship has), a
+    comma string or list mixing group names and parameter names."""
+    groups = set(ship.groups.values())
+    if free is None:
+        free = [g for g in DEFAULT_GROUPS if g in groups]
+    if isinstance(free, str):
+        free = [s.strip() for s in free.split(",") if s.strip()]
+    out = []
+    for item in free:
+        if item in groups:
+            out.extend(n for n in ship.names(item) if n not in out)
+        elif item in ship.params:
+            if item not in out:
+                out.append(item)
+        else:
+            raise KeyError(f"{item!r} is neither a parameter nor a group of {ship.name}; "
+                           f"groups: {sorted(groups)}")
+    if not out:
+        raise ValueError("no free parameters")
+    return out
+
+
+@dataclass
+class ParameterSet:
+    """Which parameters are free, their scaling, bounds and priors."""
+
+    ship: object
+    names: list
+    bounds: dict = field(default_factory=dict)   # name -> (lo, hi) in theta units (None = open)
+    priors: dict = field(default_factory=dict)   # name -> (mean, sd) in theta units
+
+    def __post_init__(self):
+        self.names = list(self.names)
+        ref = np.array([float(self.ship.params[n]) for n in self.names])
+        scale = np.abs(ref)
+        for i, n in enumerate(self.names):
+            if scale[i] == 0.0:
+                same = [abs(float(v)) for k, v in self.ship.params.items()
+                        if self.ship.groups.get(k) == self.ship.groups.get(n) and float(v) != 0.0]
+                scale[i] = 0.1 * float(np.median(same)) if same else 1.0
+        self.ref = ref
+        self.scale = scale
+        for n in list(self.bounds) + list(self.priors):
+            if n not in self.names:
+                raise KeyError(f"bound/prior for {n!r}, which is not a free parameter")
+
+    @property
+    def size(self):
+        return len(self.names)
+
+    def theta(self, z):
+        return jnp.asarray(self.ref) + jnp.asarray(self.scale) * z
+
+    def z_of(self, theta_values):
+        return (np.asarray(theta_values, dtype=float) - self.ref) / self.scale
+
+    def ship_at(self, z):
+        th = self.theta(z)
+        params = dict(self.ship.params)
+        for i, n in enumerate(self.names):
+            params[n] = th[i]
+        return self.ship.replace(params=params)
+
+    def values(self, z) -> dict:
+        th = np.asarray(self.theta(jnp.asarray(z)))
+        return {n: float(v) for n, v in zip(self.names, th)}
+
+    def z_bounds(self):
+        lo = np.full(self.size, -np.inf)
+        hi = np.full(self.size, np.inf)
+        for n, (a, b) in self.bounds.items():
+            i = self.names.index(n)
+            za = -np.inf if a is None else (a - self.ref[i]) / self.scale[i]
+            zb = np.inf if b is None else (b - self.ref[i]) / self.scale[i]
+            lo[i], hi[i] = min(za, zb), max(za, zb)
+        return lo, hi
+
+    def prior_residuals(self, z):
+        if not self.priors:
+            return jnp.zeros((0,))
+        th = self.theta(z)
+        idx = np.array([self.names.index(n) for n in self.priors])
+        mean = np.array([m for m, _ in self.priors.values()])
+        sd = np.array([s for _, s in self.priors.values()])
+        return (th[idx] - mean) / sd
+
+
+def relative_prior(params: ParameterSet, names, rel_sd):
+    """Gaussian priors centred on the reference values with sd = rel_sd*|ref|."""
+    out = {}
+    for n in names:
+        i = params.names.index(n)
+        out[n] = (float(params.ref[i]), float(rel_sd * params.scale[i]))
+    return out
+
+
+# --- prescribed actual rudder / shaft speed ---------------------------------
+
+@jax.tree_util.register_pytree_node_class
+class PrescribedInputs:
+    """A ship whose rudder angle and/or shaft speed follow the log instead of
+    the actuator models. Over a step, the control's delta_c (n_c) field then
+    carries the prescribed rate d(delta)/dt (dn/dt), which integrates a
+    piecewise-linear logged signal exactly."""
+
+    def __init__(self, ship, delta=False, n=False):
+        self.ship, self.delta, self.n = ship, bool(delta), bool(n)
+
+    def tree_flatten(self):
+        return (self.ship,), (self.delta, self.n)
+
+    @classmethod
+    def tree_unflatten(cls, aux, children):
+        return cls(children[0], *aux)
+
+    def check_state(self, state):
+        return self.ship.check_state(state)
+
+    def derivatives(self, x, c):
+        base_c = Control(x.delta if self.delta else c.delta_c, x.n if self.n else c.n_c)
+        xd = self.ship.derivatives(x, base_c)
+        if self.delta:
+            xd = xd._replace(delta=c.delta_c)
+        if self.n:
+            xd = xd._replace(n=c.n_c)
+        return xd
+
+
+# --- one prepared trial -----------------------------------------------------
+
+class PreparedLog:
+    """Static (NumPy) arrays for replaying one log on a uniform simulation grid."""
+
+    def __init__(self, log, dt, channels=None):
+        self.log = log
+        self.dt = float(dt)
+        t = np.asarray(log.t, dtype=float)
+        self.t0 = float(t[0])
+        self.steps = max(1, int(math.ceil((t[-1] - t[0]) / self.dt - 1e-9)))
+        grid = self.t0 + self.dt * np.arange(self.steps + 1)
+        self.grid = grid
+        self.prescribe_delta = log.rudder_input == "delta"
+        self.prescribe_n = log.shaft_input == "n"
+        self.controls = Control(self._input(log, log.rudder_input, grid, t),
+                                self._input(log, log.shaft_input, grid, t))
+        x0 = log.initial_state()
+        if self.prescribe_delta:
+            x0["delta"] = float(np.interp(grid[0], t, log.columns["delta"]))
+        if self.prescribe_n:
+            x0["n"] = float(np.interp(grid[0], t, log.columns["n"]))
+        self.x0 = x0
+        wanted = log.channels if channels is None else [c for c in log.channels if c in channels]
+        self.channels = []
+        for name in wanted:
+            y = np.asarray(log.columns[name], dtype=float)
+            ok = np.isfinite(y)
+            if not ok.any():
+                continue
+            ts = t[ok]
+            pos = (ts - self.t0) / self.dt
+            i = np.clip(np.floor(pos + 1e-9).astype(int), 0, self.steps - 1)
+            w = np.clip(pos - i, 0.0, 1.0)
+            self.channels.append(dict(name=name, field=STATE_FIELDS.index(name), idx=i, w=w, y=y[ok],
+                                      sigma=log.sigma(name), t=ts))
+        self.size = sum(len(c["y"]) for c in self.channels)
+
+    @staticmethod
+    def _input(log, name, grid, t):
+        v = np.asarray(log.columns[name], dtype=float)
+        if name in ("delta_c", "n_c"):
+            # zero-order hold: the last sample at or before each grid time
+            k = np.clip(np.searchsorted(t, grid + 1e-9, side="right") - 1, 0, len(t) - 1)
+            return v[k][:-1]
+        # prescribed actual signal: per-step rate of its linear interpolation
+        vals = np.interp(grid, t, v)
+        return np.diff(vals) / (grid[1] - grid[0])
+
+    def model(self, ship):
+        if self.prescribe_delta or self.prescribe_n:
+            return PrescribedInputs(ship, self.prescribe_delta, self.prescribe_n)
+        return ship
+
+    def simulate(self, ship, x0=None, method="rk4", checkpoint=False):
+        x0 = self.x0_state() if x0 is None else x0
+        ctrl = Control(jnp.asarray(self.controls.delta_c), jnp.asarray(self.controls.n_c))
+        return simulate(self.model(ship), x0, ctrl, dt=self.dt, steps=self.steps, method=method,
+                        checkpoint=checkpoint, check=False)
+
+    def x0_state(self):
+        return State(**{k: jnp.asarray(self.x0[k], dtype=float) for k in STATE_FIELDS})
+
+    def predicted(self, traj):
+        """Simulated values at each channel's sample times (list of arrays)."""
+        out = []
+        for c in self.channels:
+            series = getattr(traj.state, c["name"])
+            a = series[c["idx"]]
+            b = series[c["idx"] + 1]
+            out.append(a + c["w"] * (b - a))
+        return out
+
+    def residuals(self, traj):
+        res = []
+        for c, pred in zip(self.channels, self.predicted(traj)):
+            d = pred - c["y"]
+            if c["name"] == "psi":
+                d = jnp.arctan2(jnp.sin(d), jnp.cos(d))
+            res.append(d / c["sigma"])
+        return jnp.concatenate(res)
+
+
+class _Loss:
+    """Shared parts: residual function over z, data/prior row split."""
+
+    method = "rk4"
+
+    def residuals(self, z):
+        raise NotImplementedError
+
+    @property
+    def n_params(self):
+        return self.params.size
+
+    def ship_at(self, z):
+        return self.params.ship_at(jnp.asarray(z)[: self.params.size])
+
+    def cost(self, z):
+        r = self.residuals(z)
+        return 0.5 * jnp.dot(r, r)
+
+
+class OutputError(_Loss):
+    """Output-error (simulation-error) loss over one or more trial logs.
+
+    ship: the starting Ship (any model); logs: TrialLogs; free: parameter
+    names or groups (default hull, rudder, propeller, roll); dt: simulation
+    step (s); channels: restrict the compared channels; priors/bounds: see
+    ParameterSet; checkpoint: jax.checkpoint the scan body (for reverse mode).
+    """
+
+    kind = "output-error"
+
+    def __init__(self, ship, logs, free=None, dt=0.1, method="rk4", channels=None, priors=None, bounds=None,
+                 checkpoint=False):
+        if not isinstance(logs, (list, tuple)):
+            logs = [logs]
+        self.logs = list(logs)
+        self.params = ParameterSet(ship, free_names(ship, free), dict(bounds or {}), dict(priors or {}))
+        self.method = method
+        self.dt = float(dt)
+        self.checkpoint = checkpoint
+        self.prepared = [PreparedLog(log, dt, channels) for log in self.logs]
+        self.n_data = sum(p.size for p in self.prepared)
+        if self.n_data == 0:
+            raise ValueError("the logs have no measured samples to fit")
+
+    @property
+    def size(self):
+        return self.params.size
+
+    def z0(self):
+        return np.zeros(self.params.size)
+
+    def residuals(self, z):
+        ship = self.params.ship_at(z)
+        parts = [p.residuals(p.simulate(ship, method=self.method, checkpoint=self.checkpoint))
+                 for p in self.prepared]
+        parts.append(self.params.prior_residuals(z))
+        return jnp.concatenate(parts)
+
+    def simulate_all(self, z):
+        ship = self.params.ship_at(jnp.asarray(z))
+        return [p.simulate(ship, method=self.method) for p in self.prepared]
+
+    def with_params(self, ship=None, free=None, logs=None, priors=None):
+        """A copy with another ship / free set / logs (same dt, method)."""
+        return OutputError(ship or self.params.ship, logs or self.logs,
+                           free if free is not None else self.params.names, self.dt, self.method,
+                           priors=self.params.priors if priors is None else priors,
+                           bounds=self.params.bounds)
+
+
+class MultipleShooting(_Loss):
+    """Multiple shooting: each log cut into `segments` equal pieces; the initial
+    state of every piece after the first is free (the first uses the log's
+    approach state). z = [parameters, segment states / STATE_SCALES].
+    Continuity defects are weighted by `continuity_weight`."""
+
+    kind = "multiple-shooting"
+
+    def __init__(self, ship, logs, free=None, segments=4, dt=0.1, method="rk4", continuity_weight=100.0,
+                 priors=None, bounds=None, channels=None):
+        self.base = OutputError(ship, logs, free, dt, method, channels, priors, bounds)
+        self.params = self.base.params
+        self.logs = self.base.logs
+        self.method = method
+        self.dt = float(dt)
+        self.weight = float(continuity_weight)
+        self.scales = np.array([STATE_SCALES[f] for f in STATE_FIELDS])
+        self.pieces = []   # per log: (starts, length)
+        for p in self.base.prepared:
+            seg = max(1, min(int(segments), p.steps))
+            length = p.steps // seg
+            starts = np.arange(seg) * length
+            self.pieces.append((starts, length))
+        self.n_states = sum(len(s) - 1 for s, _ in self.pieces) * len(STATE_FIELDS)
+        self.n_data = self.base.n_data
+
+    @property
+    def size(self):
+        return self.params.size + self.n_states
+
+    def z0(self, z_params=None):
+        """Segment states initialised from an output-error simulation at z_params."""
+        zp = np.zeros(self.params.size) if z_params is None else np.asarray(z_params)
+        trajs = self.base.simulate_all(zp)
+        states = []
+        for (starts, _), traj in zip(self.pieces, trajs):
+            vec = np.asarray(traj.state.to_vector())
+            for s in starts[1:]:
+                states.append(vec[s] / self.scales)
+        return np.concatenate([zp] + states) if states else zp
+
+    def residuals(self, z):
+        zp = z[: self.params.size]
+        ship = self.params.ship_at(zp)
+        offset = self.params.size
+        parts, defects = [], []
+        nf = len(STATE_FIELDS)
+        for p, (starts, length) in zip(self.base.prepared, self.pieces):
+            nseg = len(starts)
+            x_first = p.x0_state().to_vector()
+            free = z[offset: offset + (nseg - 1) * nf].reshape(nseg - 1, nf) * self.scales
+            offset += (nseg - 1) * nf
+            x0s = jnp.concatenate([x_first[None], free], axis=0)
+            model = p.model(ship)
+            ctrl = np.stack([np.asarray(p.controls.delta_c), np.asarray(p.controls.n_c)], axis=-1)
+            last = starts[-1]
+            tail = p.steps - last   # the last piece runs to the end
+            seg_ctrl = np.stack([ctrl[s: s + length] for s in starts[:-1]]) if nseg > 1 else None
+
+            def run(x0, c, steps):
+                return simulate(model, State.from_vector(x0), Control.from_vector(c), dt=p.dt, steps=steps,
+                                method=self.method, check=False).state.to_vector()
+
+            pieces = []
+            if nseg > 1:
+                xs = jax.vmap(lambda a, c: run(a, c, length))(x0s[:-1], jnp.asarray(seg_ctrl))
+                defects.append(((xs[:, -1] - x0s[1:]) / self.scales).ravel() * self.weight)
+                pieces.append(xs[:, :-1].reshape(-1, nf))
+            xl = run(x0s[-1], jnp.asarray(ctrl[last:]), tail)
+            pieces.append(xl)
+            whole = jnp.concatenate(pieces, axis=0)   # (steps + 1, nf) on the grid
+            traj_state = State.from_vector(whole)
+            parts.append(p.residuals(jaxship.Trajectory(jnp.asarray(p.grid), traj_state, p.controls)))
+        parts.extend(defects)
+        parts.append(self.params.prior_residuals(zp))
+        return jnp.concatenate(parts)
+
+
+def smooth_derivative(t, y, window=9, order=2):
+    """Local polynomial (Savitzky-Golay style) smoothing: value and derivative at each sample."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    half = window // 2
+    val = np.empty_like(y)
+    der = np.empty_like(y)
+    for i in range(len(y)):
+        lo, hi = max(0, i - half), min(len(y), i + half + 1)
+        tt = t[lo:hi] - t[i]
+        coef = np.polyfit(tt, y[lo:hi], min(order, hi - lo - 1))
+        val[i] = coef[-1]
+        der[i] = coef[-2] if len(coef) > 1 else 0.0
+    return val, der
+
+
+class EquationError(_Loss):
+    """Equation-error regression: residuals (model accel - measured accel)/scale
+    for u, v, r, p at every sample where u v r p phi are measured; the
+    accelerations come from smoothed numerical derivatives. Needs those
+    channels (and the rudder angle delta, logged or reconstructed by replaying
+    delta_c through the steering machine). Linear in most hull coefficients,
+    so one or two Gauss-Newton steps solve it: a fast initial guess."""
+
+    kind = "equation-error"
+    NEED = ("u", "v", "r", "p", "phi")
+
+    def __init__(self, ship, logs, free=None, window=9, priors=None, bounds=None):
+        if not isinstance(logs, (list, tuple)):
+            logs = [logs]
+        self.logs = list(logs)
+        self.params = ParameterSet(ship, free_names(ship, free), dict(bounds or {}), dict(priors or {}))
+        states, rates = [], []
+        for log in self.logs:
+            missing = [c for c in self.NEED if c not in log.columns]
+            if missing:
+                raise ValueError(f"{log.path or log.name}: equation-error needs measured {list(self.NEED)}; "
+                                 f"missing {missing} (use output-error instead)")
+            t = log.t
+            sm = {c: smooth_derivative(t, _fill(t, log.columns[c]), window) for c in self.NEED}
+            delta = _rudder_angle(log, ship)
+            n = log.columns["n"] if "n" in log.columns else log.columns["n_c"]
+            zeros = np.zeros_like(t)
+            st = np.stack([sm["u"][0], sm["v"][0], sm["r"][0], zeros, zeros, zeros, sm["p"][0], sm["phi"][0],
+                           delta, n], axis=-1)
+            states.append(st)
+            rates.append(np.stack([sm["u"][1], sm["v"][1], sm["r"][1], sm["p"][1]], axis=-1))
+        self.states = np.concatenate(states)
+        self.rates = np.concatenate(rates)
+        self.scale = np.maximum(np.std(self.rates, axis=0), 1e-12)
+        self.n_data = self.rates.size
+
+    @property
+    def size(self):
+        return self.params.size
+
+    def z0(self):
+        return np.zeros(self.params.size)
+
+    def residuals(self, z):
+        ship = self.params.ship_at(z)
+        s = State.from_vector(jnp.asarray(self.states))
+        c = Control(s.delta, s.n)
+        xd = ship.derivatives(s, c)
+        pred = jnp.stack([xd.u, xd.v, xd.r, xd.p], axis=-1)
+        res = ((pred - self.rates) / self.scale).ravel()
+        return jnp.concatenate([res, self.params.prior_residuals(z)])
+
+
+def _fill(t, y):
+    ok = np.isfinite(y)
+    return np.interp(t, t[ok], y[ok])
+
+
+def _rudder_angle(log, ship):
+    if "delta" in log.columns and np.isfinite(log.columns["delta"]).all():
+        return np.asarray(log.columns["delta"], dtype=float)
+    # replay the commanded rudder through the steering machine (Euler, sub-stepped)
+    P = {k: float(ship.params[k]) for k in ("delta_max", "delta_dot_max", "T_rudder")}
+    dc = np.clip(np.asarray(log.columns["delta_c"], dtype=float), -P["delta_max"], P["delta_max"])
+    out = np.zeros_like(dc)
+    d = 0.0
+    for i in range(len(dc)):
+        out[i] = d
+        if i + 1 < len(dc):
+            h = (log.t[i + 1] - log.t[i]) / 20
+            for _ in range(20):
+                d += h * min(max((dc[i] - d) / P["T_rudder"], -P["delta_dot_max"]), P["delta_dot_max"])
+    return out

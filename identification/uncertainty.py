@@ -1,0 +1,157 @@
+"""Uncertainty and identifiability at an optimum.
+
+The residuals are normalised by the noise sigmas, so with J = dr/dz (z the
+relative parameter changes of losses.ParameterSet) the Fisher information is
+F = J^T J and, for a correct model with Gaussian noise of the declared
+sigmas, cov(z) = F^-1 (with priors among the rows, the posterior covariance
+of the MAP estimate). Standard errors of theta are scale * sqrt(diag cov).
+
+Cramer-Rao lower bound: the same F^-1 evaluated at the true parameters for
+the chosen trials and noise (crlb()); no unbiased estimator does better.
+
+Identifiability: the SVD J = U S V^T. In z units, the parameter combination
+V[:, i] is determined to +-1/S_i (relative). Combinations with 1/S_i above
+`threshold` are ones the trials cannot separate; they are named with their
+dominant parameters, and a heuristic says which extra manoeuvre excites them.
+A coefficient is poorly identified if its relative standard error exceeds
+`threshold` (default 10%).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from identification.fit import _jitted
+
+Z95 = 1.959963984540054
+
+
+@dataclass
+class Identifiability:
+    names: list
+    values: np.ndarray
+    se: np.ndarray                # absolute standard errors, theta units
+    rel_se: np.ndarray            # se / |theta|
+    corr: np.ndarray
+    singular_values: np.ndarray
+    weak: list = field(default_factory=list)        # [{"sd": 1/S, "combination": [(name, weight)], "suggest": str}]
+    poorly: list = field(default_factory=list)      # names with rel_se > threshold
+    threshold: float = 0.1
+    condition: float = float("nan")
+    n_data: int = 0
+    noise_scale: float = 1.0
+
+    def interval(self, level_z=Z95):
+        return self.values - level_z * self.se, self.values + level_z * self.se
+
+    def to_dict(self):
+        lo, hi = self.interval()
+        return {
+            "threshold_rel_se": self.threshold,
+            "condition_number": self.condition,
+            "noise_scale": self.noise_scale,
+            "coefficients": {
+                n: {"value": float(v), "se": float(s), "rel_se": float(rs), "ci95": [float(a), float(b)],
+                    "identified": n not in self.poorly}
+                for n, v, s, rs, a, b in zip(self.names, self.values, self.se, self.rel_se, lo, hi)},
+            "poorly_identified": list(self.poorly),
+            "weak_combinations": self.weak,
+            "correlation": {"names": list(self.names), "matrix": np.round(self.corr, 6).tolist()},
+            "singular_values": [float(s) for s in self.singular_values],
+        }
+
+
+def suggest_manoeuvre(names) -> str:
+    """Which extra trial would excite these parameters (a heuristic from what
+    each term multiplies)."""
+    tips = []
+    def has(pred):
+        return any(pred(n) for n in names)
+    if has(lambda n: "phi" in n or n.startswith("K_") or n in ("z_R",)):
+        tips.append("a trial with large heel: a high-speed turning circle or 20/20 zigzag at higher rpm")
+    if has(lambda n: any(s in n for s in ("vvv", "rrr", "vvr", "vrr", "Rrrr", "Rrrv"))):
+        tips.append("larger amplitudes (35 deg turning circles both ways) for the cubic terms")
+    if has(lambda n: n.startswith("X_") or n in ("t", "w_p", "K_T0", "K_T1", "tau", "D", "x_p")):
+        tips.append("speed changes: rpm steps or an acceleration/deceleration trial")
+    if has(lambda n: n in ("Y_v", "Y_r", "N_v", "N_r", "Y_p", "N_p", "gamma_pos", "gamma_neg", "c_Rr")):
+        tips.append("a pseudo-random rudder sequence (broad-band excitation of sway and yaw)")
+    if has(lambda n: n in ("A_R", "aspect_ratio", "x_R", "a_H", "x_H", "epsilon", "k", "c_RX")):
+        tips.append("these rudder terms enter mostly as products; fix all but one of each product")
+    return "; ".join(tips) or "a manoeuvre that excites these terms differently from the logged ones"
+
+
+def analyse(problem, z, J=None, threshold=0.1, scale_by_residual=False, data_only=False) -> Identifiability:
+    """Covariance, standard errors, correlation and SVD at z.
+
+    scale_by_residual: multiply the covariance by the reduced chi-square
+    (when the declared sigmas are not trusted). data_only: ignore prior rows
+    (the data's own Fisher information).
+    """
+    z = np.asarray(z, dtype=float)
+    if J is None:
+        _, jac = _jitted(problem)
+        J, r = jac(jnp.asarray(z))
+        J, r = np.asarray(J), np.asarray(r)
+    else:
+        r = np.asarray(problem.residuals(jnp.asarray(z)))
+    npar = problem.params.size
+    n_data = getattr(problem, "n_data", J.shape[0])
+    rows = J[:n_data] if data_only else J
+    if getattr(problem, "n_states", 0) and rows.shape[1] > npar:
+        # Multiple shooting: marginal covariance of the parameters over the free states.
+        pass
+    U, S, Vt = np.linalg.svd(rows, full_matrices=False)
+    tiny = S.max() * 1e-14 if S.size else 0.0
+    inv = np.where(S > tiny, 1.0 / np.maximum(S, 1e-300), np.inf)
+    cov_full = (Vt.T * np.where(np.isfinite(inv), inv**2, 1e30)) @ Vt
+    cov = cov_full[:npar, :npar]
+    noise = 1.0
+    if scale_by_residual:
+        dof = max(n_data - J.shape[1], 1)
+        noise = float(np.sum(r[:n_data] ** 2) / dof)
+        cov = cov * noise
+    params = problem.params
+    values = np.asarray(params.theta(jnp.asarray(z[:npar])))
+    sd_z = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    se = sd_z * params.scale
+    rel = se / np.maximum(np.abs(values), 1e-300)
+    d = np.where(sd_z > 0, sd_z, 1.0)
+    corr = cov / np.outer(d, d)
+    weak = []
+    Sp, Vp = S, Vt[:, :npar] if Vt.shape[1] > npar else Vt
+    for s, v in zip(Sp[::-1], Vp[::-1]):
+        sd = 1.0 / s if s > 0 else float("inf")
+        if sd <= threshold:
+            break
+        order = np.argsort(-np.abs(v))
+        comb = [(params.names[i], round(float(v[i]), 4)) for i in order[:4] if abs(v[i]) > 0.15]
+        weak.append({"sd_relative": float(sd), "combination": comb,
+                     "suggest": suggest_manoeuvre([c for c, _ in comb])})
+    poorly = [n for n, rs in zip(params.names, rel) if not rs <= threshold]
+    cond = float(S.max() / S.min()) if S.size and S.min() > 0 else float("inf")
+    return Identifiability(list(params.names), values, se, rel, corr, S, weak, poorly, threshold, cond,
+                           int(n_data), noise)
+
+
+def crlb(problem, z_true=None) -> np.ndarray:
+    """Relative Cramer-Rao lower bound (sd / |theta|) per free parameter, for
+    the problem's trials and noise sigmas, at z_true (default: the problem's
+    reference, i.e. build the problem around the true ship). Data only."""
+    z = problem.z0() if z_true is None else np.asarray(z_true)
+    return analyse(problem, z, data_only=True).rel_se
+
+
+def jacobian(problem, z):
+    _, jac = _jitted(problem)
+    J, r = jac(jnp.asarray(z))
+    return np.asarray(J), np.asarray(r)
+
+
+def fisher(problem, z, data_only=True):
+    J, _ = jacobian(problem, z)
+    rows = J[: problem.n_data] if data_only else J
+    return rows.T @ rows
