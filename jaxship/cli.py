@@ -10,6 +10,7 @@ import sys
 COMMAND_MODULES = (
     "jaxship.commands.simulate",
     "jaxship.commands.ships",
+    "jaxship.commands.linearize",
 )
 
 CONVENTIONS = """\

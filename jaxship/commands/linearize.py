@@ -1,0 +1,99 @@
+"""`jaxship linearize SHIP`: A, B of the 5-state linear model and what follows from them."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+HELP = """\
+Linearise a ship (seed eq. 39-42) about straight running (default Froude
+number 0.2) or a steady turn, and print A (5x5) and B (5x1) for the states
+[v p r phi psi] and the input delta (SI: m/s, rad/s, rad/s, rad, rad; delta in
+rad), the eigenvalues, the roll natural frequency and damping ratio, the
+transfer-function zeros (the right-half-plane zero of rudder -> roll is the
+non-minimum-phase heel), and Nomoto's first- and second-order models fitted to
+the rudder -> yaw-rate step response. Positive rudder turns to starboard.
+"""
+
+
+def add_parser(sub):
+    p = sub.add_parser("linearize", help="linear model A, B, eigenvalues, roll mode, Nomoto; Bode plot",
+                       description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("ship", help="built-in ship name (sr108, sr108-mss) or a ship .toml file")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--froude", type=float, help="straight running at this Froude number (default 0.2)")
+    g.add_argument("--speed", type=float, help="straight running at this speed, m/s")
+    g.add_argument("--rpm", type=float, help="straight running at this shaft speed, rpm")
+    p.add_argument("--turn", type=float, metavar="DEG",
+                   help="linearise in the steady turn at this rudder angle, degrees (at the straight-running rpm)")
+    p.add_argument("--method", choices=("jacobian", "analytic", "seed"), default="jacobian",
+                   help="jacobian (default, any point), analytic (eq. 40-42 with the linearised rudder), "
+                        "seed (eq. 41 as printed)")
+    p.add_argument("--bode", metavar="FILE.png", help="write a Bode plot of rudder -> yaw rate and roll")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    import numpy as np
+
+    import jaxship
+    from jaxship import linear
+
+    ship = jaxship.load_ship(args.ship)
+    if args.speed is not None:
+        op = linear.straight_running(ship, speed=args.speed)
+    elif args.rpm is not None:
+        op = linear.straight_running(ship, n=args.rpm)
+    else:
+        op = linear.straight_running(ship, froude=0.2 if args.froude is None else args.froude)
+    where = "straight running"
+    if args.turn is not None:
+        op = linear.steady_turn(ship, math.radians(args.turn), float(op.state.n))
+        where = f"steady turn, rudder {args.turn:g} deg"
+    res = float(linear.residual(ship, op))
+    lin = linear.linearize(ship, op, method=args.method)
+    s = op.state
+    U = math.hypot(float(s.u), float(s.v))
+    np.set_printoptions(precision=6, linewidth=120, suppress=False)
+    print(f"{ship.name} ({ship.model.NAME}), {where}: u = {float(s.u):.4f} m/s, v = {float(s.v):.4f} m/s, "
+          f"U = {U:.4f} m/s (Fn {ship.froude(U):.4f}), n = {float(s.n):.3f} rpm, "
+          f"r = {math.degrees(float(s.r)):.4f} deg/s, phi = {math.degrees(float(s.phi)):.4f} deg")
+    print(f"  equilibrium residual |[u_dot v_dot p_dot r_dot]| = {res:.2e}; method = {args.method}")
+    print("states x = [v p r phi psi] (m/s, rad/s, rad/s, rad, rad), input delta (rad)")
+    print("A =")
+    print(np.asarray(lin.A))
+    print("B^T =")
+    print(np.asarray(lin.B).T)
+    ev = linear.eigenvalues(lin)
+    print("eigenvalues [1/s]:")
+    for lam in sorted(ev, key=lambda z: (z.real, z.imag)):
+        print(f"  {lam.real:+.6f} {lam.imag:+.6f}j")
+    stable = bool(np.all(ev.real < 1e-12))
+    print(f"  {'stable (one zero eigenvalue: heading)' if stable else 'UNSTABLE: an eigenvalue has Re > 0'}")
+    rm = linear.roll_mode(lin)
+    if rm is None:
+        print("roll mode: no oscillatory mode (overdamped)")
+    else:
+        print(f"roll mode: omega_n = {rm.natural_frequency:.5f} rad/s, damping ratio zeta = {rm.damping_ratio:.5f}, "
+              f"damped period = {rm.period:.3f} s")
+    for out, unit in (("r", "1/s"), ("phi", "-")):
+        tf = linear.transfer_function(lin, out)
+        zs = ", ".join(f"{z.real:+.5f}{z.imag:+.5f}j" if abs(z.imag) > 1e-12 else f"{z.real:+.5f}" for z in tf.zeros)
+        print(f"delta -> {out}: steady gain {tf.dc_gain:+.6f} {unit} per rad; zeros [{zs}]")
+        if out == "phi":
+            rhp = [z.real for z in tf.zeros if z.real > 0 and abs(z.imag) < 1e-12]
+            if rhp:
+                print(f"  non-minimum phase: right-half-plane zero at s = +{rhp[0]:.5f} rad/s "
+                      f"(the ship first heels into the turn, then out)")
+    nm = linear.nomoto(lin)
+    print(f"Nomoto 1st order K/(1+Ts): K = {nm.K1:.5f} 1/s, T = {nm.T:.3f} s "
+          f"(fit rms {100 * nm.rms_first:.2f}% of the peak)")
+    print(f"Nomoto 2nd order K(1+T3 s)/((1+T1 s)(1+T2 s)): K = {nm.K2:.5f} 1/s, T1 = {nm.T1:.3f} s, "
+          f"T2 = {nm.T2:.3f} s, T3 = {nm.T3:.3f} s (fit rms {100 * nm.rms_second:.2f}%)")
+    print(f"  from the full transfer function: K = G(0) = {nm.K_dc:.5f} 1/s, "
+          f"T_equivalent = sum T_poles - sum T_zeros = {nm.T_equivalent:.3f} s")
+    if args.bode:
+        from jaxship import linear_plots
+
+        linear_plots.bode(lin, args.bode, title=f"{ship.name}: {where}, Fn {ship.froude(U):.3f}")
+        print(f"  wrote {args.bode}")
