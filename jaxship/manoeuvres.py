@@ -231,28 +231,29 @@ def _batch_shape(tree):
 
 
 @partial(jax.jit, static_argnames=("kind", "dt", "steps", "method", "batched"))
-def _run_jit(kind, ship, x0, args, dt, steps, method, batched):
+def _run_jit(kind, ship, x0, args, fixed, dt, steps, method, batched):
     def one(ship, x0, args):
-        ctrl, cs0 = _FACTORIES[kind](*args)
+        ctrl, cs0 = _FACTORIES[kind](*fixed, *args)
         return simulate(ship, x0, ctrl, dt=dt, steps=steps, method=method, controller_state=cs0, check=False)
 
     return jax.vmap(one)(ship, x0, args) if batched else one(ship, x0, args)
 
 
-def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True):
+def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, fixed=()):
     """Roll out manoeuvre `kind` with controller arguments `args` (a tuple of
     arrays). ship params, x0 fields and args may carry the same leading batch
-    shape (broadcast); the result then has that shape before the time axis."""
+    shape (broadcast); the result then has that shape before the time axis.
+    `fixed` arguments (schedules) come first and are shared by the whole batch."""
     steps = _steps(duration, dt)
     tree = (ship, x0, args)
     batch = _batch_shape(tree)
     if batch:
         size = int(np.prod(batch))
         flat = jax.tree.map(lambda a: jnp.reshape(jnp.broadcast_to(jnp.asarray(a), batch), (size,)), tree)
-        traj = _run_jit(kind, *flat, dt=float(dt), steps=steps, method=method, batched=True)
+        traj = _run_jit(kind, *flat, fixed, dt=float(dt), steps=steps, method=method, batched=True)
         traj = jax.tree.map(lambda a: jnp.reshape(a, batch + a.shape[1:]), traj)
     else:
-        traj = _run_jit(kind, ship, x0, args, dt=float(dt), steps=steps, method=method, batched=False)
+        traj = _run_jit(kind, ship, x0, args, fixed, dt=float(dt), steps=steps, method=method, batched=False)
     if check:
         check_finite(traj, dt)
     return traj
@@ -354,10 +355,11 @@ def spiral(ship, angles_deg=None, hold_time=500.0, u0=8.0, n=80.0, dt=0.5, execu
     Returns (Trajectory, angles_deg). dt defaults to 0.5 s (long, slow trial)."""
     angles = spiral_schedule() if angles_deg is None else np.asarray(angles_deg, dtype=float)
     x0 = _x0(ship, x0, u0, n)
-    args = (jnp.deg2rad(jnp.asarray(angles)), jnp.asarray(hold_time, dtype=float),
-            jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(execute_time, dtype=float))
+    args = (jnp.asarray(hold_time, dtype=float), jnp.asarray(_n_of(x0, n), dtype=float),
+            jnp.asarray(execute_time, dtype=float))
     duration = execute_time + hold_time * len(angles)
-    return run_manoeuvre("spiral", ship, x0, args, dt, duration, method), angles
+    return run_manoeuvre("spiral", ship, x0, args, dt, duration, method,
+                         fixed=(jnp.deg2rad(jnp.asarray(angles)),)), angles
 
 
 def reverse_spiral(ship, rates_deg_s=None, hold_time=300.0, u0=8.0, n=80.0, dt=0.5, gain=None,
@@ -374,12 +376,12 @@ def reverse_spiral(ship, rates_deg_s=None, hold_time=300.0, u0=8.0, n=80.0, dt=0
     rates = np.asarray(rates_deg_s, dtype=float)
     gain = 4.0 * L / U0 if gain is None else gain
     integral_time = 2.0 * L / U0 if integral_time is None else integral_time
-    args = (jnp.deg2rad(jnp.asarray(rates)), jnp.asarray(hold_time, dtype=float),
-            jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(gain, dtype=float),
+    args = (jnp.asarray(hold_time, dtype=float), jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(gain, dtype=float),
             jnp.asarray(integral_time, dtype=float), jnp.asarray(ship.params["delta_max"], dtype=float),
             jnp.asarray(execute_time, dtype=float))
     duration = execute_time + hold_time * len(rates)
-    return run_manoeuvre("reverse_spiral", ship, x0, args, dt, duration, method), rates
+    return run_manoeuvre("reverse_spiral", ship, x0, args, dt, duration, method,
+                         fixed=(jnp.deg2rad(jnp.asarray(rates)),)), rates
 
 
 def initial_turning(ship, rudder_deg=10.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=200.0, side=+1,
