@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+from pathlib import Path
 
 HELP = """\
 Simulate a ship from straight running with a constant commanded rudder angle
@@ -54,11 +55,13 @@ def run(args):
           f"heel {math.degrees(float(traj.phi[-1])):.3f} deg, max rudder {math.degrees(float(jnp.max(jnp.abs(traj.delta)))):.2f} deg")
     print(f"  wrote {args.out}")
     if args.plot:
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
         plot.overview(traj, title=f"{ship.name}: rudder {args.rudder:g} deg, {args.rpm:g} rpm", path=args.plot)
         print(f"  wrote {args.plot}")
 
 
 def write_csv(traj, path):
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     cols = traj.columns()
     names = ["t", "u", "v", "r", "p", "phi", "psi", "x", "y", "delta", "n", "delta_c", "n_c"]
     with open(path, "w", newline="") as fh:
