@@ -136,18 +136,35 @@ def fit(problem, method="lm", z0=None, max_iter=100, tol=1e-10, gtol=1e-8, check
     return res
 
 
-_JITS = {}
-
-
 def _jitted(problem):
-    """Jitted residual and (jacobian, residual) functions, cached per problem."""
-    key = id(problem)
-    if key not in _JITS or _JITS[key][0] is not problem:
-        res = jax.jit(problem.residuals)
-        jac = jax.jit(jax.jacfwd(lambda z: (problem.residuals(z),) * 2, has_aux=True))
-        _JITS.clear()
-        _JITS[key] = (problem, res, jac)
-    return _JITS[key][1], _JITS[key][2]
+    """Residual and (jacobian, residual) functions of z. The data residuals
+    compile once per problem family (copies made by with_data / with_priors /
+    with_bounds share them: the measurements enter as an argument, not as
+    constants); the prior rows are linear in z and are appended outside."""
+    fam = getattr(problem, "_compiled", None)
+    if fam is None:
+        res = jax.jit(lambda z, d: problem.data_residuals(z, d))
+        jac = jax.jit(jax.jacfwd(lambda z, d: (problem.data_residuals(z, d),) * 2, has_aux=True))
+        fam = (res, jac)
+        problem._compiled = fam
+    res, jac = fam
+    data = problem.data
+    Jp = problem.prior_jacobian()
+
+    def residuals(z):
+        r = res(z, data)
+        if not len(Jp):
+            return r
+        return jnp.concatenate([r, problem.params.prior_residuals(jnp.asarray(z)[: problem.params.size])])
+
+    def jacobian(z):
+        J, r = jac(z, data)
+        if not len(Jp):
+            return J, r
+        return (jnp.concatenate([J, jnp.asarray(Jp)]),
+                jnp.concatenate([r, problem.params.prior_residuals(jnp.asarray(z)[: problem.params.size])]))
+
+    return residuals, jacobian
 
 
 class _SigintGuard:
@@ -288,7 +305,12 @@ def _optax(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callba
         lo = np.concatenate([lo, np.full(problem.size - problem.params.size, -np.inf)])
         hi = np.concatenate([hi, np.full(problem.size - problem.params.size, np.inf)])
     opt = optax.lbfgs() if method == "lbfgs" else optax.adam(learning_rate)
-    cost_fn = problem.cost
+    data = problem.data
+
+    def cost_fn(z):
+        r = problem.residuals(z, data)
+        return 0.5 * jnp.dot(r, r)
+
     value_and_grad = optax.value_and_grad_from_state(cost_fn) if method == "lbfgs" else jax.value_and_grad(cost_fn)
 
     @jax.jit

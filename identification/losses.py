@@ -253,10 +253,14 @@ class PreparedLog:
             out.append(a + c["w"] * (b - a))
         return out
 
-    def residuals(self, traj):
+    def data(self):
+        return [jnp.asarray(c["y"]) for c in self.channels]
+
+    def residuals(self, traj, ys=None):
         res = []
-        for c, pred in zip(self.channels, self.predicted(traj)):
-            d = pred - c["y"]
+        ys = [c["y"] for c in self.channels] if ys is None else ys
+        for c, pred, y in zip(self.channels, self.predicted(traj), ys):
+            d = pred - y
             if c["name"] == "psi":
                 d = jnp.arctan2(jnp.sin(d), jnp.cos(d))
             res.append(d / c["sigma"])
@@ -267,9 +271,40 @@ class _Loss:
     """Shared parts: residual function over z, data/prior row split."""
 
     method = "rk4"
+    data = None
 
-    def residuals(self, z):
+    def data_residuals(self, z, data=None):
         raise NotImplementedError
+
+    def residuals(self, z, data=None):
+        """Data residuals followed by prior residuals (theta - mean)/sd."""
+        return jnp.concatenate([self.data_residuals(z, data), self.params.prior_residuals(z[: self.params.size])])
+
+    def prior_jacobian(self):
+        """d(prior residuals)/dz: constant (the priors are linear in z)."""
+        P = self.params
+        rows = np.zeros((len(P.priors), self.size))
+        for k, (n, (_, sd)) in enumerate(P.priors.items()):
+            i = P.names.index(n)
+            rows[k, i] = P.scale[i] / sd
+        return rows
+
+    def with_data(self, logs):
+        """A copy whose measurements come from other logs of the same layout
+        (same times, channels, inputs: e.g. other noise seeds). It shares
+        the compiled residual and jacobian, so no recompilation."""
+        import copy
+
+        from identification.fit import _jitted
+        _jitted(self)  # compile first so that the copy shares it
+        new = copy.copy(self)
+        new.logs = list(logs)
+        new.data = [PreparedLog(log, p.dt, [c["name"] for c in p.channels]).data()
+                    for log, p in zip(logs, self.prepared)]
+        for d, p in zip(new.data, self.prepared):
+            if [x.shape for x in d] != [c["y"].shape for c in p.channels]:
+                raise ValueError("with_data needs logs with the same sample layout")
+        return new
 
     @property
     def n_params(self):
@@ -278,9 +313,21 @@ class _Loss:
     def ship_at(self, z):
         return self.params.ship_at(jnp.asarray(z)[: self.params.size])
 
-    def cost(self, z):
-        r = self.residuals(z)
-        return 0.5 * jnp.dot(r, r)
+    def with_priors(self, priors):
+        """A copy with other priors (shares the compiled functions)."""
+        import copy
+        new = copy.copy(self)
+        new.params = copy.copy(self.params)
+        new.params.priors = dict(priors)
+        return new
+
+    def with_bounds(self, bounds):
+        """A copy with other bounds (shares the compiled functions)."""
+        import copy
+        new = copy.copy(self)
+        new.params = copy.copy(self.params)
+        new.params.bounds = dict(bounds)
+        return new
 
 
 class OutputError(_Loss):
@@ -305,6 +352,8 @@ class OutputError(_Loss):
         self.checkpoint = checkpoint
         self.prepared = [PreparedLog(log, dt, channels) for log in self.logs]
         self.n_data = sum(p.size for p in self.prepared)
+        self.data = [p.data() for p in self.prepared]
+        self._batches = self._groups()
         if self.n_data == 0:
             raise ValueError("the logs have no measured samples to fit")
 
@@ -315,12 +364,76 @@ class OutputError(_Loss):
     def z0(self):
         return np.zeros(self.params.size)
 
-    def residuals(self, z):
+    def _groups(self):
+        """Logs with the same input kinds run as one vmapped scan (padded to the
+        longest), so the whole problem compiles one scan body, not one per log."""
+        groups = {}
+        for i, p in enumerate(self.prepared):
+            groups.setdefault((p.prescribe_delta, p.prescribe_n), []).append(i)
+        out = []
+        for (pd, pn), idx in groups.items():
+            steps = max(self.prepared[i].steps for i in idx)
+            ctrl = []
+            for i in idx:
+                c = np.stack([self.prepared[i].controls.delta_c, self.prepared[i].controls.n_c], axis=-1)
+                pad = np.repeat(c[-1:], steps - len(c), axis=0)
+                if pd:   # a prescribed signal's padding holds it (rate 0)
+                    pad[:, 0] = 0.0
+                if pn:
+                    pad[:, 1] = 0.0
+                ctrl.append(np.concatenate([c, pad]))
+            x0 = np.stack([[self.prepared[i].x0[f] for f in STATE_FIELDS] for i in idx])
+            out.append((idx, pd, pn, steps, np.stack(ctrl), x0))
+        return out
+
+    def simulate_batched(self, ship):
+        """Trajectories (state vectors on each log's grid, padded) per log index."""
+        trajs = {}
+        for idx, pd, pn, steps, ctrl, x0 in self._batches:
+            model = PrescribedInputs(ship, pd, pn) if (pd or pn) else ship
+
+            def run(x0v, c):
+                return simulate(model, State.from_vector(x0v), Control.from_vector(c), dt=self.dt, steps=steps,
+                                method=self.method, checkpoint=self.checkpoint, check=False).state
+
+            states = jax.vmap(run)(jnp.asarray(x0), jnp.asarray(ctrl))
+            for b, i in enumerate(idx):
+                trajs[i] = jax.tree.map(lambda a: a[b], states)
+        return trajs
+
+    def data_residuals(self, z, data=None):
         ship = self.params.ship_at(z)
-        parts = [p.residuals(p.simulate(ship, method=self.method, checkpoint=self.checkpoint))
-                 for p in self.prepared]
-        parts.append(self.params.prior_residuals(z))
+        data = self.data if data is None else data
+        states = self.simulate_batched(ship)
+        parts = [p.residuals(jaxship.Trajectory(None, states[i], None), ys)
+                 for i, (p, ys) in enumerate(zip(self.prepared, data))]
         return jnp.concatenate(parts)
+
+    def predict(self, z):
+        """Simulated values at every measured sample: per log, {channel: array}."""
+        if getattr(self, "_predict", None) is None:
+            def pred(z):
+                states = self.simulate_batched(self.params.ship_at(z))
+                return [p.predicted(jaxship.Trajectory(None, states[i], None))
+                        for i, p in enumerate(self.prepared)]
+            self._predict = jax.jit(pred)
+        out = self._predict(jnp.asarray(z))
+        return [{c["name"]: np.asarray(v) for c, v in zip(p.channels, vals)} for p, vals in zip(self.prepared, out)]
+
+    def synthetic_logs(self, z, rng=None):
+        """Logs with this problem's layout whose measurements are the model's
+        predictions at z (plus Gaussian noise of the logs' sigmas with rng)."""
+        from jaxship.trials import TrialLog
+        logs = []
+        for p, pred in zip(self.prepared, self.predict(z)):
+            cols = dict(p.log.columns)
+            for c in p.channels:
+                y = np.full(len(p.log.t), np.nan)
+                ok = np.isfinite(np.asarray(p.log.columns[c["name"]], dtype=float))
+                y[ok] = pred[c["name"]] + (rng.normal(0.0, c["sigma"], ok.sum()) if rng is not None else 0.0)
+                cols[c["name"]] = y
+            logs.append(TrialLog(p.log.t, cols, dict(p.log.meta), p.log.path))
+        return logs
 
     def simulate_all(self, z):
         ship = self.params.ship_at(jnp.asarray(z))
@@ -375,7 +488,7 @@ class MultipleShooting(_Loss):
                 states.append(vec[s] / self.scales)
         return np.concatenate([zp] + states) if states else zp
 
-    def residuals(self, z):
+    def data_residuals(self, z, data=None):
         zp = z[: self.params.size]
         ship = self.params.ship_at(zp)
         offset = self.params.size
@@ -408,7 +521,6 @@ class MultipleShooting(_Loss):
             traj_state = State.from_vector(whole)
             parts.append(p.residuals(jaxship.Trajectory(jnp.asarray(p.grid), traj_state, p.controls)))
         parts.extend(defects)
-        parts.append(self.params.prior_residuals(zp))
         return jnp.concatenate(parts)
 
 
@@ -471,14 +583,13 @@ class EquationError(_Loss):
     def z0(self):
         return np.zeros(self.params.size)
 
-    def residuals(self, z):
+    def data_residuals(self, z, data=None):
         ship = self.params.ship_at(z)
         s = State.from_vector(jnp.asarray(self.states))
         c = Control(s.delta, s.n)
         xd = ship.derivatives(s, c)
         pred = jnp.stack([xd.u, xd.v, xd.r, xd.p], axis=-1)
-        res = ((pred - self.rates) / self.scale).ravel()
-        return jnp.concatenate([res, self.params.prior_residuals(z)])
+        return ((pred - self.rates) / self.scale).ravel()
 
 
 def _fill(t, y):

@@ -92,18 +92,17 @@ def analyse(problem, z, J=None, threshold=0.1, scale_by_residual=False, data_onl
     (the data's own Fisher information).
     """
     z = np.asarray(z, dtype=float)
+    res_fn, jac = _jitted(problem)
     if J is None:
-        _, jac = _jitted(problem)
         J, r = jac(jnp.asarray(z))
         J, r = np.asarray(J), np.asarray(r)
     else:
-        r = np.asarray(problem.residuals(jnp.asarray(z)))
+        r = np.asarray(res_fn(jnp.asarray(z)))
     npar = problem.params.size
     n_data = getattr(problem, "n_data", J.shape[0])
     rows = J[:n_data] if data_only else J
-    if getattr(problem, "n_states", 0) and rows.shape[1] > npar:
-        # Multiple shooting: marginal covariance of the parameters over the free states.
-        pass
+    # (multiple shooting: the [:npar] block below is the parameters' marginal
+    # covariance with the free segment states integrated out)
     U, S, Vt = np.linalg.svd(rows, full_matrices=False)
     tiny = S.max() * 1e-14 if S.size else 0.0
     inv = np.where(S > tiny, 1.0 / np.maximum(S, 1e-300), np.inf)
