@@ -40,6 +40,7 @@ row carries -(m + m_x) u' r' on the right (Son & Nomoto), -m u' r' for eq. 32.
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -108,26 +109,35 @@ def straight_running(ship, n=None, speed=None, froude=None, u_guess=8.0, n_guess
     if sum(given) != 1:
         raise ValueError("straight_running: give exactly one of n (rpm), speed (m/s), froude")
     if froude is not None:
-        speed = froude * math.sqrt(float(ship.params["g"]) * float(ship.params["L"]))
-
-    def udot(u, rpm):
-        s = _state(u, rpm)
-        return ship.derivatives(s, Control(0.0 * s.u, s.n)).u
+        speed = froude * jnp.sqrt(ship.params["g"] * ship.params["L"])
 
     if n is not None:
-        def newton(_, u):
-            f, df = jax.jvp(lambda a: udot(a, n), (u,), (jnp.ones_like(u),))
-            return jnp.maximum(u - f / df, 0.05)
-        u = jax.lax.fori_loop(0, iterations, newton, jnp.asarray(u_guess, dtype=float))
-        rpm = jnp.asarray(n, dtype=float)
+        u, rpm = _speed_at_rpm(ship, jnp.asarray(n, dtype=float), jnp.asarray(u_guess, dtype=float), iterations)
     else:
-        u = jnp.asarray(speed, dtype=float)
-
-        def newton(_, rpm):
-            f, df = jax.jvp(lambda a: udot(u, a), (rpm,), (jnp.ones_like(rpm),))
-            return jnp.maximum(rpm - f / df, 1.0)
-        rpm = jax.lax.fori_loop(0, iterations, newton, jnp.asarray(n_guess, dtype=float) * speed / 8.0)
+        u, rpm = _rpm_at_speed(ship, jnp.asarray(speed, dtype=float),
+                               jnp.asarray(n_guess, dtype=float) * speed / 8.0, iterations)
     return operating_point(_state(u, rpm))
+
+
+def _udot(ship, u, rpm):
+    s = _state(u, rpm)
+    return ship.derivatives(s, Control(0.0 * s.u, s.n)).u
+
+
+@partial(jax.jit, static_argnums=3)
+def _speed_at_rpm(ship, n, u_guess, iterations):
+    def newton(_, u):
+        f, df = jax.jvp(lambda a: _udot(ship, a, n), (u,), (jnp.ones_like(u),))
+        return jnp.maximum(u - f / df, 0.05)
+    return jax.lax.fori_loop(0, iterations, newton, u_guess), n
+
+
+@partial(jax.jit, static_argnums=3)
+def _rpm_at_speed(ship, u, n_guess, iterations):
+    def newton(_, rpm):
+        f, df = jax.jvp(lambda a: _udot(ship, u, a), (rpm,), (jnp.ones_like(rpm),))
+        return jnp.maximum(rpm - f / df, 1.0)
+    return u, jax.lax.fori_loop(0, iterations, newton, n_guess)
 
 
 _TURN_FIELDS = ("u", "v", "r", "phi")
@@ -141,21 +151,24 @@ def equilibrium(ship, guess: State, control=None, free=_TURN_FIELDS, iterations=
     guess = as_state(guess)
     op0 = operating_point(guess, control)
     s0 = op0.state._replace(delta=op0.control.delta_c, n=op0.control.n_c)
-    free = tuple(free)
+    return OperatingPoint(_newton(ship, s0, op0.control, tuple(free), iterations), op0.control)
 
+
+@partial(jax.jit, static_argnums=(3, 4))
+def _newton(ship, s0, control, free, iterations):
     def accel(z):
         s = s0._replace(**{k: z[i] for i, k in enumerate(free)})
-        d = ship.derivatives(s, op0.control)
-        return jnp.stack([d.u, d.v, d.p, d.r])[: len(free)] if len(free) < 4 else jnp.stack([d.u, d.v, d.p, d.r])
+        d = ship.derivatives(s, control)
+        return jnp.stack([d.u, d.v, d.p, d.r])
 
     z0 = jnp.stack([jnp.asarray(getattr(s0, k), dtype=float) for k in free])
 
-    def newton(_, z):
+    def step(_, z):
         J = jax.jacfwd(accel)(z)
         return z - jnp.linalg.lstsq(J, accel(z))[0]
 
-    z = jax.lax.fori_loop(0, iterations, newton, z0)
-    return OperatingPoint(s0._replace(**{k: z[i] for i, k in enumerate(free)}), op0.control)
+    z = jax.lax.fori_loop(0, iterations, step, z0)
+    return s0._replace(**{k: z[i] for i, k in enumerate(free)})
 
 
 def residual(ship, op: OperatingPoint):
@@ -195,6 +208,14 @@ def _reduced(ship, op):
     return f, x5, jnp.asarray(s0.delta, dtype=float)
 
 
+@jax.jit
+def _jacobian(ship, op):
+    f, x5, delta = _reduced(ship, op)
+    A = jax.jacfwd(f, argnums=0)(x5, delta)
+    B = jax.jacfwd(f, argnums=1)(x5, delta)[:, None]
+    return A, B, f(x5, delta)
+
+
 def linearize(ship, op: OperatingPoint | None = None, method="jacobian") -> Linearization:
     """A, B of eq. 39 at `op` (default: straight running at the ship's Froude
     number 0.2). method: "jacobian" (any point), "analytic" (eq. 40-42 with the
@@ -203,15 +224,21 @@ def linearize(ship, op: OperatingPoint | None = None, method="jacobian") -> Line
     if op is None:
         op = straight_running(ship, froude=0.2)
     if method == "jacobian":
-        f, x5, delta = _reduced(ship, op)
-        A = jax.jacfwd(f, argnums=0)(x5, delta)
-        B = jax.jacfwd(f, argnums=1)(x5, delta)[:, None]
-        return Linearization(A, B, f(x5, delta), op)
+        A, B, f0 = _jacobian(ship, op)
+        return Linearization(A, B, f0, op)
     if method in ("analytic", "seed"):
-        M, F, G, U = analytic_prime(ship, op, include_rudder_inflow=(method == "analytic"))
-        A, B = prime_to_si(M, F, G, U, ship.params["L"])
+        _check_straight(op)
+        if ship.model.NAME not in _ANALYTIC:
+            analytic_prime(ship, op)  # raises, naming the models that have one
+        A, B = _analytic_si(ship, op, method == "analytic")
         return Linearization(A, B, jnp.zeros(5), op)
     raise ValueError(f"unknown linearisation method {method!r}; choose 'jacobian', 'analytic' or 'seed'")
+
+
+@partial(jax.jit, static_argnums=2)
+def _analytic_si(ship, op, include_rudder_inflow):
+    M, F, G, U = _ANALYTIC[ship.model.NAME](ship.params, op, include_rudder_inflow)
+    return prime_to_si(M, F, G, U, ship.params["L"])
 
 
 def prime_to_si(M, F, G, U, L):
@@ -396,21 +423,24 @@ def frequency_response(lin: Linearization, output, omega):
 def step_response(lin: Linearization, output="r", duration=300.0, dt=0.5, amplitude=1.0):
     """(t, y): response of the output to a step of `amplitude` rad in delta at t = 0,
     from the operating point, exact for the linear model (zero-order hold)."""
-    i = _output_index(output)
-    A = jnp.asarray(lin.A)
-    B = jnp.asarray(lin.B)
+    steps = int(round(duration / dt))
+    y = _step(jnp.asarray(lin.A), jnp.asarray(lin.B), jnp.asarray(dt, dtype=float),
+              jnp.asarray(amplitude, dtype=float), _output_index(output), steps)
+    return jnp.arange(steps + 1) * dt, y
+
+
+@partial(jax.jit, static_argnums=(4, 5))
+def _step(A, B, dt, amplitude, i, steps):
     n = A.shape[0]
-    aug = jnp.zeros((n + 1, n + 1)).at[:n, :n].set(A).at[:n, n].set(B[:, 0])
+    aug = jnp.zeros((n + 1, n + 1), A.dtype).at[:n, :n].set(A).at[:n, n].set(B[:, 0])
     E = jax.scipy.linalg.expm(aug * dt)
     Ad, Bd = E[:n, :n], E[:n, n]
-    steps = int(round(duration / dt))
 
     def body(x, _):
         return Ad @ x + Bd * amplitude, x[i]
 
-    x_end, ys = jax.lax.scan(body, jnp.zeros(n), None, length=steps)
-    t = jnp.arange(steps + 1) * dt
-    return t, jnp.concatenate([ys, x_end[i][None]])
+    x_end, ys = jax.lax.scan(body, jnp.zeros(n, A.dtype), None, length=steps)
+    return jnp.concatenate([ys, x_end[i][None]])
 
 
 class Nomoto(NamedTuple):
@@ -444,7 +474,8 @@ def _second_order(p, t):
     return K * (1.0 + (T3 - T1) / (T1 - T2) * jnp.exp(-t / T1) + (T2 - T3) / (T1 - T2) * jnp.exp(-t / T2))
 
 
-def _fit(model, p0, t, y, scale):
+@partial(jax.jit, static_argnums=0)
+def _fit_jit(model, p0, t, y, scale):
     import optimistix as optx
 
     def res(p, _):
@@ -452,20 +483,27 @@ def _fit(model, p0, t, y, scale):
 
     solver = optx.LevenbergMarquardt(rtol=1e-12, atol=1e-14)
     sol = optx.least_squares(res, solver, p0 / scale, max_steps=500, throw=False)
-    p = sol.value * scale
-    return np.asarray(p), float(jnp.sqrt(jnp.mean(res(sol.value, None) ** 2)))
+    return sol.value * scale, jnp.sqrt(jnp.mean(res(sol.value, None) ** 2))
 
 
-def nomoto(lin: Linearization, duration=None, dt=0.5) -> Nomoto:
+def _fit(model, p0, t, y, scale):
+    p, rms = _fit_jit(model, p0, t, y, scale)
+    return np.asarray(p), float(rms)
+
+
+_NOMOTO_SAMPLES = 800
+
+
+def nomoto(lin: Linearization, duration=None) -> Nomoto:
     """Fit Nomoto's first- and second-order models to the linear model's
     rudder -> yaw-rate step response over `duration` (default 6x the slowest
-    time constant of the sway-yaw-roll poles, at least 120 s)."""
+    time constant of the sway-yaw-roll poles, at least 120 s), 800 samples."""
     tf = transfer_function(lin, "r")
     poles = tf.poles[np.abs(tf.poles) > 1e-9]
     T_eq = float(np.real(np.sum(-1.0 / poles) - (np.sum(-1.0 / tf.zeros) if tf.zeros.size else 0.0)))
     if duration is None:
         duration = max(120.0, 6.0 * float(np.max(1.0 / np.abs(poles.real))))
-    t, y = step_response(lin, "r", duration=duration, dt=dt)
+    t, y = step_response(lin, "r", duration=duration, dt=duration / _NOMOTO_SAMPLES)
     K0 = tf.dc_gain
     T0 = T_eq if T_eq > 0 else duration / 6.0
     p1, rms1 = _fit(_first_order, jnp.array([K0, T0]), t, y, jnp.array([abs(K0), abs(T0)]))
