@@ -1,0 +1,317 @@
+"""The fast Son & Nomoto rollout: the readable model, transformed for speed.
+
+This is the ONE place where the equations of jaxship.models.son_nomoto are
+rewritten for throughput; tests/test_fast.py checks that it gives the same
+trajectory as jaxship.simulate on the readable model (float64, ~1e-12
+relative). Same Ship (params pytree), same State / Control / Trajectory, same
+units and signs as jaxship.state. Change the physics in son_nomoto.py first,
+then here, and run tests/test_fast.py.
+
+The transformations (each exact in real arithmetic):
+
+* Constants folded once per rollout, outside the scan (`fold`): the mass
+  matrix (son_nomoto.mass_matrix, eq. 31) is inverted once, the surge row
+  decouples, and the inverse, the -Y x_G row operation, the prime-to-SI scaling
+  (U^2/L, U^2/L^2) and the hull coefficients are multiplied into one 3 x 15
+  matrix acting on the monomials (v', r', p', phi, v'^3, ...). No linear solve
+  in the step.
+* The rudder inflow angle without atan and sin:
+      (u_R^2 + v_R^2) sin(delta + atan(v_R/u_R)) = R (sin(delta) |u_R| + cos(delta) v_R sgn(u_R)),
+  R = sqrt(u_R^2 + v_R^2).
+* sin/cos(delta) are shared by the rudder force and its X/Y components;
+  cos(phi) by the kinematics; U^2 = u^2 + v^2 replaces U/U' round trips; the
+  thrust is written without 1/U^2 (the U^2 scaling cancels it); J and 1/J come
+  from one division.
+* Batch-last structure of arrays: every state component is an array of shape
+  (B,) (or any shape; all code is elementwise and broadcasts), so a batch of
+  ships is one wide vector loop, not B small ones. Batches of parameters go
+  through jax.vmap (each sample's folded constants are then vectors too).
+* The scan body is wrapped in jax.checkpoint, so reverse mode stores only the
+  carry per step and recomputes the step in the backward pass.
+
+What is NOT shared: trigonometry across the four RK4 stages (each stage
+evaluates at a different state, so sharing would change the result).
+
+Only the Son & Nomoto model (NAME == "son_nomoto") is supported; other models
+raise a ValueError naming the model and pointing to jaxship.simulate.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from jaxship.integrate import get_stepper
+from jaxship.models import son_nomoto
+from jaxship.state import Control, State, Trajectory, as_state
+
+_LATERAL = ("v", "r", "p", "phi", "vvv", "rrr", "vvr", "vrr", "vvphi", "vphiphi", "rrphi", "rphiphi")
+
+
+class Folded(NamedTuple):
+    """Constants of one ship, folded from its params (a pytree of scalars)."""
+
+    L: jnp.ndarray
+    surge: jnp.ndarray      # (6,) u_dot = U^2 (a . [u'^2, v'r', v'^2, r'^2, phi^2, F_N sd]) / 1 + a_T K_T n|n|
+    a_T: jnp.ndarray        # thrust coefficient, n in rpm
+    lat: jnp.ndarray        # (3, 15) rows v_dot, p_dot, r_dot on the lateral monomials (times U^2)
+    lat_phi: jnp.ndarray    # (3,) restoring term, times phi (no U^2)
+    gamma_pos: jnp.ndarray
+    gamma_neg: jnp.ndarray
+    c_Rr: jnp.ndarray
+    c_Rrrr: jnp.ndarray
+    c_Rrrv: jnp.ndarray
+    one_minus_wp: jnp.ndarray
+    tau: jnp.ndarray
+    x_p: jnp.ndarray
+    c_pv: jnp.ndarray
+    c_pr: jnp.ndarray
+    K_T0: jnp.ndarray
+    K_T1: jnp.ndarray
+    j_scale: jnp.ndarray    # J = j_scale u_P U / n  (n in rpm)
+    ur_coeff: jnp.ndarray   # u_R = u_P eps sqrt(1 + ur_coeff K_T / J^2)
+    epsilon: jnp.ndarray
+    rudder_force: jnp.ndarray  # F_N = rudder_force R (sd |u_R| + cd v_R sgn u_R)
+    delta_max: jnp.ndarray
+    delta_dot_max: jnp.ndarray
+    inv_T_rudder: jnp.ndarray
+    n_max: jnp.ndarray
+    inv_T_m_coeff: jnp.ndarray  # per rps
+    inv_T_m_low: jnp.ndarray
+    n_low_rpm: jnp.ndarray
+
+
+def _check_model(ship):
+    if getattr(ship.model, "NAME", None) != son_nomoto.NAME:
+        raise ValueError(
+            f"jaxship.fast implements the {son_nomoto.NAME!r} model only; ship {ship.name!r} uses "
+            f"{getattr(ship.model, 'NAME', ship.model)!r}. Use jaxship.simulate for it.")
+
+
+def fold(P) -> Folded:
+    """Fold a Son & Nomoto params dict into the constants the fast step uses."""
+    L = P["L"]
+    M = son_nomoto.mass_matrix(P)
+    m00 = M[0, 0]
+    lat_inv = jnp.linalg.inv(M[1:, 1:])  # eq. 31: surge decouples from (sway, roll, yaw)
+    # rows of tau_lat = [Y - (m+m_x) u'r', K + m_x l_x u'r' - W GM' phi, N - Y x_G]
+    row_op = jnp.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-P["x_G"], 0.0, 1.0]])
+    si = jnp.stack([1.0 / L, 1.0 / L**2, 1.0 / L**2])[:, None]
+    G = si * (lat_inv @ row_op)  # (3, 3): [Y, K, N] -> SI accelerations / U^2
+    C = jnp.array([[P[f"{side}_{name}"] for name in _LATERAL] for side in "YKN"])  # (3, 12)
+    rud = jnp.stack([1.0 + P["a_H"], -(1.0 + P["a_H"]) * P["z_R"], P["x_R"] + P["a_H"] * P["x_H"]])
+    coriolis = jnp.stack([-(P["m"] + P["m_x"]), P["m_x"] * P["l_x"], 0.0 * L])  # times u'r'
+    lat = jnp.concatenate([G @ C, (G @ rud)[:, None], (si * (lat_inv @ coriolis[:, None]))], axis=1)
+    # W' GM' phi with W' = 2 g nabla / (L^2 U^2): times U^2 it is U-free
+    lat_phi = si[:, 0] * lat_inv[:, 1] * (-(2.0 * P["g"] * P["nabla"] / L**2) * (P["GM"] / L))
+    scale_u = 1.0 / (m00 * L)
+    surge = scale_u * jnp.stack([P["X_uu"], P["X_vr"] + P["m"] + P["m_y"], P["X_vv"], P["X_rr"],
+                                 P["X_phiphi"], P["c_RX"]])
+    a_T = scale_u * (1.0 - P["t"]) * 2.0 * P["D"] ** 4 / L**2 / 3600.0
+    lam = P["aspect_ratio"]
+    return Folded(
+        L=L, surge=surge, a_T=a_T, lat=lat, lat_phi=lat_phi,
+        gamma_pos=P["gamma_pos"], gamma_neg=P["gamma_neg"],
+        c_Rr=P["c_Rr"], c_Rrrr=P["c_Rrrr"], c_Rrrv=P["c_Rrrv"],
+        one_minus_wp=1.0 - P["w_p"], tau=P["tau"], x_p=P["x_p"], c_pv=P["c_pv"], c_pr=P["c_pr"],
+        K_T0=P["K_T0"], K_T1=P["K_T1"], j_scale=60.0 / P["D"],
+        ur_coeff=8.0 * P["k"] / math.pi, epsilon=P["epsilon"],
+        rudder_force=-(6.13 * lam / (lam + 2.25)) * (P["A_R"] / L**2),
+        delta_max=P["delta_max"], delta_dot_max=P["delta_dot_max"], inv_T_rudder=1.0 / P["T_rudder"],
+        n_max=P["n_max"], inv_T_m_coeff=1.0 / (60.0 * P["T_m_coeff"]), inv_T_m_low=1.0 / P["T_m_low"],
+        n_low_rpm=60.0 * P["n_low"],
+    )
+
+
+def derivatives(F: Folded, s: State, c: Control) -> State:
+    """dx/dt of the Son & Nomoto model + kinematics + actuators, elementwise."""
+    U2 = s.u * s.u + s.v * s.v
+    inv_U = jax.lax.rsqrt(U2)
+    U = U2 * inv_U
+    u = s.u * inv_U
+    v = s.v * inv_U
+    r = s.r * (F.L * inv_U)
+    p = s.p * (F.L * inv_U)
+    phi = s.phi
+    sd, cd = jnp.sin(s.delta), jnp.cos(s.delta)
+
+    # rudder and propeller (eq. 25-30)
+    gamma = jnp.where(v > 0, F.gamma_pos, F.gamma_neg)
+    r2 = r * r
+    v_R = gamma * v + F.c_Rr * r + F.c_Rrrr * r2 * r + F.c_Rrrv * r2 * v
+    vxr = v + F.x_p * r
+    u_P = u * (F.one_minus_wp + F.tau * (vxr * vxr + F.c_pv * v + F.c_pr * r))
+    a = F.j_scale * u_P * U                   # J = a / n
+    inv_an = 1.0 / (a * s.n)
+    J = a * a * inv_an
+    inv_J = s.n * s.n * inv_an
+    K_T = F.K_T0 + F.K_T1 * J
+    u_R = u_P * F.epsilon * jnp.sqrt(1.0 + F.ur_coeff * K_T * inv_J * inv_J)
+    R = jnp.sqrt(u_R * u_R + v_R * v_R)
+    v_R_signed = jnp.where(u_R < 0, -v_R, v_R)
+    F_N = F.rudder_force * R * (sd * jnp.abs(u_R) + cd * v_R_signed)
+    FNc = F_N * cd
+
+    # body accelerations (eq. 20-24, 31) through the folded inverse mass matrix
+    v2 = v * v
+    phi2 = phi * phi
+    vr = v * r
+    a_s = F.surge
+    u_dot = (U2 * (a_s[0] * u * u + a_s[1] * vr + a_s[2] * v2 + a_s[3] * r2 + a_s[4] * phi2 + a_s[5] * F_N * sd)
+             + F.a_T * K_T * s.n * jnp.abs(s.n))
+    mono = (v, r, p, phi, v2 * v, r2 * r, v2 * r, v * r2, v2 * phi, v * phi2, r2 * phi, r * phi2, FNc, u * r)
+    lat = F.lat
+    v_dot, p_dot, r_dot = (U2 * sum(lat[i, j] * mono[j] for j in range(len(mono))) + F.lat_phi[i] * phi
+                           for i in range(3))
+
+    # kinematics (4 DOF)
+    cphi = jnp.cos(phi)
+    cpsi, spsi = jnp.cos(s.psi), jnp.sin(s.psi)
+    vc = s.v * cphi
+    # actuators (jaxship.actuators, with the divisions folded)
+    commanded = jnp.clip(c.delta_c, -F.delta_max, F.delta_max)
+    delta_dot = jnp.clip((commanded - s.delta) * F.inv_T_rudder, -F.delta_dot_max, F.delta_dot_max)
+    n_cmd = jnp.clip(c.n_c, -F.n_max, F.n_max)
+    rate = jnp.where(s.n > F.n_low_rpm, s.n * F.inv_T_m_coeff, F.inv_T_m_low)
+    n_dot = (n_cmd - s.n) * rate
+    return State(u=u_dot, v=v_dot, r=r_dot, x=s.u * cpsi - vc * spsi, y=s.u * spsi + vc * cpsi,
+                 psi=s.r * cphi, p=p_dot, phi=s.p, delta=delta_dot, n=n_dot)
+
+
+def rk4_stage_loop(f, x, c, dt):
+    """The classical RK4 step of jaxship.integrate.rk4_step, with its four
+    stages as a 4-iteration loop. Same arithmetic in the same order (bit for
+    bit, given the same f); the loop stops XLA's CPU fusion from recomputing
+    each stage's derivative inside every consumer of the next stage, which
+    cost about 1.5x in throughput for batches."""
+    offsets = jnp.stack([0.0 * dt, dt / 2, dt / 2, dt])   # stage s evaluates at x + offsets[s] k_(s-1)
+    weights = jnp.array([0.0, 1.0, 2.0, 2.0], dtype=dt.dtype)  # k_(s-1) enters the sum at stage s
+
+    def stage(s, carry):
+        acc, k = carry
+        acc = jax.tree.map(lambda a, ki: a + weights[s] * ki, acc, k)
+        xs = jax.tree.map(lambda xi, ki: xi + offsets[s] * ki, x, k)
+        return acc, f(xs, c)
+
+    zeros = jax.tree.map(jnp.zeros_like, x)
+    acc, k4 = jax.lax.fori_loop(0, 4, stage, (zeros, zeros))
+    return jax.tree.map(lambda xi, a, d: xi + dt / 6 * (a + d), x, acc, k4)
+
+
+def _stepper(method, stage_loop):
+    # The stage loop is as fast as the inline stages for one ship and ~2x faster
+    # for batches; it stays the default so vmapped callers get it too.
+    return rk4_stage_loop if (method == "rk4" and stage_loop) else get_stepper(method)
+
+
+def _as_float_state(x0):
+    x0 = as_state(x0)
+    dtype = jnp.result_type(float)
+    fields = [jnp.asarray(f, dtype=dtype) for f in x0]
+    shape = jnp.broadcast_shapes(*(f.shape for f in fields))
+    return State(*(jnp.broadcast_to(f, shape) for f in fields))
+
+
+def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, unroll=1,
+            controller_state=(), stage_loop=True):
+    """Run `steps` steps; return (final State, stacked observe(state, control) or None).
+
+    x0: a State whose fields have any (broadcastable) shape, e.g. (B,) for a
+    batch. controls: a Control of scalars or per-ship arrays (held constant,
+    no series is built), a Control of arrays over time with time first
+    (steps or steps + 1 samples, optional trailing batch axes), or a
+    controller (t, state, cstate) -> (Control, cstate) as in jaxship.simulate.
+    observe(state, control) is recorded BEFORE each step (steps samples, time
+    first); None records nothing, which is what throughput and Monte-Carlo of
+    final states want. stage_loop=False uses jaxship.integrate's inline RK4.
+    Returns (x_end, observations, final controller state).
+    """
+    _check_model(ship)
+    x0 = _as_float_state(x0)
+    dtype = x0.u.dtype
+    F = jax.tree.map(lambda a: jnp.asarray(a, dtype=dtype), fold(ship.params))
+    step = _stepper(method, stage_loop)
+    dt = jnp.asarray(dt, dtype=dtype)
+
+    def f(x, c):
+        return derivatives(F, x, c)
+
+    steps = int(steps)
+    if callable(controls):
+        def body(carry, k):
+            x, cs = carry
+            c, cs = controls(k * dt, x, cs)
+            c = Control(*(jnp.asarray(a, dtype=dtype) for a in c))
+            y = None if observe is None else observe(x, c)
+            return (step(f, x, c, dt), cs), y
+
+        (x_end, cs_end), ys = jax.lax.scan(jax.checkpoint(body, prevent_cse=False), (x0, controller_state),
+                                           jnp.arange(steps), unroll=unroll)
+        return x_end, ys, cs_end
+
+    c = controls if isinstance(controls, Control) else Control.from_vector(jnp.asarray(controls))
+    c = Control(*(jnp.asarray(a, dtype=dtype) for a in c))
+    if c.delta_c.ndim <= x0.u.ndim and c.n_c.ndim <= x0.u.ndim:   # held constant
+        def body(x, _):
+            y = None if observe is None else observe(x, c)
+            return step(f, x, c, dt), y
+
+        x_end, ys = jax.lax.scan(jax.checkpoint(body, prevent_cse=False), x0, None, length=steps,
+                                 unroll=unroll)
+        return x_end, ys, ()
+
+    c = Control(*(jnp.broadcast_to(a, (a.shape[0],) + jnp.broadcast_shapes(a.shape[1:], ()))
+                  if a.ndim > 0 else jnp.full((steps,), a) for a in c))
+    for name, a in zip(Control._fields, c):
+        if a.shape[0] not in (steps, steps + 1):
+            raise ValueError(f"control {name} must have {steps} or {steps + 1} samples over time "
+                             f"(time first), got shape {a.shape}")
+    c = jax.tree.map(lambda a: a[:steps], c)
+
+    def body(x, ck):
+        y = None if observe is None else observe(x, ck)
+        return step(f, x, ck, dt), y
+
+    x_end, ys = jax.lax.scan(jax.checkpoint(body, prevent_cse=False), x0, c, unroll=unroll)
+    return x_end, ys, ()
+
+
+def final_state(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, controller_state=(),
+                stage_loop=True):
+    """The state after `steps` steps; nothing else is stored."""
+    return rollout(ship, x0, controls, dt, steps, method, None, unroll, controller_state, stage_loop)[0]
+
+
+def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, controller_state=(),
+             stage_loop=True):
+    """Same contract and result as jaxship.simulate (a Trajectory of steps + 1
+    samples, leading batch axes before time), without the finiteness check."""
+    x0 = _as_float_state(x0)
+    steps = int(steps)
+    batch = x0.u.ndim
+    x_end, (xs, cs), cs_end = rollout(ship, x0, controls, dt, steps, method, lambda x, c: (x, c), unroll,
+                                      controller_state, stage_loop)
+    dtype = x0.u.dtype
+    if callable(controls):
+        c_end, _ = controls(steps * jnp.asarray(dt, dtype), x_end, cs_end)
+        c_end = Control(*(jnp.asarray(a, dtype=dtype) for a in c_end))
+    else:
+        c_last = controls if isinstance(controls, Control) else Control.from_vector(jnp.asarray(controls))
+        c_end = Control(*(jnp.asarray(a, dtype=dtype)[-1] if jnp.ndim(a) > batch else jnp.asarray(a, dtype)
+                          for a in c_last))
+
+    def join(h, e):
+        h = jnp.broadcast_to(h, (steps,) + x0.u.shape)
+        full = jnp.concatenate([h, jnp.broadcast_to(e, x0.u.shape)[None]])
+        return jnp.moveaxis(full, 0, -1) if batch else full
+
+    states = jax.tree.map(join, xs, x_end)
+    control = jax.tree.map(join, cs, c_end)
+    t = jnp.arange(steps + 1) * jnp.asarray(dt, dtype)
+    return Trajectory(t=t, state=states, control=control)
+
+
+__all__ = ["Folded", "fold", "derivatives", "rk4_stage_loop", "rollout", "final_state", "simulate"]
