@@ -100,3 +100,35 @@ def coriolis_4dof(m, x_g, z_g, nu4):
 def solve_accelerations(mass, tau):
     """nu_dot = M^-1 tau for a (possibly batched over tau) 4x4 mass matrix."""
     return jnp.linalg.solve(mass, tau)
+
+
+def mass_matrix_4dof_heeled(m, x_g, z_g, i_x, i_z, phi):
+    """M_RB of eq. 32 for nu4 = [u v p r]: eq. 16 with the sway-roll coupling
+    m z_G scaled by cos(phi) (Blanke & Jensen). Equals mass_matrix_4dof at phi = 0."""
+    mzc = m * z_g * jnp.cos(phi)
+    zero = 0.0 * mzc
+    return jnp.array([
+        [m + zero, zero, zero, zero],
+        [zero, m + zero, -mzc, m * x_g + zero],
+        [zero, -mzc, i_x + zero, zero],
+        [zero, m * x_g + zero, zero, i_z + zero],
+    ])
+
+
+def coriolis_forces_4dof_heeled(m, x_g, z_g, nu4, phi):
+    """The velocity terms on the left of eq. 32, for nu4 = [u v p r]:
+
+        surge  m(-v r - x_G r^2 + z_G p r cos(phi))
+        sway   m u r                      (Newton's sign, as in eq. 17)
+        roll  -m z_G u r cos(phi)
+        yaw    m x_G u r
+
+    At phi = 0 this is coriolis_4dof(m, x_g, z_g, nu4) @ nu4."""
+    u, v, p, r = nu4
+    c = jnp.cos(phi)
+    return jnp.stack([
+        m * (-v * r - x_g * r**2 + z_g * p * r * c),
+        m * u * r,
+        -m * z_g * u * r * c,
+        m * x_g * u * r,
+    ])

@@ -10,9 +10,9 @@ Kinematics and actuators are shared (jaxship.dynamics), so a model states only
 its hydrodynamics and rigid-body coupling. Register a new module in MODELS.
 """
 
-from jaxship.models import linear, son_nomoto
+from jaxship.models import blanke_jensen, linear, son_nomoto
 
-MODELS = {son_nomoto.NAME: son_nomoto, linear.NAME: linear}
+MODELS = {son_nomoto.NAME: son_nomoto, linear.NAME: linear, blanke_jensen.NAME: blanke_jensen}
 
 
 def register(module):
