@@ -61,9 +61,9 @@ def _row(criterion, trial, measured, limit, unit, note=""):
 
 
 def report(ship, x0=None, n=None, u0=None, dt=manoeuvres.DEFAULT_DT, method="rk4",
-           turning_rudder_deg=35.0, turning_duration=1200.0, zigzag_duration=500.0,
-           initial_duration=200.0):
-    """Run the IMO trial set and judge it. Returns a JSON-ready dict.
+           turning_rudder_deg=35.0, duration=1200.0):
+    """Run the IMO trial set (eight trials, `duration` s each, in one batched
+    scan) and judge it. Returns a dict; as_json() drops the trajectories.
 
     Approach state: x0 if given; else straight running at u0 m/s and n rpm if
     u0 is given; else the straight-running steady state at n rpm (default: the
@@ -80,16 +80,20 @@ def report(ship, x0=None, n=None, u0=None, dt=manoeuvres.DEFAULT_DT, method="rk4
     dmax = math.degrees(float(ship.params["delta_max"]))
     sides = jnp.array([1.0, -1.0])
 
-    turn = manoeuvres.turning(ship, jnp.full(2, turning_rudder_deg), x0=_tile(x0, 2), n=n_c, dt=dt,
-                              duration=turning_duration, side=sides, method=method)
+    # All eight trials in one batched, compiled scan: a turning circle is a zigzag
+    # whose switch heading is never reached. Order: turning stbd/port, zigzag
+    # 10/10 stbd/port, 20/20 stbd/port, initial turning (10 deg) stbd/port.
+    big = 1e6
+    rudders = jnp.array([turning_rudder_deg] * 2 + [10.0, 10.0, 20.0, 20.0, 10.0, 10.0])
+    switches = jnp.array([big, big, 10.0, 10.0, 20.0, 20.0, big, big])
+    firsts = jnp.array([1.0, -1.0] * 4)
+    runs = manoeuvres.zigzag(ship, rudders, switches, x0=_tile(x0, 8), n=n_c, dt=dt, duration=duration,
+                             first_side=firsts, method=method)
+    turn, it = _take(runs, slice(0, 2)), _take(runs, slice(6, 8))
+    zz = _take(runs, slice(2, 6))
     tm = metrics.turning_metrics(turn, ship)
-    zz = manoeuvres.zigzag(ship, jnp.array([10.0, 10.0, 20.0, 20.0]), jnp.array([10.0, 10.0, 20.0, 20.0]),
-                           x0=_tile(x0, 4), n=n_c, dt=dt, duration=zigzag_duration,
-                           first_side=jnp.array([1.0, -1.0, 1.0, -1.0]), method=method)
     z10 = metrics.zigzag_metrics(_take(zz, slice(0, 2)), 10.0, ship=ship)
     z20 = metrics.zigzag_metrics(_take(zz, slice(2, 4)), 20.0, ship=ship)
-    it = manoeuvres.initial_turning(ship, jnp.full(2, 10.0), x0=_tile(x0, 2), n=n_c, dt=dt,
-                                    duration=initial_duration, side=sides, method=method)
     im = metrics.initial_turning_metrics(it, 10.0, ship=ship)
 
     rows = []
@@ -133,7 +137,7 @@ def report(ship, x0=None, n=None, u0=None, dt=manoeuvres.DEFAULT_DT, method="rk4
         "standard": "IMO MSC.137(76)",
         "ship": ship.name, "model": ship.model.NAME,
         "approach": {"speed_m_s": V, "froude": ship.froude(V), "rpm": n_c, "L_m": L, "L_over_V_s": LV},
-        "integration": {"method": method, "dt_s": float(dt)},
+        "integration": {"method": method, "dt_s": float(dt), "duration_s": float(duration)},
         "rudder_limit_deg": dmax,
         "criteria": rows,
         "passed": sum(r["status"] == "pass" for r in rows),

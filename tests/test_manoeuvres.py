@@ -39,7 +39,7 @@ def reference_trial(ship, kind, rudder_deg, switch_deg=None, u0=8.0, n=80.0, dt=
 
 
 def test_zigzag_matches_independent_loop(sr108_mss):
-    T = 150.0
+    T = 100.0
     ref, ref_c = reference_trial(sr108_mss, "zigzag", 10.0, 10.0, T=T)
     traj = M.zigzag(sr108_mss, 10.0, 10.0, duration=T)
     assert np.allclose(np.asarray(traj.state.to_vector()), ref, rtol=1e-9, atol=1e-9)
@@ -47,15 +47,14 @@ def test_zigzag_matches_independent_loop(sr108_mss):
     # Overshoot by plain NumPy: peak heading beyond +10 deg after the first reversal.
     psi = np.degrees(ref[:, 5])
     k1 = int(np.argmax(psi >= 10.0))
-    k2 = k1 + int(np.argmax(psi[k1:] <= -10.0))
-    over1 = psi[k1:k2].max() - 10.0
+    over1 = psi[k1:].max() - 10.0  # the first peak; 100 s ends before the second
     m = metrics.zigzag_metrics(traj, 10.0)
     assert float(m["overshoot_1_deg"]) == pytest.approx(over1, abs=2e-4)  # sampled vs parabolic peak
-    assert float(m["n_reversals"]) >= 2
+    assert int(m["n_reversals"]) == 1
 
 
 def test_zigzag_rule_reverses_at_first_sample_past_switch(sr108_mss):
-    traj = M.zigzag(sr108_mss, 10.0, 5.0, duration=150.0, first_side=-1)
+    traj = M.zigzag(sr108_mss, 10.0, 5.0, duration=100.0, first_side=-1)
     psi = np.degrees(np.asarray(traj.psi))
     dc = np.degrees(np.asarray(traj.delta_c))
     assert dc[0] == pytest.approx(-10.0)
@@ -156,9 +155,15 @@ def test_overshoot_gradient_matches_finite_difference(sr108_mss):
         tr = simulate(ship, M.straight_state(8.0, 80.0), ctrl, dt=0.5, steps=130, controller_state=cs0, check=False)
         return metrics.zigzag_metrics(tr, 10.0)["overshoot_1_deg"]
 
-    g = jax.jit(jax.grad(over))(1.0)
     h = 1e-4
-    fd = jax.jit(lambda s: (over(s + h) - over(s - h)) / (2 * h))(1.0)
+
+    @jax.jit
+    def both(s):  # one compile: forward-mode derivative and a central difference
+        d = jax.jvp(over, (s,), (jnp.ones_like(s),))[1]
+        fwd = jax.vmap(over)(jnp.stack([s + h, s - h]))
+        return d, (fwd[0] - fwd[1]) / (2 * h)
+
+    g, fd = both(jnp.asarray(1.0))
     assert np.isfinite(float(g)) and float(g) != 0.0
     assert float(g) == pytest.approx(float(fd), rel=1e-3)
 

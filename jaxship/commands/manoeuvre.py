@@ -1,0 +1,211 @@
+"""`jaxship manoeuvre SHIP KIND`: standard trials and the IMO MSC.137(76) report."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+HELP = """\
+Run a standard manoeuvre and print its metrics (angles in degrees, lengths in m
+and ship lengths L), optionally writing them as JSON, the trajectory as CSV
+(SI units, radians; the `jaxship simulate` layout) and a plot.
+
+  jaxship manoeuvre sr108-mss turning --rudder 35        turning circle
+  jaxship manoeuvre sr108-mss zigzag 20/20               zigzag delta/psi
+  jaxship manoeuvre sr108 imo --fn 0.2 --json imo.json   the whole IMO set
+  jaxship manoeuvre sr108 pullout | spiral | reverse-spiral | initial | stopping
+
+The trial starts at t = 0 from u = --u0 m/s (default 8) and --rpm (default 80),
+all other states zero, rudder 0; --u0 steady (or --fn) starts from the
+straight-running steady state. The rudder is ordered at --execute s (default 0).
+Zigzag: the rudder is reversed at the first sample at which the heading change
+has reached the switch angle. rk4, dt 0.1 s by default. See docs/manoeuvres.md.
+A commanded rudder beyond the ship's limit is capped, and the output says so.
+"""
+
+KINDS = ("turning", "zigzag", "pullout", "spiral", "reverse-spiral", "initial", "stopping", "imo")
+
+
+def add_parser(sub):
+    p = sub.add_parser("manoeuvre", help="standard manoeuvres and the IMO report", description=HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("ship", help="built-in ship name (sr108, sr108-mss) or a ship .toml file")
+    p.add_argument("kind", choices=KINDS, help="the manoeuvre")
+    p.add_argument("spec", nargs="?", help="zigzag rudder/switch angles in deg, e.g. 10/10 or 20/20")
+    p.add_argument("--rudder", type=float, help="rudder angle, deg (turning 35, initial 10, pullout 20)")
+    p.add_argument("--side", choices=("starboard", "port"), default="starboard",
+                   help="turning side, or zigzag first rudder side (default starboard)")
+    p.add_argument("--u0", default=None, help="initial surge speed m/s, or 'steady' (default 8; imo: steady)")
+    p.add_argument("--rpm", type=float, default=None, help="shaft speed, rpm (default 80; imo: the Fn 0.2 rpm)")
+    p.add_argument("--fn", type=float, default=None,
+                   help="start from the steady state at the rpm the ship file lists for this Froude number")
+    p.add_argument("--execute", type=float, default=0.0, help="time the rudder is ordered, s (default 0)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time, s (defaults per manoeuvre)")
+    p.add_argument("--dt", type=float, default=None, help="time step, s (default 0.1; spirals 0.5)")
+    p.add_argument("--hold", type=float, default=None, help="spirals: hold time per step, s (500 / 300)")
+    p.add_argument("--method", choices=("rk4", "euler"), default="rk4", help="integrator (default rk4)")
+    p.add_argument("--json", metavar="FILE.json", help="write the metrics (or the IMO report) as JSON")
+    p.add_argument("--csv", metavar="FILE.csv", help="write the trajectory as CSV")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the trial's plot (imo: FILE_*.png for each trial)")
+    p.set_defaults(func=run)
+
+
+def _rpm_for_fn(ship, fn):
+    info = ship.meta.get("info", {})
+    table = info.get("rpm_Fn") if isinstance(info, dict) else None
+    if not table:
+        raise ValueError(f"{ship.name}: the ship file lists no rpm_Fn table in [info]; give --rpm instead of --fn")
+    known = {0.2: table[0], 0.3: table[1] if len(table) > 1 else None, 0.4: table[2] if len(table) > 2 else None}
+    for k, v in known.items():
+        if v is not None and abs(k - fn) < 1e-9:
+            return float(v)
+    raise ValueError(f"--fn {fn}: {ship.name} lists rpm for Fn {[k for k, v in known.items() if v is not None]}")
+
+
+def _approach(ship, args, default_steady):
+    from jaxship import manoeuvres as M
+
+    rpm = args.rpm
+    steady = default_steady if args.u0 is None else str(args.u0).lower() == "steady"
+    if args.fn is not None:
+        rpm = _rpm_for_fn(ship, args.fn)
+        steady = True
+    if rpm is None:
+        rpm = _rpm_for_fn(ship, 0.2) if default_steady and ship.meta.get("info", {}).get("rpm_Fn") else 80.0
+    if steady:
+        return M.approach_state(ship, rpm), rpm
+    u0 = 8.0 if args.u0 is None else float(args.u0)
+    ship.initial_state(u=u0, n=rpm)  # names a bad field
+    return M.straight_state(u0, rpm), rpm
+
+
+FIRST = ("advance_m", "advance_L", "transfer_m", "transfer_L", "tactical_diameter_m", "tactical_diameter_L",
+         "steady_diameter_m", "steady_diameter_L", "steady_rate_deg_s", "speed_loss_frac", "steady_heel_deg",
+         "peak_heel_deg", "overshoot_1_deg", "overshoot_2_deg", "overshoots_deg", "time_to_first_reversal_s",
+         "reversal_times_s", "period_s", "peak_roll_deg", "track_reach_m", "track_reach_L", "time_s")
+
+
+def _print_metrics(m):
+    order = [k for k in FIRST if k in m] + [k for k in m if k not in FIRST]
+    for k in order:
+        v = m[k]
+        if isinstance(v, float):
+            print(f"  {k:28s} {v:.6g}")
+        elif isinstance(v, list):
+            vals = ", ".join("-" if x is None else f"{x:.4g}" for x in v)
+            print(f"  {k:28s} [{vals}]")
+        else:
+            print(f"  {k:28s} {v}")
+
+
+def run(args):
+    import jaxship
+    from jaxship import imo, manoeuvre_plots as plots, manoeuvres as M, metrics
+
+    ship = jaxship.load_ship(args.ship)
+    side = 1.0 if args.side == "starboard" else -1.0
+    if args.kind == "imo":
+        x0, rpm = _approach(ship, args, default_steady=True)
+        rep = imo.report(ship, x0=x0, n=rpm, dt=args.dt or M.DEFAULT_DT, method=args.method)
+        print(imo.format_text(rep))
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(imo.as_json(rep), fh, indent=1)
+            print(f"wrote {args.json}")
+        if args.plot:
+            prefix = args.plot[:-4] if args.plot.lower().endswith(".png") else args.plot
+            for p in plots.imo_plots(rep, ship, prefix):
+                print(f"wrote {p}")
+        if args.csv:
+            from jaxship.commands.simulate import write_csv
+            import jax
+            write_csv(jax.tree.map(lambda a: a[0], rep["_trajectories"]["turning"]), args.csv)
+            print(f"wrote {args.csv} (starboard turning circle)")
+        return 0
+
+    if args.kind == "stopping" and not M.supports_astern(ship):
+        print(f"jaxship manoeuvre: stopping not evaluated: {M.ASTERN_REASON.format(model=ship.model.NAME)}")
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump({"ship": ship.name, "manoeuvre": "stopping", "status": "not evaluated",
+                           "reason": M.ASTERN_REASON.format(model=ship.model.NAME)}, fh, indent=1)
+        return 3
+
+    x0, rpm = _approach(ship, args, default_steady=False)
+    dt = args.dt or (0.5 if "spiral" in args.kind else M.DEFAULT_DT)
+    common = dict(x0=x0, n=rpm, dt=dt, execute_time=args.execute, method=args.method)
+    U0 = float(x0.u)
+    head = f"{ship.name}: {args.kind}"
+    fig_path = args.plot
+    if args.kind in ("turning", "initial"):
+        rudder = args.rudder if args.rudder is not None else (35.0 if args.kind == "turning" else 10.0)
+        duration = args.duration or (1200.0 if args.kind == "turning" else 200.0)
+        traj = M.turning(ship, rudder, duration=duration, side=side, **common)
+        if args.kind == "turning":
+            m = metrics.turning_metrics(traj, ship, args.execute)
+        else:
+            m = metrics.initial_turning_metrics(traj, 10.0, args.execute, ship)
+        head += f" {rudder:g} deg {args.side}"
+        if fig_path:
+            if args.kind == "turning":
+                plots.turning_plot(traj, m, ship, fig_path, title=head, execute_time=args.execute)
+            else:
+                plots.histories_plot(traj, fig_path, title=head)
+    elif args.kind == "zigzag":
+        spec = args.spec or "10/10"
+        try:
+            d, s = (float(a) for a in spec.split("/"))
+        except ValueError:
+            raise ValueError(f"zigzag spec {spec!r}: give rudder/switch angles in degrees, e.g. 10/10") from None
+        duration = args.duration or 600.0
+        traj = M.zigzag(ship, d, s, duration=duration, first_side=side, **common)
+        m = metrics.zigzag_metrics(traj, s, side, args.execute, ship=ship)
+        head += f" {d:g}/{s:g} {args.side} first"
+        if fig_path:
+            plots.zigzag_plot(traj, s, m, fig_path, title=head, execute_time=args.execute)
+    elif args.kind == "pullout":
+        rudder = args.rudder if args.rudder is not None else 20.0
+        turn = 600.0
+        traj = M.pull_out(ship, rudder, turn_time=turn, duration=args.duration, side=side, **common)
+        m = metrics.pull_out_metrics(traj, args.execute + turn)
+        head += f" from {rudder:g} deg {args.side}"
+        if fig_path:
+            plots.histories_plot(traj, fig_path, title=head)
+    elif args.kind == "spiral":
+        hold = args.hold or 500.0
+        traj, angles = M.spiral(ship, hold_time=hold, **common)
+        m = metrics.spiral_metrics(traj, angles, hold, args.execute)
+        if fig_path:
+            plots.spiral_plot(m, None, fig_path, title=head)
+    elif args.kind == "reverse-spiral":
+        hold = args.hold or 300.0
+        traj, rates = M.reverse_spiral(ship, hold_time=hold, **common)
+        m = metrics.reverse_spiral_metrics(traj, rates, hold, args.execute)
+        if fig_path:
+            plots.spiral_plot(None, m, fig_path, title=head)
+    else:  # stopping with a model that has astern thrust
+        traj = M.stopping(ship, duration=args.duration or 1200.0, **common)
+        m = metrics.stopping_metrics(traj, args.execute, ship)
+        if fig_path:
+            plots.histories_plot(traj, fig_path, title=head)
+
+    m = metrics.to_python(m)
+    print(f"{head}; start u = {U0:.4g} m/s, {rpm:g} rpm; {args.method} dt = {dt:g} s")
+    if m.get("rudder_capped"):
+        print(f"  WARNING: rudder capped: {m['rudder_commanded_max_deg']:g} deg commanded, the ship's limit is "
+              f"{m.get('rudder_limit_deg', m['rudder_actual_max_deg']):g} deg (actual max "
+              f"{m['rudder_actual_max_deg']:.3f} deg)")
+    _print_metrics(m)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"ship": ship.name, "manoeuvre": args.kind, "spec": args.spec, "side": args.side,
+                       "u0_m_s": U0, "rpm": rpm, "dt_s": dt, "method": args.method,
+                       "execute_time_s": args.execute, "metrics": m}, fh, indent=1)
+        print(f"  wrote {args.json}")
+    if args.csv:
+        from jaxship.commands.simulate import write_csv
+        write_csv(traj, args.csv)
+        print(f"  wrote {args.csv}")
+    if fig_path:
+        print(f"  wrote {fig_path}")
+    return 0

@@ -1,0 +1,205 @@
+"""Figures found in manoeuvring trial reports (matplotlib, Agg backend).
+
+turning_plot: the track in the approach frame (advance up, transfer across) with
+ship outlines at intervals and advance, transfer and tactical diameter marked.
+zigzag_plot: heading change and rudder against time, switch headings and the
+overshoots annotated. histories_plot: rudder, yaw rate, roll and speed against
+time. spiral_plot: the r-delta curve of a Dieudonné and/or reverse spiral.
+Each returns the figure and saves it when given a path.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxship import metrics as _metrics  # noqa: E402
+
+
+def _np(traj):
+    return {k: np.asarray(v) for k, v in traj.columns().items()}
+
+
+def _outline(L, B):
+    """Ship waterline outline in body axes (x forward, y starboard), midship origin."""
+    x = np.array([0.5, 0.35, 0.1, -0.45, -0.5, -0.5, -0.45, 0.1, 0.35, 0.5]) * L
+    y = np.array([0.0, 0.45, 0.5, 0.5, 0.4, -0.4, -0.5, -0.5, -0.45, 0.0]) * B
+    return x, y
+
+
+def _beam(ship, L):
+    info = ship.meta.get("info", {}) if ship is not None else {}
+    return float(info.get("B", 0.145 * L)) if isinstance(info, dict) else 0.145 * L
+
+
+def turning_plot(traj, m=None, ship=None, path=None, title="", outline_every=None, execute_time=0.0):
+    c = _np(traj)
+    m = _metrics.to_python(m if m is not None else _metrics.turning_metrics(traj, ship, execute_time))
+    L = float(ship.params["L"]) if ship is not None else float(m.get("L_m") or 175.0)
+    B = _beam(ship, L)
+    ke = int(np.argmax(c["t"] >= execute_time - 1e-6))
+    psi_e, side = np.radians(m["approach_heading_deg"]), m["side"]
+    dx, dy = c["x"] - c["x"][ke], c["y"] - c["y"][ke]
+    along = dx * np.cos(psi_e) + dy * np.sin(psi_e)
+    across = -dx * np.sin(psi_e) + dy * np.cos(psi_e)  # + to starboard of the approach course
+    fig, ax = plt.subplots(figsize=(8, 8), constrained_layout=True)
+    ax.plot(across, along, lw=1.6, color="C0", label="track (midship)")
+    t360 = m.get("time_to_360_s")
+    t_last = c["t"][-1] if t360 is None else c["t"][ke] + t360
+    span = int(np.searchsorted(c["t"], t_last))
+    every = outline_every or max(1, span // 18)
+    ox, oy = _outline(L, B)
+    for k in range(0, span + 1, every):
+        h = c["psi"][k] - psi_e
+        px = ox * np.cos(h) - oy * np.sin(h)
+        py = ox * np.sin(h) + oy * np.cos(h)
+        ax.fill(across[k] + py, along[k] + px, facecolor="0.85", edgecolor="0.3", lw=0.6, zorder=3)
+    ax.plot(0, 0, "go", zorder=4, label="execute")
+    adv, tra, tac = m.get("advance_m"), m.get("transfer_m"), m.get("tactical_diameter_m")
+    if adv is not None:
+        y90 = side * tra
+        ax.annotate("", xy=(y90, adv), xytext=(y90, 0), arrowprops=dict(arrowstyle="<->", color="C3"))
+        ax.text(y90, adv / 2, f" advance {adv:.0f} m ({adv / L:.2f} L)", color="C3", va="center",
+                ha="left" if side > 0 else "right")
+        ax.annotate("", xy=(y90, adv), xytext=(0, adv), arrowprops=dict(arrowstyle="<->", color="C2"))
+        ax.text(y90 / 2, adv, f"transfer {tra:.0f} m ({tra / L:.2f} L)\n", color="C2", ha="center", va="bottom")
+        ax.plot([0, 0], [0, adv], ":", color="0.5")
+    if tac is not None:
+        a180 = m.get("advance_at_180_m") or 0.0
+        ax.annotate("", xy=(side * tac, a180), xytext=(0, a180), arrowprops=dict(arrowstyle="<->", color="C1"))
+        ax.text(side * tac / 2, a180, f"\ntactical diameter {tac:.0f} m ({tac / L:.2f} L)", color="C1",
+                ha="center", va="top")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("transfer: distance to starboard of the approach course [m]")
+    ax.set_ylabel("advance: distance along the approach course [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower left" if side > 0 else "lower right")
+    sub = (f"steady diameter {m['steady_diameter_m']:.0f} m, rate {m['steady_rate_deg_s']:.3f} deg/s, "
+           f"speed loss {100 * m['speed_loss_frac']:.1f} %, heel steady {m['steady_heel_deg']:.2f} / peak "
+           f"{m['peak_heel_deg']:.2f} deg")
+    if m.get("rudder_capped"):
+        sub += (f"\nRUDDER CAPPED: {m['rudder_commanded_max_deg']:.0f} deg commanded, "
+                f"{m['rudder_actual_max_deg']:.1f} deg actual")
+    ax.set_title((title + "\n" if title else "") + sub, fontsize=10)
+    if path:
+        fig.savefig(path, dpi=110)
+    return fig
+
+
+def zigzag_plot(traj, switch_deg, m=None, path=None, title="", execute_time=0.0):
+    c = _np(traj)
+    m = _metrics.to_python(m if m is not None else _metrics.zigzag_metrics(traj, switch_deg,
+                                                                              execute_time=execute_time))
+    ke = int(np.argmax(c["t"] >= execute_time - 1e-6))
+    dpsi = np.degrees(c["psi"] - c["psi"][ke])
+    fig, ax = plt.subplots(figsize=(11, 5), constrained_layout=True)
+    ax.plot(c["t"], dpsi, lw=1.6, label="heading change psi - psi_0 [deg]")
+    ax.plot(c["t"], np.degrees(c["delta"]), lw=1.2, label="rudder delta [deg]")
+    ax.plot(c["t"], np.degrees(c["delta_c"]), "--", lw=0.9, color="C1", alpha=0.6, label="rudder command [deg]")
+    for s in (switch_deg, -switch_deg):
+        ax.axhline(s, color="0.5", ls=":", lw=1)
+    side = m["first_side"]
+    for i, (o, to) in enumerate(zip(m["overshoots_deg"], m["overshoot_times_s"])):
+        if o is None:
+            continue
+        sgn = side * (1 if i % 2 == 0 else -1)
+        peak = sgn * (switch_deg + o)
+        ax.plot([to, to], [sgn * switch_deg, peak], color="C3", lw=1.5)
+        label = {0: "1st", 1: "2nd", 2: "3rd"}.get(i, f"{i + 1}th")
+        ax.annotate(f"{label} {o:.2f}°", (to, peak), textcoords="offset points", xytext=(4, 6 * sgn),
+                    color="C3", fontsize=9, va="bottom" if sgn > 0 else "top")
+    for tr in m["reversal_times_s"]:
+        if tr is not None:
+            ax.axvline(tr, color="0.8", lw=0.6, zorder=0)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("deg")
+    ax.grid(alpha=0.3)
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo * 1.15, hi * 1.15)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=9)
+    sub = (f"overshoots 1st {m['overshoot_1_deg']:.2f}°, 2nd {m['overshoot_2_deg']:.2f}°; initial turning time "
+           f"{m['time_to_first_reversal_s']:.1f} s; period {m['period_s']:.1f} s; peak roll {m['peak_roll_deg']:.2f}°"
+           if m["overshoot_2_deg"] is not None and m["period_s"] is not None else "")
+    if m.get("rudder_capped"):
+        sub += f"\nRUDDER CAPPED at {m['rudder_actual_max_deg']:.1f} deg"
+    ax.set_title((title + "\n" if title else "") + sub, fontsize=10)
+    if path:
+        fig.savefig(path, dpi=110)
+    return fig
+
+
+def histories_plot(traj, path=None, title=""):
+    c = _np(traj)
+    deg = np.degrees
+    rows = [("rudder [deg]", [(deg(c["delta"]), "delta", "-"), (deg(c["delta_c"]), "delta_c", "--")]),
+            ("yaw rate r [deg/s]", [(deg(c["r"]), "r", "-")]),
+            ("roll phi [deg]", [(deg(c["phi"]), "phi", "-")]),
+            ("speed U [m/s]", [(np.hypot(c["u"], c["v"]), "U", "-"), (c["u"], "u", "--")])]
+    fig, axes = plt.subplots(len(rows), 1, figsize=(10, 8), sharex=True, constrained_layout=True)
+    for a, (label, series) in zip(axes, rows):
+        for y, name, ls in series:
+            a.plot(c["t"], y, ls, lw=1.2, label=name)
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+        if len(series) > 1:
+            a.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    if title:
+        fig.suptitle(title)
+    if path:
+        fig.savefig(path, dpi=110)
+    return fig
+
+
+def spiral_plot(spiral_metrics=None, reverse_metrics=None, path=None, title=""):
+    fig, ax = plt.subplots(figsize=(7, 6), constrained_layout=True)
+    if spiral_metrics is not None:
+        s = _metrics.to_python(spiral_metrics)
+        d, r = np.array(s["rudder_deg"], float), np.array(s["rate_deg_s"], float)
+        turn = int(np.argmin(d))
+        ax.plot(d[:turn + 1], r[:turn + 1], "o-", ms=4, label="Dieudonné spiral, rudder decreasing")
+        ax.plot(d[turn:], r[turn:], "s--", ms=4, mfc="none", label="Dieudonné spiral, rudder increasing")
+        if s["loop_width_deg"] is not None:
+            ax.text(0.02, 0.98, f"loop width {s['loop_width_deg']:.3f} deg", transform=ax.transAxes, va="top")
+    if reverse_metrics is not None:
+        q = _metrics.to_python(reverse_metrics)
+        ax.plot(q["rudder_deg"], q["rate_deg_s"], "k^", ms=6, label="reverse spiral (rate held by autopilot)")
+    ax.axhline(0, color="0.5", lw=0.8)
+    ax.axvline(0, color="0.5", lw=0.8)
+    ax.set_xlabel("rudder angle delta [deg] (+ starboard)")
+    ax.set_ylabel("steady yaw rate r [deg/s]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=9)
+    if title:
+        ax.set_title(title)
+    if path:
+        fig.savefig(path, dpi=110)
+    return fig
+
+
+def imo_plots(rep, ship, prefix):
+    """The report's turning circles, zigzags and initial turning as PNGs: prefix + _turning.png etc."""
+    import jax
+    trajs = rep["_trajectories"]
+    paths = []
+    take = lambda tr, i: jax.tree.map(lambda a: a[i], tr)  # noqa: E731
+    for i, side in enumerate(("starboard", "port")):
+        p = f"{prefix}_turning_{side}.png"
+        turning_plot(take(trajs["turning"], i), ship=ship, path=p,
+                     title=f"{ship.name}: turning circle, {side}, V = {rep['approach']['speed_m_s']:.2f} m/s")
+        plt.close("all")
+        paths.append(p)
+    for i, name in enumerate(("10_10_starboard", "10_10_port", "20_20_starboard", "20_20_port")):
+        sw = 10.0 if name.startswith("10") else 20.0
+        p = f"{prefix}_zigzag_{name}.png"
+        zigzag_plot(take(trajs["zigzag"], i), sw, path=p, title=f"{ship.name}: zigzag {name.replace('_', '/', 1)} first")
+        plt.close("all")
+        paths.append(p)
+    p = f"{prefix}_turning_histories.png"
+    histories_plot(take(trajs["turning"], 0), path=p, title=f"{ship.name}: turning circle to starboard, time histories")
+    plt.close("all")
+    paths.append(p)
+    return paths
