@@ -11,6 +11,7 @@ COMMAND_MODULES = (
     "jaxship.commands.simulate",
     "jaxship.commands.ships",
     "jaxship.commands.linearize",
+    "jaxship.commands.manoeuvre",
     "identification.cli",
 )
 
