@@ -91,12 +91,21 @@ def _check_model(ship):
             f"{getattr(ship.model, 'NAME', ship.model)!r}. Use jaxship.simulate for it.")
 
 
+def _inv3(A):
+    """Inverse of a 3x3 matrix by its adjugate: no LU, cheap to compile and differentiate."""
+    (a, b, c), (d, e, f), (g, h, i) = [[A[r, k] for k in range(3)] for r in range(3)]
+    cof = jnp.array([[e * i - f * h, c * h - b * i, b * f - c * e],
+                     [f * g - d * i, a * i - c * g, c * d - a * f],
+                     [d * h - e * g, b * g - a * h, a * e - b * d]])
+    return cof / (a * cof[0, 0] + b * cof[1, 0] + c * cof[2, 0])
+
+
 def fold(P) -> Folded:
     """Fold a Son & Nomoto params dict into the constants the fast step uses."""
     L = P["L"]
     M = son_nomoto.mass_matrix(P)
     m00 = M[0, 0]
-    lat_inv = jnp.linalg.inv(M[1:, 1:])  # eq. 31: surge decouples from (sway, roll, yaw)
+    lat_inv = _inv3(M[1:, 1:])  # eq. 31: surge decouples from (sway, roll, yaw)
     # rows of tau_lat = [Y - (m+m_x) u'r', K + m_x l_x u'r' - W GM' phi, N - Y x_G]
     row_op = jnp.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-P["x_G"], 0.0, 1.0]])
     si = jnp.stack([1.0 / L, 1.0 / L**2, 1.0 / L**2])[:, None]

@@ -115,6 +115,32 @@ class Sampler:
         return {k: np.asarray(v) for k, v in jax.jit(jax.vmap(self.one))(idx).items()}
 
 
+class DesignSampler(Sampler):
+    """Samples given row by row: values = {"param:N_r": (n,), "state:u": (n,), ...}
+    (e.g. a Saltelli design). `label` identifies the design in the manifest."""
+
+    def __init__(self, ship, x0, values, label=""):
+        super().__init__(ship, x0)
+        self.values = {k: np.asarray(v, dtype=float) for k, v in values.items()}
+        for key in self.values:
+            kind, _, name = key.partition(":")
+            if (kind == "param" and name not in ship.params) or (kind == "state" and name not in STATE_FIELDS) \
+                    or kind not in ("param", "state"):
+                raise KeyError(f"DesignSampler: {key!r} must be 'param:<parameter>' or 'state:<field>'")
+        self.names = list(self.values)
+        self.label = label
+        self.size = len(next(iter(self.values.values()))) if self.values else 0
+
+    def spec(self) -> dict:
+        import hashlib
+
+        digest = hashlib.sha256(b"".join(np.ascontiguousarray(v).tobytes() for v in self.values.values()))
+        return {"design": self.label, "names": self.names, "sha256": digest.hexdigest(), "ship": self.ship.name}
+
+    def one(self, index):
+        return {k: jnp.asarray(v)[index] for k, v in self.values.items()}
+
+
 @dataclass
 class Result:
     outputs: object           # the user function's pytree, each leaf with a leading axis of n
@@ -263,4 +289,4 @@ def final_state_metric(controls, dt=0.1, steps=600):
     return fn
 
 
-__all__ = ["Gaussian", "Uniform", "Sampler", "Result", "batched", "run", "final_state_metric"]
+__all__ = ["Gaussian", "Uniform", "Sampler", "DesignSampler", "Result", "batched", "run", "final_state_metric"]
