@@ -107,7 +107,7 @@ def report(ship, x0=None, n=None, u0=None, dt=manoeuvres.DEFAULT_DT, method="rk4
         rows.append(_row("tactical diameter <= 5 L", trial, _f(tm["tactical_diameter_L"][i]), TACTICAL_LIMIT_L,
                          "L", cap_note))
     for i, s in enumerate((1, -1)):
-        rows.append(_row("initial turning: track reach at 10 deg heading change <= 2.5 L",
+        rows.append(_row("track reach at 10 deg heading change <= 2.5 L",
                          f"initial turning 10 deg {SIDE_NAMES[s]}", _f(im["track_reach_L"][i]),
                          INITIAL_TURNING_LIMIT_L, "L"))
     lim1, lim2 = float(first_overshoot_limit_10(LV)), float(second_overshoot_limit_10(LV))

@@ -50,7 +50,7 @@ def turning_plot(traj, m=None, ship=None, path=None, title="", outline_every=Non
     t360 = m.get("time_to_360_s")
     t_last = c["t"][-1] if t360 is None else c["t"][ke] + t360
     span = int(np.searchsorted(c["t"], t_last))
-    every = outline_every or max(1, span // 18)
+    every = outline_every or max(1, span // 12)
     ox, oy = _outline(L, B)
     for k in range(0, span + 1, every):
         h = c["psi"][k] - psi_e
@@ -62,16 +62,17 @@ def turning_plot(traj, m=None, ship=None, path=None, title="", outline_every=Non
     if adv is not None:
         y90 = side * tra
         ax.annotate("", xy=(y90, adv), xytext=(y90, 0), arrowprops=dict(arrowstyle="<->", color="C3"))
-        ax.text(y90, adv / 2, f" advance {adv:.0f} m ({adv / L:.2f} L)", color="C3", va="center",
-                ha="left" if side > 0 else "right")
+        ax.text(y90, adv * 0.15, f" advance {adv:.0f} m ({adv / L:.2f} L) ", color="C3", va="center",
+                ha="left" if side > 0 else "right", bbox=dict(fc="white", ec="none", alpha=0.8), zorder=5)
         ax.annotate("", xy=(y90, adv), xytext=(0, adv), arrowprops=dict(arrowstyle="<->", color="C2"))
-        ax.text(y90 / 2, adv, f"transfer {tra:.0f} m ({tra / L:.2f} L)\n", color="C2", ha="center", va="bottom")
+        ax.text(y90 / 2, adv, f"transfer {tra:.0f} m ({tra / L:.2f} L)", color="C2", ha="center", va="bottom",
+                bbox=dict(fc="white", ec="none", alpha=0.8), zorder=5)
         ax.plot([0, 0], [0, adv], ":", color="0.5")
     if tac is not None:
         a180 = m.get("advance_at_180_m") or 0.0
         ax.annotate("", xy=(side * tac, a180), xytext=(0, a180), arrowprops=dict(arrowstyle="<->", color="C1"))
-        ax.text(side * tac / 2, a180, f"\ntactical diameter {tac:.0f} m ({tac / L:.2f} L)", color="C1",
-                ha="center", va="top")
+        ax.text(side * tac * 0.7, a180, f"tactical diameter {tac:.0f} m ({tac / L:.2f} L)", color="C1",
+                ha="center", va="bottom", bbox=dict(fc="white", ec="none", alpha=0.8), zorder=5)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("transfer: distance to starboard of the approach course [m]")
     ax.set_ylabel("advance: distance along the approach course [m]")
