@@ -48,26 +48,42 @@ def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_st
     x0 = State(*(jnp.asarray(f, dtype=jnp.result_type(float)) for f in x0))
     if check:
         ship.check_state(x0)
-    step = get_stepper(method)
-    f = ship.derivatives
+    get_stepper(method)  # fail early, with the valid names
     steps = int(steps)
     dt = jnp.asarray(dt, dtype=x0.u.dtype)
-    ks = jnp.arange(steps)
-
     if callable(controls):
+        controller, series = controls, None
+    else:
+        controller, series = None, _control_series(controls, steps)
+    try:
+        hash(controller)
+        run = _rollout_jit
+    except TypeError:  # an unhashable controller object cannot be a static argument
+        run = _rollout
+    traj = run(ship, x0, series, dt, controller_state, steps=steps, method=method,
+               controller=controller, checkpoint=bool(checkpoint))
+    if check:
+        check_finite(traj, dt)
+    return traj
+
+
+def _rollout(ship, x0, series, dt, controller_state, *, steps, method, controller, checkpoint):
+    step = get_stepper(method)
+    f = ship.derivatives
+    if controller is not None:
         def body(carry, k):
             x, cs = carry
-            c, cs = controls(k * dt, x, cs)
+            c, cs = controller(k * dt, x, cs)
             c = Control(*(jnp.asarray(v, dtype=x.u.dtype) for v in c))
             return (step(f, x, c, dt), cs), (x, c)
 
         body = jax.checkpoint(body) if checkpoint else body
-        (x_end, cs_end), (xs, cs_hist) = jax.lax.scan(body, (x0, controller_state), ks)
-        c_end, _ = controls(steps * dt, x_end, cs_end)
+        (x_end, cs_end), (xs, cs_hist) = jax.lax.scan(body, (x0, controller_state), jnp.arange(steps))
+        c_end, _ = controller(steps * dt, x_end, cs_end)
         c_end = Control(*(jnp.asarray(v, dtype=x0.u.dtype) for v in c_end))
         control = jax.tree.map(lambda h, e: jnp.concatenate([h, e[None]]), cs_hist, c_end)
     else:
-        control = _control_series(controls, steps)
+        control = series
 
         def body(x, c):
             return step(f, x, c, dt), x
@@ -76,10 +92,11 @@ def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_st
         x_end, xs = jax.lax.scan(body, x0, jax.tree.map(lambda a: a[:-1], control))
 
     states = jax.tree.map(lambda h, e: jnp.concatenate([h, e[None]]), xs, x_end)
-    traj = Trajectory(t=jnp.arange(steps + 1) * dt, state=states, control=control)
-    if check:
-        check_finite(traj, dt)
-    return traj
+    return Trajectory(t=jnp.arange(steps + 1) * dt, state=states, control=control)
+
+
+# Compiled once per (ship structure, steps, method, controller); inlined when called under an outer transform.
+_rollout_jit = jax.jit(_rollout, static_argnames=("steps", "method", "controller", "checkpoint"))
 
 
 def check_finite(traj: Trajectory, dt=None):
