@@ -156,23 +156,18 @@ def test_overshoot_gradient_matches_finite_difference(sr108_mss):
         return metrics.zigzag_metrics(tr, 10.0)["overshoot_1_deg"]
 
     h = 1e-4
-
-    @jax.jit
-    def both(s):  # one compile: forward-mode derivative and a central difference
-        d = jax.jvp(over, (s,), (jnp.ones_like(s),))[1]
-        fwd = jax.vmap(over)(jnp.stack([s + h, s - h]))
-        return d, (fwd[0] - fwd[1]) / (2 * h)
-
-    g, fd = both(jnp.asarray(1.0))
+    # One compiled, vmapped JVP: its tangent at 1 is the derivative, its primals at 1 +- h the difference.
+    primal, tangent = jax.jit(jax.vmap(lambda s: jax.jvp(over, (s,), (jnp.ones_like(s),))))(
+        jnp.array([1.0 - h, 1.0, 1.0 + h]))
+    g, fd = tangent[1], (primal[2] - primal[0]) / (2 * h)
     assert np.isfinite(float(g)) and float(g) != 0.0
     assert float(g) == pytest.approx(float(fd), rel=1e-3)
 
 
 def test_steady_speed_matches_seed_froude(sr108):
     # Seed Table 3 b): 79.10 rpm gives Fn 0.2 (U about 8.28 m/s).
-    u = float(M.steady_speed(sr108, 79.10))
-    assert sr108.froude(u) == pytest.approx(0.20, abs=0.001)
     x = M.approach_state(sr108, 79.10)
+    assert sr108.froude(float(x.u)) == pytest.approx(0.20, abs=0.001)
     assert abs(float(sr108.derivatives(x, Control(0.0, 79.10)).u)) < 1e-12
 
 
