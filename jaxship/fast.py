@@ -225,7 +225,7 @@ def _as_float_state(x0):
 
 
 def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, unroll=1,
-            controller_state=(), stage_loop=True):
+            controller_state=(), stage_loop=True, checkpoint=True):
     """Run `steps` steps; return (final State, stacked observe(state, control) or None).
 
     x0: a State whose fields have any (broadcastable) shape, e.g. (B,) for a
@@ -236,6 +236,8 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
     observe(state, control) is recorded BEFORE each step (steps samples, time
     first); None records nothing, which is what throughput and Monte-Carlo of
     final states want. stage_loop=False uses jaxship.integrate's inline RK4.
+    checkpoint=True wraps the scan body in jax.checkpoint (reverse mode then
+    stores one carry per step and recomputes the step).
     Returns (x_end, observations, final controller state).
     """
     _check_model(ship)
@@ -249,6 +251,7 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
         return derivatives(F, x, c)
 
     steps = int(steps)
+    remat = (lambda f: jax.checkpoint(f, prevent_cse=False)) if checkpoint else (lambda f: f)
     if callable(controls):
         def body(carry, k):
             x, cs = carry
@@ -257,7 +260,7 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
             y = None if observe is None else observe(x, c)
             return (step(f, x, c, dt), cs), y
 
-        (x_end, cs_end), ys = jax.lax.scan(jax.checkpoint(body, prevent_cse=False), (x0, controller_state),
+        (x_end, cs_end), ys = jax.lax.scan(remat(body), (x0, controller_state),
                                            jnp.arange(steps), unroll=unroll)
         return x_end, ys, cs_end
 
@@ -268,7 +271,7 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
             y = None if observe is None else observe(x, c)
             return step(f, x, c, dt), y
 
-        x_end, ys = jax.lax.scan(jax.checkpoint(body, prevent_cse=False), x0, None, length=steps,
+        x_end, ys = jax.lax.scan(remat(body), x0, None, length=steps,
                                  unroll=unroll)
         return x_end, ys, ()
 
@@ -284,7 +287,7 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
         y = None if observe is None else observe(x, ck)
         return step(f, x, ck, dt), y
 
-    x_end, ys = jax.lax.scan(jax.checkpoint(body, prevent_cse=False), x0, c, unroll=unroll)
+    x_end, ys = jax.lax.scan(remat(body), x0, c, unroll=unroll)
     return x_end, ys, ()
 
 

@@ -1,0 +1,1 @@
+"""Throughput, latency, gradient-cost and Monte-Carlo benchmarks: python -m benchmarks [--quick]."""
