@@ -30,7 +30,6 @@ ManoeuvreNotSupported for it.
 
 from __future__ import annotations
 
-import math
 from functools import partial
 from typing import NamedTuple
 

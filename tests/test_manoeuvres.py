@@ -11,7 +11,7 @@ import pytest
 
 from jaxship import manoeuvres as M
 from jaxship import metrics
-from jaxship.state import Control, State
+from jaxship.state import Control
 
 
 def reference_trial(ship, kind, rudder_deg, switch_deg=None, u0=8.0, n=80.0, dt=0.1, T=300.0):

@@ -36,8 +36,7 @@ def circle(R, side=1.0, psi0=0.0, omega=0.01, dt=0.7, T=1000.0, straight=0.0, U=
     y = along * jnp.sin(psi0) + side * across * jnp.cos(psi0)
     psi = psi0 + side * theta
     r = side * jnp.where(t >= straight, omega, 0.0)
-    x_off = -(lead[jnp.argmax(t >= straight)] * math.cos(psi0)) * 0.0
-    return make_traj(t, x + x_off, y, psi, u=jnp.full_like(t, U), r=r)
+    return make_traj(t, x, y, psi, u=jnp.full_like(t, U), r=r)
 
 
 @pytest.mark.parametrize("side", [1.0, -1.0])
