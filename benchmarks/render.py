@@ -222,6 +222,8 @@ def render(res: dict) -> str:
                   f"that is {useful * v / 1e9 / mm['gflops'] * 100:.1f}% of the matmul rate."]
         L.append("")
 
+    L += reading(res, rows, lat, g, cost, ndev)
+
     fit = res.get("fit", {})
     if fit:
         L += ["## Standard SR108 fit", ""]
@@ -236,6 +238,48 @@ def render(res: dict) -> str:
     L.append("Regenerate: `python -m benchmarks` (full, under 10 min on 2 cores) or `python -m benchmarks --quick`; "
              "re-render only: `python -m benchmarks.render`.")
     return "\n".join(L) + "\n"
+
+
+def reading(res, rows, lat, g, cost, ndev):
+    """Derived figures: what each measurement says about its bound (all from this JSON)."""
+    L = ["## Reading the numbers", ""]
+    ff = lat.get("fast.final_state") if lat else None
+    kp = (lat or {}).get("kernels_per_step", {})
+    if ff and kp:
+        per_step = ff["time"]["median"] / 6000
+        kernels = sum(kp.values()) + 3 * max(kp.values())  # the 4-stage inner loop body runs 4 times per step
+        L.append(f"- One ship (B = 1): {per_step * 1e6:.1f} us per RK4 step. The compiled loop bodies launch "
+                 f"{sorted(kp.values())} kernels per iteration (the stage body 4 times per step), about {kernels} "
+                 f"kernels per step, so about {per_step / kernels * 1e9:.0f} ns per kernel: dispatch, not arithmetic, "
+                 f"bounds single-trial latency. XLA's CPU backend emits one kernel per output of a fusion (it does not "
+                 f"fuse siblings with several outputs), so 10 state derivatives cannot become one kernel.")
+    for d in ("float64", "float32"):
+        one = find(rows, impl="jaxship.fast", dtype=d, devices=1, B=10_000)
+        two = find(rows, impl="jaxship.fast", dtype=d, devices=ndev, B=10_000)
+        if one and two and ndev > 1:
+            L.append(f"- {d}, B = 10^4: {ndev} devices give {two['ship_steps_per_s']['median'] / one['ship_steps_per_s']['median']:.2f}x "
+                     f"one device in this run (ideal {ndev}x on an otherwise idle machine; the load average says how "
+                     f"much of the second core was free).")
+    a = find(rows, impl="jaxship.fast", dtype="float32", devices=1, B=10_000)
+    b = find(rows, impl="jaxship.fast", dtype="float64", devices=1, B=10_000)
+    if a and b:
+        L.append(f"- float32 is {a['ship_steps_per_s']['median'] / b['ship_steps_per_s']['median']:.2f}x float64 "
+                 f"(B = 10^4, 1 device): twice the SIMD lanes.")
+    if cost and "compiled_flops_per_derivative" in cost.get("fast", {}):
+        c = cost["fast"]
+        j = c["jaxpr_per_derivative"]["elementwise_ops"]
+        L.append(f"- Fusion duplication: one compiled fast derivative executes {c['compiled_flops_per_derivative']:.0f} flops "
+                 f"and {c['compiled_transcendentals_per_derivative']:.0f} transcendentals for {j} elementwise operations and "
+                 f"{c['jaxpr_per_derivative']['transcendentals']} transcendentals written in the model: XLA recomputes shared "
+                 f"subexpressions inside each output's fusion. The RK4 stage loop keeps that duplication inside one stage; "
+                 f"inline stages (`stage_loop=False`) compound it across stages "
+                 f"({c['compiled_flops_per_ship_step']:.0f} flops per inline step).")
+    if g:
+        L.append(f"- Gradients at B = 1 are bounded like the forward pass, by kernels per step: see the kernel counts "
+                 f"above. Reverse mode re-runs each step (checkpoint) and then its transpose; forward mode carries "
+                 f"{g['n_coefficients']} tangents through the same kernels, each kernel doing {g['n_coefficients']}x the arithmetic.")
+    L.append("")
+    return L
 
 
 def main(argv=None):

@@ -325,7 +325,10 @@ def section_cost(cfg, ship):
     for name, f in (("fast", f_fast), ("readable", f_read)):
         step = jax.jit(lambda x, c, f=f: integrate.rk4_step(f, x, c, DT))
         ca = step.lower(x0, ctrl).compile().cost_analysis()
-        out[name] = {"compiled_flops_per_ship_step": ca.get("flops", 0) / B,
+        cd = jax.jit(f).lower(x0, ctrl).compile().cost_analysis()
+        out[name] = {"compiled_flops_per_derivative": cd.get("flops", 0) / B,
+                     "compiled_transcendentals_per_derivative": cd.get("transcendentals", 0) / B,
+                     "compiled_flops_per_ship_step": ca.get("flops", 0) / B,
                      "compiled_transcendentals_per_ship_step": ca.get("transcendentals", 0) / B,
                      "compiled_bytes_per_ship_step": ca.get("bytes accessed", 0) / B,
                      "jaxpr_per_derivative": jaxpr_counts(f, State(*(a[:4] for a in x0)), jaxship.Control(*(a[:4] for a in ctrl)))}
@@ -369,7 +372,7 @@ def config(args):
                 "reps_latency": 5, "reps_grad": 3, "numpy_steps": 300, "numpy_batch_steps": 5, "readable_steps": 20,
                 "mc_n": 40_000, "mc_chunk": 10_000, "mc_steps": 300, "mem_n": 200_000, "mem_steps": 50,
                 "mem_chunk": 50_000, "with_fit": args.with_fit, "mode": "quick"}
-    return {"batch_sizes": [1, 10, 100, 1000, 10_000, 100_000], "ship_step_budget": 2_000_000, "reps": 5,
+    return {"batch_sizes": [1, 10, 100, 1000, 10_000, 100_000], "ship_step_budget": 1_000_000, "reps": 5,
             "reps_slow": 5, "reps_latency": 11, "reps_grad": 5, "numpy_steps": 1000, "numpy_batch_steps": 10,
             "readable_steps": 50, "mc_n": 100_000, "mc_chunk": 20_000, "mc_steps": 600, "mem_n": 1_000_000,
             "mem_steps": 100, "mem_chunk": 50_000, "with_fit": args.with_fit, "mode": "full"}

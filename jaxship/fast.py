@@ -233,6 +233,9 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
     no series is built), a Control of arrays over time with time first
     (steps or steps + 1 samples, optional trailing batch axes), or a
     controller (t, state, cstate) -> (Control, cstate) as in jaxship.simulate.
+    A control field is a series when it has more axes than the state: for a
+    batch of shape (B,), a series shared by all ships is (steps, 1) or
+    (steps, B), and a field of shape (B,) is held constant per ship.
     observe(state, control) is recorded BEFORE each step (steps samples, time
     first); None records nothing, which is what throughput and Monte-Carlo of
     final states want. stage_loop=False uses jaxship.integrate's inline RK4.
@@ -275,8 +278,8 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
                                  unroll=unroll)
         return x_end, ys, ()
 
-    c = Control(*(jnp.broadcast_to(a, (a.shape[0],) + jnp.broadcast_shapes(a.shape[1:], ()))
-                  if a.ndim > 0 else jnp.full((steps,), a) for a in c))
+    # a field with no more axes than the state is held constant; the other is a series, time first
+    c = Control(*(a if a.ndim > x0.u.ndim else jnp.broadcast_to(a, (steps,) + a.shape) for a in c))
     for name, a in zip(Control._fields, c):
         if a.shape[0] not in (steps, steps + 1):
             raise ValueError(f"control {name} must have {steps} or {steps + 1} samples over time "
@@ -291,37 +294,72 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
     return x_end, ys, ()
 
 
+# Batches above this run block by block (lax.map), so each block's ~100 live
+# intermediates stay in cache; at B = 10^5 unblocked the rollout is memory bound.
+BLOCK = 8192
+
+
 def final_state(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, controller_state=(),
-                stage_loop=True):
-    """The state after `steps` steps; nothing else is stored."""
+                stage_loop=True, block=BLOCK):
+    """The state after `steps` steps; nothing else is stored.
+
+    A 1-D batch larger than `block` (and a multiple of it), with controls of
+    scalars or per-ship arrays (held constant), runs in blocks of `block`
+    ships; None turns that off.
+    """
+    x0 = _as_float_state(x0)
+    c = controls
+    held = not callable(c) and isinstance(c, Control) and all(jnp.ndim(a) <= 1 for a in c)
+    B = x0.u.shape[0] if x0.u.ndim == 1 else 0
+    if block and held and B > block and B % block == 0:
+        nb = B // block
+        c = Control(*(jnp.broadcast_to(jnp.asarray(a, x0.u.dtype), (B,)) for a in c))
+        split = lambda a: a.reshape(nb, block)  # noqa: E731
+        blocks = jax.lax.map(lambda xc: rollout(ship, xc[0], xc[1], dt, steps, method, None, unroll, (),
+                                                stage_loop)[0],
+                             (jax.tree.map(split, x0), jax.tree.map(split, c)))
+        return jax.tree.map(lambda a: a.reshape(B), blocks)
     return rollout(ship, x0, controls, dt, steps, method, None, unroll, controller_state, stage_loop)[0]
 
 
 def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, controller_state=(),
              stage_loop=True):
     """Same contract and result as jaxship.simulate (a Trajectory of steps + 1
-    samples, leading batch axes before time), without the finiteness check."""
+    samples, leading batch axes before time), without the finiteness check.
+
+    Each step records one stacked state row (one buffer write per step, not
+    one per field); given controls are not recorded but rebuilt from the input."""
     x0 = _as_float_state(x0)
     steps = int(steps)
     batch = x0.u.ndim
-    x_end, (xs, cs), cs_end = rollout(ship, x0, controls, dt, steps, method, lambda x, c: (x, c), unroll,
-                                      controller_state, stage_loop)
+    shape = x0.u.shape
     dtype = x0.u.dtype
+    n_state = len(x0)
+    if callable(controls):
+        def observe(x, c):
+            return jnp.stack(list(x) + [jnp.broadcast_to(jnp.asarray(a, dtype), shape) for a in c])
+    else:
+        def observe(x, c):
+            return jnp.stack(list(x))
+    x_end, rows, cs_end = rollout(ship, x0, controls, dt, steps, method, observe, unroll, controller_state,
+                                  stage_loop)
     if callable(controls):
         c_end, _ = controls(steps * jnp.asarray(dt, dtype), x_end, cs_end)
-        c_end = Control(*(jnp.asarray(a, dtype=dtype) for a in c_end))
+        c_end = Control(*(jnp.broadcast_to(jnp.asarray(a, dtype=dtype), shape) for a in c_end))
+        c_hist = Control(*(rows[:, n_state + i] for i in range(len(Control._fields))))
     else:
-        c_last = controls if isinstance(controls, Control) else Control.from_vector(jnp.asarray(controls))
-        c_end = Control(*(jnp.asarray(a, dtype=dtype)[-1] if jnp.ndim(a) > batch else jnp.asarray(a, dtype)
-                          for a in c_last))
+        given = controls if isinstance(controls, Control) else Control.from_vector(jnp.asarray(controls))
+        given = Control(*(jnp.asarray(a, dtype=dtype) for a in given))
+        c_end = Control(*(a[-1] if a.ndim > batch else a for a in given))
+        c_hist = Control(*(a[:steps] if a.ndim > batch else a for a in given))
 
     def join(h, e):
-        h = jnp.broadcast_to(h, (steps,) + x0.u.shape)
-        full = jnp.concatenate([h, jnp.broadcast_to(e, x0.u.shape)[None]])
+        h = jnp.broadcast_to(h, (steps,) + shape)
+        full = jnp.concatenate([h, jnp.broadcast_to(e, shape)[None]])
         return jnp.moveaxis(full, 0, -1) if batch else full
 
-    states = jax.tree.map(join, xs, x_end)
-    control = jax.tree.map(join, cs, c_end)
+    states = State(*(join(rows[:, i], e) for i, e in enumerate(x_end)))
+    control = jax.tree.map(join, c_hist, c_end)
     t = jnp.arange(steps + 1) * jnp.asarray(dt, dtype)
     return Trajectory(t=t, state=states, control=control)
 

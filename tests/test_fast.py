@@ -130,3 +130,26 @@ def test_other_models_are_refused(sr108):
     ship = jaxship.Ship(Other, sr108.params, meta={"name": "other"})
     with pytest.raises(ValueError, match="son_nomoto.*blanke_jensen"):
         fast.final_state(ship, sr108.initial_state(u=8.0, n=80.0), jaxship.Control(0.1, 80.0), DT, 10)
+
+
+def test_series_per_ship_and_held_fields_mix(sr108):
+    B, steps = 3, 80
+    x0 = jaxship.State(jnp.full(B, 8.0), *[jnp.zeros(B)] * 8, jnp.full(B, 80.0))
+    t = jnp.arange(steps) * DT
+    delta_c = jnp.where(t[:, None] > 2.0, jnp.array([-0.3, 0.1, 0.4]), 0.0)  # (steps, B): a series per ship
+    n_c = jnp.array([70.0, 80.0, 95.0])                                       # (B,): held per ship
+    got = fast.simulate(sr108, x0, jaxship.Control(delta_c, n_c), DT, steps)
+    ref = jax.vmap(lambda x, d, n: jaxship.simulate(sr108, x, jaxship.Control(d, jnp.full(steps, n)), DT, steps,
+                                                   check=False), in_axes=(0, 1, 0))(x0, delta_c, n_c)
+    for name in ("psi", "n", "u"):
+        assert _rel_err(getattr(ref, name), getattr(got, name)) < 1e-10, name
+
+
+def test_blocked_final_state_matches_unblocked(sr108):
+    B = 12
+    x0 = jaxship.State(jnp.linspace(6.0, 9.0, B), *[jnp.zeros(B)] * 8, jnp.full(B, 80.0))
+    ctrl = jaxship.Control(jnp.linspace(-0.3, 0.3, B), 80.0)
+    a = fast.final_state(sr108, x0, ctrl, DT, 50, block=4)
+    b = fast.final_state(sr108, x0, ctrl, DT, 50, block=None)
+    for name in STATE_FIELDS:
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-13, atol=1e-15)
