@@ -1,5 +1,6 @@
 """The functional API: pytrees, jit, vmap, grad, controllers, ship files and errors."""
 
+import functools
 import math
 import subprocess
 import sys
@@ -13,15 +14,22 @@ import jaxship
 from jaxship import kinematics, rigid_body
 
 
-def loss_fn(ship, steps=300):
+def loss_fn(ship, steps=300, checkpoint=False):
     x0 = ship.initial_state(u=8.0, n=80.0)
     ctrl = jaxship.Control(math.radians(10.0), 80.0)
 
     def loss(params):
-        traj = jaxship.simulate(ship.replace(params=params), x0, ctrl, dt=0.2, steps=steps)
+        traj = jaxship.simulate(ship.replace(params=params), x0, ctrl, dt=0.2, steps=steps, checkpoint=checkpoint)
         return jnp.mean(traj.psi**2) + jnp.mean(traj.phi**2) * 10 + jnp.mean(traj.u) * 1e-3
 
     return loss
+
+
+@functools.lru_cache(maxsize=None)
+def trajectory_gradient(checkpoint):
+    """One reverse-mode gradient of the loss, shared by the tests below (compiling it is the cost)."""
+    ship = jaxship.load_ship("sr108-mss")
+    return jax.jit(jax.grad(loss_fn(ship, checkpoint=checkpoint)))(ship.params)
 
 
 def test_initial_state_names_and_defaults(sr108_mss):
@@ -71,9 +79,9 @@ def test_vmap_over_a_batch_of_ships(sr108_mss):
 
 @pytest.mark.parametrize("name", ["Y_v", "N_r", "K_phi", "c_Rrrv", "GM"])
 def test_grad_matches_central_differences(sr108_mss, name):
-    loss = loss_fn(sr108_mss)
+    loss = jax.jit(loss_fn(sr108_mss))
     params = sr108_mss.params
-    g = jax.jit(jax.grad(loss))(params)[name]
+    g = trajectory_gradient(False)[name]
     h = 1e-5 * abs(float(params[name]))
     plus = loss({**params, name: params[name] + h})
     minus = loss({**params, name: params[name] - h})
@@ -82,17 +90,9 @@ def test_grad_matches_central_differences(sr108_mss, name):
     assert float(g) == pytest.approx(float(fd), rel=1e-6)
 
 
-def test_grad_with_checkpointing_equals_plain(sr108_mss):
-    x0 = sr108_mss.initial_state(u=8.0, n=80.0)
-
-    def loss(params, checkpoint):
-        traj = jaxship.simulate(sr108_mss.replace(params=params), x0, jaxship.Control(0.1, 80.0),
-                                dt=0.2, steps=200, checkpoint=checkpoint)
-        return jnp.sum(traj.psi**2)
-
-    a = jax.grad(loss)(sr108_mss.params, False)
-    b = jax.grad(loss)(sr108_mss.params, True)
-    for k in ("N_r", "Y_v", "A_R"):
+def test_grad_with_checkpointing_equals_plain():
+    a, b = trajectory_gradient(False), trajectory_gradient(True)
+    for k in ("N_r", "Y_v", "A_R", "K_p"):
         assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-12)
 
 
