@@ -3,8 +3,10 @@
 
     python -m benchmarks.mc_memory --n 1000000 --steps 100 --chunk 50000 --devices 2
 
-Prints one JSON line: n, steps, wall_s, samples_per_s, peak RSS (GiB, from
-getrusage ru_maxrss), and the size of the result arrays.
+Prints one JSON line: n, steps, wall_s, samples_per_s, peak RSS (GiB, VmHWM
+of /proc/self/status: this process's high-water mark; getrusage's ru_maxrss
+would carry over the parent's across exec on Linux), and the size of the
+result arrays.
 """
 
 import argparse
@@ -37,11 +39,23 @@ sampler = mc.Sampler(ship, ship.initial_state(u=8.0, n=80.0),
                      params={"N_r": mc.Gaussian(0.1), "Y_v": mc.Gaussian(0.1), "A_R": mc.Uniform(0.1)},
                      state={"u": mc.Gaussian(0.2, relative=False)}, seed=0)
 fn = mc.final_state_metric(jaxship.Control(math.radians(10.0), 80.0), dt=0.1, steps=args.steps)
-rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+
+
+def high_water_gib():
+    try:
+        for line in open("/proc/self/status"):
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 2**20  # kB -> GiB
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+
+
+rss0 = high_water_gib()
 t0 = time.perf_counter()
 res = mc.run(fn, sampler, n=args.n, chunk_size=args.chunk)
 wall = time.perf_counter() - t0
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB -> GiB
+peak = high_water_gib()
 nbytes = sum(a.nbytes for a in jax.tree.leaves(res.outputs)) + sum(a.nbytes for a in res.samples.values())
 print(json.dumps({"n": args.n, "steps": args.steps, "chunk": args.chunk, "devices": len(jax.local_devices()),
                   "wall_s_incl_compile": wall, "samples_per_s": args.n / wall, "peak_rss_gib": peak,

@@ -194,7 +194,8 @@ def render(res: dict) -> str:
     if "peak_rss_gib" in mem:
         L += [f"Memory: `{mem['command']}` ran {mem['n']:,} samples ({mem['steps']} steps each) in "
               f"{mem['wall_s_incl_compile']:.1f} s with a peak resident set of **{mem['peak_rss_gib']:.2f} GiB** "
-              f"({mem['rss_after_import_gib']:.2f} GiB after importing; results {mem['result_arrays_gib'] * 1024:.0f} MiB).", ""]
+              f"({mem['rss_after_import_gib']:.2f} GiB after importing; results {mem['result_arrays_gib'] * 1024:.0f} MiB)."
+              + (f" Note: {mem['note']}." if mem.get("note") else ""), ""]
     elif mem:
         L += [f"Memory run failed: {mem.get('error', '')[:500]}", ""]
 
@@ -212,14 +213,18 @@ def render(res: dict) -> str:
         mm = cost.get("matmul_f64_gflops")
         f64 = find(rows, impl="jaxship.fast", dtype="float64", devices=ndev, B=10_000)
         if mm and f64:
-            flops = cost["fast"]["compiled_flops_per_ship_step"]
-            useful = 4 * cost["fast"]["jaxpr_per_derivative"]["elementwise_ops"] + 40
+            c = cost["fast"]
+            per_step = 4 * c.get("compiled_flops_per_derivative", c["compiled_flops_per_ship_step"] / 4) + 40
+            useful = 4 * c["jaxpr_per_derivative"]["elementwise_ops"] + 40
             v = f64["ship_steps_per_s"]["median"]
             L += ["", f"A float64 {mm['n']}x{mm['n']} matmul ran at {mm['gflops']:.0f} GFLOP/s in this run. "
-                  f"The fast rollout at B = 10^4 ({ndev} devices) executed {flops * v / 1e9:.1f} GFLOP/s of compiled "
-                  f"flops (XLA cost analysis of one inline RK4 step, which counts the work XLA's fusion duplicates) "
-                  f"and {useful * v / 1e9:.1f} GFLOP/s of the model's own arithmetic (jaxpr count, about {useful} per step), "
-                  f"that is {useful * v / 1e9 / mm['gflops'] * 100:.1f}% of the matmul rate."]
+                  f"The fast rollout at B = 10^4 ({ndev} devices) executed about {per_step * v / 1e9:.1f} GFLOP/s of compiled "
+                  f"flops (about {per_step:.0f} per ship-step: four compiled derivatives as the stage loop runs them, from "
+                  f"XLA's cost analysis, which counts the work its fusion duplicates) and {useful * v / 1e9:.1f} GFLOP/s of "
+                  f"the model's own arithmetic (about {useful} operations per step in the jaxpr), "
+                  f"{useful * v / 1e9 / mm['gflops'] * 100:.1f}% of the matmul rate."]
+        if cost.get("note"):
+            L.append(f"\n({cost['note']}.)")
         L.append("")
 
     L += reading(res, rows, lat, g, cost, ndev)
@@ -260,6 +265,13 @@ def reading(res, rows, lat, g, cost, ndev):
             L.append(f"- {d}, B = 10^4: {ndev} devices give {two['ship_steps_per_s']['median'] / one['ship_steps_per_s']['median']:.2f}x "
                      f"one device in this run (ideal {ndev}x on an otherwise idle machine; the load average says how "
                      f"much of the second core was free).")
+    for d in ("float64", "float32"):
+        one = find(rows, impl="jaxship.fast", dtype=d, devices=1, B=10_000)
+        if one and one["time"].get("cpu_median"):
+            cpu_rate = one["B"] * one["steps"] / one["time"]["cpu_median"]
+            L.append(f"- Contention: {d}, B = 10^4, 1 device ran at {one['ship_steps_per_s']['median'] / 1e6:.2f} M ship-steps/s "
+                     f"of wall time but {cpu_rate / 1e6:.2f} M per second of this process's CPU time; the gap is time "
+                     f"the process waited for a core.")
     a = find(rows, impl="jaxship.fast", dtype="float32", devices=1, B=10_000)
     b = find(rows, impl="jaxship.fast", dtype="float64", devices=1, B=10_000)
     if a and b:
