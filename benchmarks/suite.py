@@ -424,7 +424,7 @@ def main(args):
         results["total_wall_s"] = time.perf_counter() - t_start
         out_path.write_text(json.dumps(results, indent=1))
     print(f"wrote {out_path}")
-    if not only:
+    if not only and out_path.resolve() == (RESULTS / "benchmarks.json").resolve():
         from benchmarks import render
 
         md = ROOT / "docs" / "benchmarks.md"

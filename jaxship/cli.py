@@ -12,6 +12,7 @@ COMMAND_MODULES = (
     "jaxship.commands.ships",
     "jaxship.commands.linearize",
     "jaxship.commands.manoeuvre",
+    "jaxship.commands.montecarlo",
     "identification.cli",
 )
 

@@ -132,3 +132,17 @@ def test_sharded_over_two_devices_matches_one(tmp_path):
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env,
                          cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     assert out.returncode == 0 and "OK" in out.stdout, out.stderr[-2000:]
+
+
+def test_cli_writes_samples_and_final_states(tmp_path, capsys):
+    from jaxship import cli
+
+    out = tmp_path / "mc.csv"
+    rc = cli.main(["montecarlo", "sr108", "--n", "12", "--perturb", "N_r=gauss:0.1", "--duration", "1",
+                   "--chunk", "5", "--out", str(out), "--out-dir", str(tmp_path / "run")])
+    assert rc == 0
+    rows = out.read_text().splitlines()
+    assert rows[0].startswith("param:N_r,final_u") and len(rows) == 13
+    assert "3 of 3 chunks" in capsys.readouterr().out
+    rc = cli.main(["montecarlo", "sr108", "--n", "12", "--perturb", "N_r=normal:0.1", "--out", str(out)])
+    assert rc == 2 and "KIND must be gauss or uniform" in capsys.readouterr().err

@@ -1,0 +1,83 @@
+"""`jaxship montecarlo SHIP`: final states of a constant-rudder run under
+perturbed coefficients and initial speed, chunked and resumable."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+
+HELP = """\
+Draw --n samples of the ship with the --perturb'ed coefficients (relative:
+NAME=gauss:SIGMA or NAME=uniform:HALFWIDTH, e.g. N_r=gauss:0.1) and optionally
+a perturbed initial surge speed (--u0-sd, m/s), run each for --duration s with
+a constant commanded rudder (degrees, + = starboard) and shaft speed (rpm), and
+write the drawn values and the final states to --out (CSV, SI units, radians).
+With --out-dir the run keeps one file per chunk there and a rerun resumes.
+"""
+
+
+def add_parser(sub):
+    p = sub.add_parser("montecarlo", help="Monte-Carlo of final states under perturbed coefficients",
+                       description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("ship", help="built-in ship name (sr108, sr108-mss) or a ship .toml file")
+    p.add_argument("--n", type=int, default=10_000, help="number of samples (default 10000)")
+    p.add_argument("--perturb", action="append", default=[], metavar="NAME=KIND:SCALE",
+                   help="a coefficient to perturb, relative; KIND gauss or uniform (repeatable)")
+    p.add_argument("--u0", type=float, default=8.0, help="initial surge speed, m/s (default 8)")
+    p.add_argument("--u0-sd", type=float, default=0.0, help="standard deviation of the initial speed, m/s (default 0)")
+    p.add_argument("--rpm", type=float, default=80.0, help="initial and commanded shaft speed, rpm (default 80)")
+    p.add_argument("--rudder", type=float, default=10.0, help="commanded rudder angle, degrees (default 10)")
+    p.add_argument("--duration", type=float, default=60.0, help="simulated time, s (default 60)")
+    p.add_argument("--dt", type=float, default=0.1, help="time step, s (default 0.1)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--chunk", type=int, default=10_000, help="samples per chunk (default 10000)")
+    p.add_argument("--out-dir", help="keep per-chunk results here and resume from them")
+    p.add_argument("--out", default="montecarlo.csv", help="CSV to write (default montecarlo.csv)")
+    p.set_defaults(func=run)
+
+
+def parse_perturb(text):
+    from jaxship import montecarlo as mc
+
+    try:
+        name, spec = text.split("=", 1)
+        kind, scale = spec.split(":", 1)
+        scale = float(scale)
+    except ValueError:
+        raise ValueError(f"--perturb {text!r}: expected NAME=gauss:SIGMA or NAME=uniform:HALFWIDTH") from None
+    kinds = {"gauss": mc.Gaussian, "gaussian": mc.Gaussian, "uniform": mc.Uniform}
+    if kind not in kinds:
+        raise ValueError(f"--perturb {text!r}: KIND must be gauss or uniform, got {kind!r}")
+    return name.strip(), kinds[kind](scale)
+
+
+def run(args):
+    import numpy as np
+
+    import jaxship
+    from jaxship import montecarlo as mc
+
+    ship = jaxship.load_ship(args.ship)
+    steps = int(round(args.duration / args.dt))
+    if steps < 1:
+        raise ValueError("--duration must be at least one --dt")
+    params = dict(parse_perturb(t) for t in args.perturb)
+    state = {"u": mc.Gaussian(args.u0_sd, relative=False)} if args.u0_sd > 0 else {}
+    sampler = mc.Sampler(ship, ship.initial_state(u=args.u0, n=args.rpm), params=params, state=state, seed=args.seed)
+    fn = mc.final_state_metric(jaxship.Control(math.radians(args.rudder), args.rpm), dt=args.dt, steps=steps)
+    res = mc.run(fn, sampler, n=args.n, chunk_size=args.chunk, out_dir=args.out_dir, progress=True,
+                 label=f"final state, rudder {args.rudder} deg, {args.rpm} rpm, {args.duration} s, dt {args.dt}")
+    cols = dict(res.samples)
+    cols.update({f"final_{k}": np.asarray(v) for k, v in zip(jaxship.STATE_FIELDS, res.outputs)})
+    with open(args.out, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(list(cols))
+        for row in zip(*cols.values()):
+            w.writerow([f"{v:.10g}" for v in row])
+    psi = np.degrees(res.outputs.psi)
+    phi = np.degrees(res.outputs.phi)
+    print(f"{ship.name}: {args.n} samples, {args.duration:g} s, rudder {args.rudder:g} deg, {args.rpm:g} rpm "
+          f"({len(res.computed)} of {res.n_chunks} chunks computed now)")
+    print(f"  final heading {psi.mean():.3f} +- {psi.std():.3f} deg, heel {phi.mean():.3f} +- {phi.std():.3f} deg")
+    print(f"  wrote {args.out}")
