@@ -109,9 +109,10 @@ TRIALS = {
 }
 
 
-def simulate_trial(ship, name, duration=None, dt=DT, log_every=LOG_EVERY, x0=None):
-    """The true trajectory of a named trial (commands held at the log rate)."""
-    text, default_duration, factory = TRIALS[name]
+def simulate_trial(ship, name, duration=None, dt=DT, log_every=LOG_EVERY, x0=None, trial=None):
+    """The true trajectory of a named trial (commands held at the log rate);
+    trial: a (text, duration, factory) tuple instead of TRIALS[name]."""
+    text, default_duration, factory = TRIALS[name] if trial is None else trial
     duration = default_duration if duration is None else duration
     controller, cs0 = factory()
     period = dt * log_every
@@ -123,12 +124,14 @@ def simulate_trial(ship, name, duration=None, dt=DT, log_every=LOG_EVERY, x0=Non
     return traj, text
 
 
-def make_log(ship, name, seed=None, duration=None, dt=DT, log_every=LOG_EVERY, channels=CHANNELS, sigmas=None):
+def make_log(ship, name, seed=None, duration=None, dt=DT, log_every=LOG_EVERY, channels=CHANNELS, sigmas=None,
+             trial=None):
     """A TrialLog of a named trial: noisy with `seed`, noise-free with seed=None."""
-    traj, text = simulate_trial(ship, name, duration, dt, log_every)
+    traj, text = simulate_trial(ship, name, duration, dt, log_every, trial=trial)
     sig = dict(SIGMAS if sigmas is None else sigmas)
     x0 = {f: float(getattr(traj.state, f)[0]) for f in jaxship.STATE_FIELDS}
-    meta = {"name": name, "ship": "sr108", "manoeuvre": text, "true_ship": "sr108 (jaxship/ships/sr108.toml)",
+    meta = {"name": name, "ship": ship.name, "manoeuvre": text,
+            "true_ship": f"{ship.name} (jaxship/ships/{ship.name}.toml)",
             "initial_state": x0, "seed": seed, "sigmas": {k: sig[k] for k in channels},
             "generator": "datasets/generate.py", "sample_rate": 1.0 / (dt * log_every),
             "simulation": f"rk4 dt={dt:g} s, commands held at the log rate"}

@@ -16,10 +16,10 @@ import jaxship
 jaxship.enable_x64()
 
 from identification.losses import (  # noqa: E402
-    EquationError, MultipleShooting, OutputError, ParameterSet, free_names,
+    EquationError, MultipleShooting, OutputError, ParameterSet, free_names, redundant_terms,
 )
 from identification.fit import FitResult, fit  # noqa: E402
-from identification.uncertainty import Identifiability, analyse, crlb  # noqa: E402
+from identification.uncertainty import Identifiability, analyse, crlb, minimal_priors  # noqa: E402
 
 __all__ = ["OutputError", "MultipleShooting", "EquationError", "ParameterSet", "free_names",
-           "fit", "FitResult", "analyse", "crlb", "Identifiability"]
+           "fit", "FitResult", "analyse", "crlb", "Identifiability", "minimal_priors", "redundant_terms"]

@@ -159,4 +159,6 @@ def run(args):
     if args.plot:
         for p in plots.all_plots(problem, result, rep, args.plot):
             print(f"wrote {p}")
-    return 0 if result.status in ("converged", "max_iter") else 1
+    if result.status != "converged":
+        print(f"jaxship fit: NOT converged ({result.status}: {result.message})", file=sys.stderr)
+    return 0 if result.status in ("converged", "max_iterations") else 1

@@ -35,6 +35,12 @@ import numpy as np
 
 METHODS = ("lm", "gn", "lbfgs", "adam", "optimistix-lm")
 
+# converged: a tolerance was met; max_iterations: stopped at the iteration
+# cap before any tolerance was met (the estimate is not a converged optimum);
+# interrupted: Ctrl-C / callback (resumable); failed: optimistix gave up.
+STATUSES = ("converged", "max_iterations", "interrupted", "failed")
+MAX_ITER_MESSAGE = "stopped at the iteration cap ({}) before meeting any tolerance: NOT converged"
+
 
 @dataclass
 class FitResult:
@@ -42,7 +48,7 @@ class FitResult:
     z: np.ndarray
     cost: float
     iterations: int
-    status: str                      # converged | max_iter | interrupted | failed
+    status: str                      # one of STATUSES
     method: str
     history: list = field(default_factory=list)
     z_start: np.ndarray | None = None
@@ -61,6 +67,10 @@ class FitResult:
     def start_values(self) -> dict:
         z0 = np.zeros(self.problem.params.size) if self.z_start is None else self.z_start[: self.problem.params.size]
         return self.problem.params.values(z0)
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
 
     @property
     def is_map(self) -> bool:
@@ -216,7 +226,7 @@ def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress
     cost = 0.5 * float(r @ r)
     if not history:
         history.append({"iteration": 0, "cost": cost, "step": 0.0, "lambda": lam, "accepted": True})
-    status, message = "max_iter", f"stopped after {max_iter} iterations without meeting the tolerances"
+    status, message = "max_iterations", MAX_ITER_MESSAGE.format(max_iter)
     bar = _bar(progress, max_iter, it, f"fit {method}")
     try:
         with _SigintGuard() as guard:
@@ -333,7 +343,7 @@ def _optax(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callba
         state = jax.tree.unflatten(tree, [jnp.asarray(saved[f"leaf{i}"]).astype(jnp.asarray(l).dtype)
                                           for i, l in enumerate(leaves)])
         it, history = int(saved["iteration"]), list(saved["history"])
-    status, message = "max_iter", f"stopped after {max_iter} iterations without meeting the tolerances"
+    status, message = "max_iterations", MAX_ITER_MESSAGE.format(max_iter)
     bar = _bar(progress, max_iter, it, f"fit {method}")
     prev = None
     try:
@@ -383,6 +393,8 @@ def _optimistix(problem, z0, max_iter, tol):
     z, steps, ok = run(jnp.asarray(z0))
     z = np.asarray(z)
     cost = float(problem.cost(jnp.asarray(z)))
-    return FitResult(problem, z, cost, int(steps), "converged" if bool(ok) else "failed", "optimistix-lm",
+    status = "converged" if bool(ok) else ("max_iterations" if int(steps) >= max_iter else "failed")
+    return FitResult(problem, z, cost, int(steps), status, "optimistix-lm",
                      [{"iteration": int(steps), "cost": cost, "step": None, "lambda": None, "accepted": True}],
-                     message="optimistix.LevenbergMarquardt")
+                     message="optimistix.LevenbergMarquardt" + (
+                         "; " + MAX_ITER_MESSAGE.format(max_iter) if status == "max_iterations" else ""))

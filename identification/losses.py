@@ -51,6 +51,31 @@ STATE_SCALES = {"u": 0.1, "v": 0.1, "r": 1e-3, "x": 1.0, "y": 1.0, "psi": 1e-2, 
                 "delta": 1e-2, "n": 1.0}
 
 
+# Parameters that the model only uses in products with other parameters, so
+# that no trial can separate them (exact invariances of every simulated
+# trajectory; checked by tests/test_identification.py). Per model: name ->
+# why it is fixed when its partners are free.
+REDUNDANT_TERMS = {
+    "son_nomoto": {
+        "aspect_ratio": "enters only as 6.13 L/(L + 2.25) * A_R: A_R is the free effective rudder-lift gain",
+        "a_H": "enters as (1 + a_H) F_N with F_N ~ A_R and as a_H x_H: absorbed exactly by A_R, c_RX, x_R",
+        "x_H": "enters only as x_R + a_H x_H: absorbed by x_R (the free rudder yaw lever)",
+        "epsilon": "scaling epsilon by s, gamma_pos, gamma_neg, c_Rr, c_Rrrr, c_Rrrv by s and A_R by 1/s^2 "
+                   "leaves every force unchanged",
+    },
+}
+
+
+def redundant_terms(ship, names) -> dict:
+    """{name: reason} for the names the trials cannot separate from the rest of
+    `names` (REDUNDANT_TERMS of the ship's model); fix them at their file values."""
+    table = REDUNDANT_TERMS.get(getattr(ship.model, "NAME", ""), {})
+    names = list(names)
+    partners = {"aspect_ratio": ("A_R",), "a_H": ("A_R", "c_RX", "x_R"), "x_H": ("x_R",),
+                "epsilon": ("A_R", "gamma_pos", "gamma_neg", "c_Rr", "c_Rrrr", "c_Rrrv")}
+    return {n: r for n, r in table.items() if n in names and all(q in names for q in partners.get(n, ()))}
+
+
 def free_names(ship, free=None) -> list[str]:
     """Resolve a free-parameter spec: None (default groups the ship has), a
     comma string or list mixing group names and parameter names."""
@@ -280,6 +305,12 @@ class _Loss:
         """Data residuals followed by prior residuals (theta - mean)/sd."""
         return jnp.concatenate([self.data_residuals(z, data), self.params.prior_residuals(z[: self.params.size])])
 
+    def cost(self, z):
+        """0.5 |residuals(z)|^2 (data and priors), through the compiled residuals."""
+        from identification.fit import _jitted
+        r = np.asarray(_jitted(self)[0](jnp.asarray(z)))
+        return 0.5 * float(r @ r)
+
     def prior_jacobian(self):
         """d(prior residuals)/dz: constant (the priors are linear in z)."""
         P = self.params
@@ -502,21 +533,21 @@ class MultipleShooting(_Loss):
             x0s = jnp.concatenate([x_first[None], free], axis=0)
             model = p.model(ship)
             ctrl = np.stack([np.asarray(p.controls.delta_c), np.asarray(p.controls.n_c)], axis=-1)
-            last = starts[-1]
-            tail = p.steps - last   # the last piece runs to the end
-            seg_ctrl = np.stack([ctrl[s: s + length] for s in starts[:-1]]) if nseg > 1 else None
+            tail = p.steps - starts[-1]   # the last piece runs to the end (tail >= length)
+            # every piece runs `tail` steps in one vmapped scan (one compiled scan
+            # body); a piece before the last keeps its first `length` steps
+            seg_ctrl = np.stack([ctrl[s: s + tail] for s in starts])
 
-            def run(x0, c, steps):
-                return simulate(model, State.from_vector(x0), Control.from_vector(c), dt=p.dt, steps=steps,
+            def run(x0, c):
+                return simulate(model, State.from_vector(x0), Control.from_vector(c), dt=p.dt, steps=tail,
                                 method=self.method, check=False).state.to_vector()
 
+            xs = jax.vmap(run)(x0s, jnp.asarray(seg_ctrl))
             pieces = []
             if nseg > 1:
-                xs = jax.vmap(lambda a, c: run(a, c, length))(x0s[:-1], jnp.asarray(seg_ctrl))
-                defects.append(((xs[:, -1] - x0s[1:]) / self.scales).ravel() * self.weight)
-                pieces.append(xs[:, :-1].reshape(-1, nf))
-            xl = run(x0s[-1], jnp.asarray(ctrl[last:]), tail)
-            pieces.append(xl)
+                defects.append(((xs[:-1, length] - x0s[1:]) / self.scales).ravel() * self.weight)
+                pieces.append(xs[:-1, :length].reshape(-1, nf))
+            pieces.append(xs[-1])
             whole = jnp.concatenate(pieces, axis=0)   # (steps + 1, nf) on the grid
             traj_state = State.from_vector(whole)
             parts.append(p.residuals(jaxship.Trajectory(jnp.asarray(p.grid), traj_state, p.controls)))

@@ -54,7 +54,8 @@ def build_report(result, ident, truth=None, notes=(), command=None):
         "ship": ship.name, "model": ship.model.NAME,
         "loss": problem.kind, "method": result.method, "estimate_kind": result.estimate_kind,
         "map": result.is_map, "priors": {k: list(v) for k, v in problem.params.priors.items()},
-        "status": result.status, "message": result.message, "iterations": result.iterations,
+        "status": result.status, "converged": result.status == "converged", "message": result.message,
+        "iterations": result.iterations,
         "cost": result.cost, "cost_start": result.history[0]["cost"] if result.history else None,
         "elapsed_s": result.elapsed,
         "n_data": int(problem.n_data), "n_free": len(result.names),
@@ -89,6 +90,10 @@ def report_text(rep) -> str:
         L.append(f"  note: {n}")
     L.append(f"  {rep['status']} after {rep['iterations']} iterations ({rep['message']}); "
              f"cost {rep['cost_start']:.6g} -> {rep['cost']:.6g}; {rep['elapsed_s']:.1f} s")
+    if rep["status"] != "converged":
+        L.append(f"  WARNING: the fit did not converge (status {rep['status']}); the estimates and intervals "
+                 f"below are those of the last iterate, not of an optimum"
+                 + ("; raise --max-iter or --resume from the checkpoint" if rep["status"] != "failed" else ""))
     L.append(f"  {rep['n_data']} samples from {len(rep['logs'])} log(s): " +
              ", ".join(f"{l['name']} ({l['duration_s']:.0f} s)" for l in rep["logs"]))
     has_true = rep["truth"] is not None

@@ -136,6 +136,36 @@ def analyse(problem, z, J=None, threshold=0.1, scale_by_residual=False, data_onl
                            int(n_data), noise)
 
 
+def minimal_priors(problem, z, rel_sd=0.3, threshold=0.1, J=None) -> list:
+    """The fewest coefficients (greedy) that need a prior so that every other
+    free coefficient is identified (posterior relative sd <= threshold).
+
+    With the data's Fisher information F at z, a prior of relative sd rel_sd
+    on coefficient i adds 1/rel_sd^2 to F_ii (z units). Greedy: while some
+    coefficient without a prior has a posterior sd (relative to its scale)
+    above threshold, put a prior on the worst. A coefficient whose marginal
+    variance is large only because it trades off against an unidentified
+    partner thereby keeps no prior. Returns names, worst first."""
+    if J is None:
+        J, _ = jacobian(problem, z)
+    rows = np.asarray(J)[: problem.n_data, : problem.params.size]
+    F = rows.T @ rows
+    names = problem.params.names
+    chosen = []
+    extra = np.zeros(len(names))
+    while len(chosen) < len(names):
+        cov = np.linalg.pinv(F + np.diag(extra), rcond=1e-15, hermitian=True)
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        sd[np.diag(F + np.diag(extra)) <= 0] = np.inf
+        sd[[names.index(c) for c in chosen]] = -1.0
+        worst = int(np.argmax(sd))
+        if sd[worst] <= threshold:
+            break
+        chosen.append(names[worst])
+        extra[worst] = 1.0 / rel_sd**2
+    return chosen
+
+
 def crlb(problem, z_true=None) -> np.ndarray:
     """Relative Cramer-Rao lower bound (sd / |theta|) per free parameter, for
     the problem's trials and noise sigmas, at z_true (default: the problem's

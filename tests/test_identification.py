@@ -106,3 +106,57 @@ def test_bounds_are_respected(setup):
     pb = problem.with_bounds({"Y_v": (-0.0116 * 1.4, -0.0116 * 1.35)})
     res = idf.fit(pb, method="lm", progress=False, max_iter=5)
     assert -0.0116 * 1.4 - 1e-15 <= res.values["Y_v"] <= -0.0116 * 1.35 + 1e-15
+
+
+def test_iteration_cap_is_reported_as_max_iterations(setup):
+    """A fit stopped by max_iter says so in FitResult, the report and its text."""
+    from identification import report
+    problem = setup[1]
+    res = idf.fit(problem, method="lm", progress=False, max_iter=2, tol=1e-14)
+    assert res.iterations == 2 and res.status == "max_iterations" and not res.converged
+    assert "NOT converged" in res.message
+    rep = report.build_report(res, idf.analyse(problem, res.z))
+    assert rep["status"] == "max_iterations" and rep["converged"] is False
+    text = report.report_text(rep)
+    assert "max_iterations after 2 iterations" in text and "did not converge" in text
+
+
+def test_gauss_newton_reaches_the_lm_optimum(setup, full_fit):
+    res = idf.fit(setup[1], method="gn", progress=False, max_iter=40, tol=1e-14)
+    assert res.status == "converged" and res.iterations < 30
+    np.testing.assert_allclose(res.z, full_fit.z, rtol=0, atol=1e-9)
+    assert [h["cost"] for h in res.history] == sorted((h["cost"] for h in res.history), reverse=True)
+
+
+def test_rudder_product_terms_are_exact_invariances(sr108):
+    """identification.redundant_terms fixes aspect_ratio, a_H, x_H, epsilon:
+    moving each along its invariance leaves a zigzag unchanged (so no trial can
+    separate it), while A_R alone changes it."""
+    import jax
+
+    from jaxship import manoeuvres
+    names = idf.free_names(sr108, "hull,rudder,roll")
+    fixed = idf.redundant_terms(sr108, names)
+    assert sorted(fixed) == ["a_H", "aspect_ratio", "epsilon", "x_H"]
+    assert idf.redundant_terms(sr108, ["aspect_ratio", "Y_v"]) == {}   # A_R fixed: aspect_ratio is free
+    P = {k: float(v) for k, v in sr108.params.items()}
+    gain = lambda lam: 6.13 * lam / (lam + 2.25)   # noqa: E731
+    lam2, aH, k = 1.3 * P["aspect_ratio"], 1.3 * P["a_H"], 1.2
+    f = (1 + P["a_H"]) / (1 + aH)
+    moved = {
+        "aspect_ratio": dict(aspect_ratio=lam2, A_R=P["A_R"] * gain(P["aspect_ratio"]) / gain(lam2)),
+        "a_H": dict(a_H=aH, A_R=P["A_R"] * f, c_RX=P["c_RX"] / f,
+                    x_R=(P["x_R"] + P["a_H"] * P["x_H"]) / f - aH * P["x_H"]),
+        "x_H": dict(x_H=1.3 * P["x_H"], x_R=P["x_R"] - 0.3 * P["a_H"] * P["x_H"]),
+        "epsilon": dict(epsilon=k * P["epsilon"], A_R=P["A_R"] / k**2,
+                        **{n: k * P[n] for n in ("gamma_pos", "gamma_neg", "c_Rr", "c_Rrrr", "c_Rrrv")}),
+        "A_R only": dict(A_R=1.05 * P["A_R"]),
+    }
+    ships = [sr108] + [sr108.replace(**{n: np.float64(v) for n, v in m.items()}) for m in moved.values()]
+    x0 = manoeuvres.approach_state(sr108, 80.0)
+    run = jax.jit(lambda s: manoeuvres.zigzag(s, 20.0, 20.0, x0=x0, n=80.0, dt=0.5, duration=200.0).state.to_vector())
+    out = [np.asarray(run(s)) for s in ships]
+    scale = np.abs(out[0]).max(axis=0) + 1e-9
+    diffs = [float((np.abs(o - out[0]).max(axis=0) / scale).max()) for o in out[1:]]
+    assert max(diffs[:4]) < 1e-10, diffs
+    assert diffs[4] > 1e-3, diffs
