@@ -104,12 +104,15 @@ def main():
     scores = []
     for combo in itertools.combinations(LOGS, 3):
         p = idf.OutputError(start, [logs[n] for n in combo], free=free, dt=args.dt)
-        pm, weak = with_minimal_priors(p)
-        scores.append({"logs": list(combo), "n_priors": len(weak), "priors_on": weak, "_problem": pm})
+        t0 = time.perf_counter()
+        pm, weak = with_minimal_priors(p)   # compiles, one jacobian, the greedy prior choice
+        scores.append({"logs": list(combo), "n_priors": len(weak), "priors_on": weak, "_problem": pm,
+                       "compile_plus_first_jacobian_s": time.perf_counter() - t0})
         print(f"{combo}: {len(weak)} priors needed", flush=True)
     best = min(scores, key=lambda s: s["n_priors"])
     p, weak = best["_problem"], best["priors_on"]
-    compile_s, jac_s = timed_jacobian(p, p.z0())
+    compile_s = best["compile_plus_first_jacobian_s"]
+    _, jac_s = timed_jacobian(p, p.z0())
     res = idf.fit(p, method="lm", max_iter=args.max_iter, progress=False)
     a = idf.analyse(p, res.z)
     err = errors(res, true)

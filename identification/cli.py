@@ -42,7 +42,12 @@ def add_parser(sub):
     p.add_argument("--segments", type=int, default=4, help="multiple shooting: segments per log (default 4)")
     p.add_argument("--initial-guess", action="store_true",
                    help="start from an equation-error regression (needs u v r p phi measured)")
-    p.add_argument("--dt", type=float, default=0.1, help="simulation step, s (default 0.1)")
+    p.add_argument("--dt", type=float, default=0.5,
+                   help="simulation step of the fit, s (default 0.5: RK4, 1 Hz logs; at the shipped logs' true "
+                        "coefficients the residual RMS/sigma is the same as at 0.1)")
+    p.add_argument("--keep-redundant", action="store_true",
+                   help="also free parameters that only enter as exact products with free ones "
+                        "(identification.losses.REDUNDANT_TERMS; fixed by default)")
     p.add_argument("--max-iter", type=int, default=100)
     p.add_argument("--start-offset", type=float, default=0.0,
                    help="perturb the free starting coefficients by a seeded uniform factor in [1-a, 1+a] "
@@ -54,8 +59,8 @@ def add_parser(sub):
                    help="Gaussian prior with this relative sd, centred on the starting values, on every free "
                         "coefficient (makes a MAP estimate)")
     p.add_argument("--prior-unidentified", type=float, default=None, metavar="REL_SD",
-                   help="prior of this relative sd only on the coefficients the trials cannot identify "
-                        "(relative CRLB > --threshold at the start)")
+                   help="prior of this relative sd only on the fewest coefficients that need one so that every "
+                        "other has a relative CRLB <= --threshold at the start (identification.minimal_priors)")
     p.add_argument("--threshold", type=float, default=0.1,
                    help="relative standard error above which a coefficient counts as poorly identified (0.1)")
     p.add_argument("--duration", type=float, default=None, help="use only the first DURATION s of each log")
@@ -92,6 +97,12 @@ def run(args):
             raise KeyError(f"--fix {n!r} is not a parameter of {ship.name}")
     free = [n for n in free if n not in fix]
     notes = []
+    redundant = {} if args.keep_redundant else idf.redundant_terms(ship, free)
+    if redundant:
+        free = [n for n in free if n not in redundant]
+        notes.append("fixed at the ship file's values, because the trials cannot separate them from the free "
+                     "terms (exact products; --keep-redundant frees them): "
+                     + "; ".join(f"{n}: {why}" for n, why in redundant.items()))
     truth = jaxship.load_ship(args.truth) if args.truth else None
     if args.start_offset:
         rng = np.random.default_rng(args.seed)
@@ -106,12 +117,12 @@ def run(args):
     if args.prior_rel:
         priors = idf.losses.relative_prior(oe.params, free, args.prior_rel)
     elif args.prior_unidentified:
-        a0 = idf.analyse(oe, oe.z0(), threshold=args.threshold, data_only=True)
-        weak = list(a0.poorly)
+        weak = idf.minimal_priors(oe, oe.z0(), args.prior_unidentified, args.threshold)
         priors = idf.losses.relative_prior(oe.params, weak, args.prior_unidentified)
         if weak:
             notes.append(f"priors (relative sd {args.prior_unidentified:g}, centred on the start) on the "
-                         f"{len(weak)} coefficients not identifiable at the start: {', '.join(weak)}")
+                         f"{len(weak)} coefficients that need one for every other to be identified at the start "
+                         f"(identification.minimal_priors): {', '.join(weak)}")
     if priors:
         oe = oe.with_priors(priors)
     z0 = oe.z0()

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+MAX_DOTS = 150   # measured / residual dots drawn per panel
+
 UNITS = {"u": ("m/s", 1.0), "v": ("m/s", 1.0), "r": ("deg/s", 180 / np.pi), "x": ("m", 1.0), "y": ("m", 1.0),
          "psi": ("deg", 180 / np.pi), "p": ("deg/s", 180 / np.pi), "phi": ("deg", 180 / np.pi),
          "delta": ("deg", 180 / np.pi), "n": ("rpm", 1.0)}
@@ -17,6 +19,18 @@ def _plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+def _save(fig, path, dpi):
+    """PNG with a 64-colour palette (a third of the size; the figures are line art)."""
+    fig.savefig(path, dpi=dpi)
+    try:
+        from PIL import Image
+    except ImportError:
+        return
+    with Image.open(path) as im:
+        small = im.convert("RGB").quantize(64)
+    small.save(path, optimize=True)
 
 
 def time_histories(problem, z, path, z_start=None):
@@ -39,14 +53,15 @@ def time_histories(problem, z, path, z_start=None):
                 axr.set_visible(False)
                 continue
             c = by[ch]
-            ax.plot(c["t"], c["y"] * f, ".", ms=1.5, color="0.5", label="measured")
+            k = slice(None, None, max(1, len(c["t"]) // MAX_DOTS))   # thin the dots (the fit uses all)
+            ax.plot(c["t"][k], c["y"][k] * f, ".", ms=1.5, color="0.5", label="measured")
             ax.plot(c["t"], pred[ch] * f, "-", lw=1.0, color="C0", label="fitted")
             if starts is not None:
                 ax.plot(c["t"], starts[j][ch] * f, "--", lw=0.8, color="C1", label="start")
             d = pred[ch] - c["y"]
             if ch == "psi":
                 d = np.arctan2(np.sin(d), np.cos(d))
-            axr.plot(c["t"], d / c["sigma"], ".", ms=1.0, color="C3")
+            axr.plot(c["t"][k], (d / c["sigma"])[k], ".", ms=1.0, color="C3")
             axr.axhline(0, color="k", lw=0.5)
             if j == 0:
                 ax.set_ylabel(f"{ch} [{unit}]", fontsize=8)
@@ -56,7 +71,7 @@ def time_histories(problem, z, path, z_start=None):
         axes[-1, j].set_xlabel("t [s]", fontsize=8)
     axes[0, 0].legend(fontsize=7, loc="best")
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    _save(fig, path, dpi=60)
     plt.close(fig)
     return path
 
@@ -107,9 +122,12 @@ def convergence(history, path):
 
 
 def all_plots(problem, result, report, path):
-    """fit.png (time histories), fit_coefficients.png, fit_convergence.png."""
+    """PATH (time histories), STEM_coefficients.png, STEM_convergence.png, where
+    STEM is PATH's stem less a trailing "_timeseries" (so fit_timeseries.png
+    goes with fit_coefficients.png and fit_convergence.png)."""
     path = Path(path)
+    stem = path.stem[: -len("_timeseries")] if path.stem.endswith("_timeseries") else path.stem
     out = [time_histories(problem, result.z, path, result.z_start)]
-    out.append(coefficients(report, path.with_name(path.stem + "_coefficients" + path.suffix)))
-    out.append(convergence(result.history, path.with_name(path.stem + "_convergence" + path.suffix)))
+    out.append(coefficients(report, path.with_name(stem + "_coefficients" + path.suffix)))
+    out.append(convergence(result.history, path.with_name(stem + "_convergence" + path.suffix)))
     return out

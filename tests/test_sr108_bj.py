@@ -72,8 +72,8 @@ def test_batches_and_differentiates(pair):
         return heading(bj.replace(N_delta=nd), jnp.radians(10.0))
 
     nd = jnp.asarray(bj.params["N_delta"])
-    g = float(jax.jit(jax.grad(f))(nd))
-    fj = jax.jit(f)
+    vg = jax.jit(jax.value_and_grad(f))   # one compile for the gradient and the differences
+    g = float(vg(nd)[1])
     h = 1e-3 * abs(float(nd))
-    fd = (float(fj(nd + h)) - float(fj(nd - h))) / (2 * h)
+    fd = (float(vg(nd + h)[0]) - float(vg(nd - h)[0])) / (2 * h)
     assert np.isfinite(g) and g == pytest.approx(fd, rel=1e-4)
