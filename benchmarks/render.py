@@ -263,8 +263,8 @@ def reading(res, rows, lat, g, cost, ndev):
         two = find(rows, impl="jaxship.fast", dtype=d, devices=ndev, B=10_000)
         if one and two and ndev > 1:
             L.append(f"- {d}, B = 10^4: {ndev} devices give {two['ship_steps_per_s']['median'] / one['ship_steps_per_s']['median']:.2f}x "
-                     f"one device in this run (ideal {ndev}x on an otherwise idle machine; the load average says how "
-                     f"much of the second core was free).")
+                     f"one device in this run ({ndev} devices use {ndev} cores; the load average says how much of them "
+                     f"was free to this run).")
     for d in ("float64", "float32"):
         one = find(rows, impl="jaxship.fast", dtype=d, devices=1, B=10_000)
         if one and one["time"].get("cpu_median"):

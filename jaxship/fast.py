@@ -294,31 +294,37 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
     return x_end, ys, ()
 
 
-# Batches above this run block by block (lax.map), so each block's ~100 live
-# intermediates stay in cache; at B = 10^5 unblocked the rollout is memory bound.
-BLOCK = 8192
+# Optional cache blocking (lax.map over blocks of ships). Off by default: at
+# B = 10^5 it measured slower than one wide loop (6.1 vs 3.1 M ship-steps per
+# CPU-second in float32, 2.7 vs 2.2 in float64, blocks of 8192, 1 device, 20 steps).
+BLOCK = None
 
 
 def final_state(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, controller_state=(),
                 stage_loop=True, block=BLOCK):
     """The state after `steps` steps; nothing else is stored.
 
-    A 1-D batch larger than `block` (and a multiple of it), with controls of
-    scalars or per-ship arrays (held constant), runs in blocks of `block`
-    ships; None turns that off.
+    A 1-D batch larger than `block`, with controls of scalars or per-ship
+    arrays (held constant), runs in about-equal blocks of at most `block`
+    ships (padded with copies of the first ship, then cut); None turns that off.
     """
     x0 = _as_float_state(x0)
     c = controls
     held = not callable(c) and isinstance(c, Control) and all(jnp.ndim(a) <= 1 for a in c)
     B = x0.u.shape[0] if x0.u.ndim == 1 else 0
-    if block and held and B > block and B % block == 0:
-        nb = B // block
+    if block and held and B > block:
+        nb = -(-B // block)
+        size = -(-B // nb)
+        pad = nb * size - B
         c = Control(*(jnp.broadcast_to(jnp.asarray(a, x0.u.dtype), (B,)) for a in c))
-        split = lambda a: a.reshape(nb, block)  # noqa: E731
+
+        def split(a):
+            return jnp.concatenate([a, jnp.broadcast_to(a[:1], (pad,))]).reshape(nb, size)
+
         blocks = jax.lax.map(lambda xc: rollout(ship, xc[0], xc[1], dt, steps, method, None, unroll, (),
                                                 stage_loop)[0],
                              (jax.tree.map(split, x0), jax.tree.map(split, c)))
-        return jax.tree.map(lambda a: a.reshape(B), blocks)
+        return jax.tree.map(lambda a: a.reshape(nb * size)[:B], blocks)
     return rollout(ship, x0, controls, dt, steps, method, None, unroll, controller_state, stage_loop)[0]
 
 

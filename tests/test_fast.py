@@ -146,7 +146,7 @@ def test_series_per_ship_and_held_fields_mix(sr108):
 
 
 def test_blocked_final_state_matches_unblocked(sr108):
-    B = 12
+    B = 13   # blocks of at most 4: four blocks of 4 with 3 padded ships
     x0 = jaxship.State(jnp.linspace(6.0, 9.0, B), *[jnp.zeros(B)] * 8, jnp.full(B, 80.0))
     ctrl = jaxship.Control(jnp.linspace(-0.3, 0.3, B), 80.0)
     a = fast.final_state(sr108, x0, ctrl, DT, 50, block=4)
