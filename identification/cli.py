@@ -81,6 +81,9 @@ def run(args):
     from identification import plots, report
     from jaxship.trials import read_any
 
+    for target in (args.out, args.report, args.plot, getattr(args, "checkpoint", None)):
+        if target:
+            Path(target).parent.mkdir(parents=True, exist_ok=True)
     paths = list(args.logs)
     if args.default or not paths:
         paths = sorted(str(p) for p in DEFAULT_LOGS.glob("*.csv"))

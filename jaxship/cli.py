@@ -45,7 +45,7 @@ def main(argv=None):
     try:
         return args.func(args) or 0
     except (jaxship.ShipFileError, jaxship.StateError, jaxship.TrialLogError,
-            jaxship.NonFiniteRolloutError, ValueError, KeyError) as exc:
+            jaxship.NonFiniteRolloutError, ValueError, KeyError, OSError) as exc:
         print(f"jaxship {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -109,6 +109,7 @@ class Ship:
         """Write (or return) a ship file that load_ship reads back to these params."""
         text = ships.dump(self.model, self.params, self.groups, self.meta, comments)
         if path is not None:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
             Path(path).write_text(text)
         return text
 
