@@ -36,8 +36,6 @@ import time
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -46,7 +44,7 @@ if str(ROOT) not in sys.path:
 import identification as idf  # noqa: E402  (switches to float64)
 import jaxship  # noqa: E402
 from datasets import generate  # noqa: E402
-from jaxship import linear, manoeuvres, ships  # noqa: E402
+from jaxship import linear, ships  # noqa: E402
 from jaxship.models import son_nomoto  # noqa: E402
 from jaxship.ship import Ship  # noqa: E402
 
@@ -132,7 +130,9 @@ def write_ship(fitted, result, ident, path, start_rms, end_rms):
     """Only the structure's required parameters and the non-zero terms."""
     keep = {n for n in fitted.params if fitted.groups[n] in fitted.model.PARAMETERS}
     keep |= {n for n in fitted.params if float(fitted.params[n]) != 0.0} | set(TERMS) | {"GZ_phi3"}
-    params = {n: v for n, v in fitted.params.items() if n in keep}
+    # the model's own order (the loader's dict order is not stable between runs)
+    order = [n for names in (*fitted.model.PARAMETERS.values(), *fitted.model.OPTIONAL.values()) for n in names]
+    params = {n: fitted.params[n] for n in order if n in keep}
     poorly = [n for n in ident.poorly]
     comments = [
         "NOT Blanke & Jensen's ship. No public numeric coefficient set of Blanke & Jensen's ship exists.",
