@@ -134,6 +134,43 @@ def fold(P) -> Folded:
         n_low_rpm=60.0 * P["n_low"],
     )
 
+# sin and cos for the trig of the step: XLA's CPU sin/cos are scalar library
+# calls (about 10 ns per float64 element here, 60 multiplies); this is Cody-Waite
+# reduction by pi/2 and fdlibm's kernel polynomials, all elementwise arithmetic
+# that vectorises (within 1 ulp of numpy's sin/cos; for |x| < 1e5 rad in float64,
+# |x| < 1e3 in float32, far beyond any heading or rudder angle of a trial).
+_PIO2 = {"float64": (1.57079632673412561417e+00, 6.07710050630396597660e-11, 2.02226624879595063154e-21),
+         "float32": (1.5703125, 4.837512969970703125e-4, 7.54978995489188216e-8)}
+_SIN = {"float64": (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+                    2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10),
+        "float32": (-1.6666654611e-1, 8.3321608736e-3, -1.9515295891e-4)}
+_COS = {"float64": (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+                    -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11),
+        "float32": (4.166664568298827e-2, -1.388731625493765e-3, 2.443315711809948e-5)}
+
+
+def _horner(coeffs, z):
+    acc = coeffs[-1]
+    for a in coeffs[-2::-1]:
+        acc = a + z * acc
+    return acc
+
+
+def sincos(x):
+    """(sin x, cos x), elementwise, from one range reduction."""
+    kind = "float64" if x.dtype == jnp.float64 else "float32"
+    c1, c2, c3 = _PIO2[kind]
+    k = jnp.round(x * (2 / math.pi))              # x = k pi/2 + r, |r| <= pi/4
+    r = ((x - k * c1) - k * c2) - k * c3
+    z = r * r
+    s = r + r * z * _horner(_SIN[kind], z)
+    c = 1.0 - 0.5 * z + z * z * _horner(_COS[kind], z)
+    q = k - 4.0 * jnp.floor(k * 0.25)             # quadrant 0..3
+    odd = (q == 1.0) | (q == 3.0)
+    sin = jnp.where(odd, c, s)
+    cos = jnp.where(odd, s, c)
+    return jnp.where(q >= 2.0, -sin, sin), jnp.where(odd ^ (q >= 2.0), -cos, cos)
+
 
 def derivatives(F: Folded, s: State, c: Control) -> State:
     """dx/dt of the Son & Nomoto model + kinematics + actuators, elementwise."""
@@ -145,7 +182,7 @@ def derivatives(F: Folded, s: State, c: Control) -> State:
     r = s.r * (F.L * inv_U)
     p = s.p * (F.L * inv_U)
     phi = s.phi
-    sd, cd = jnp.sin(s.delta), jnp.cos(s.delta)
+    sd, cd = sincos(s.delta)
 
     # rudder and propeller (eq. 25-30)
     gamma = jnp.where(v > 0, F.gamma_pos, F.gamma_neg)
@@ -177,8 +214,8 @@ def derivatives(F: Folded, s: State, c: Control) -> State:
                            for i in range(3))
 
     # kinematics (4 DOF)
-    cphi = jnp.cos(phi)
-    cpsi, spsi = jnp.cos(s.psi), jnp.sin(s.psi)
+    cphi = sincos(phi)[1]
+    spsi, cpsi = sincos(s.psi)
     vc = s.v * cphi
     # actuators (jaxship.actuators, with the divisions folded)
     commanded = jnp.clip(c.delta_c, -F.delta_max, F.delta_max)
