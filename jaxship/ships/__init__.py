@@ -81,7 +81,7 @@ def parse(data: dict, origin: str):
         if section not in sections:
             raise ShipFileError(
                 f"{origin}: unknown section [{section}] for model {model.NAME!r}; valid sections: {sorted(sections)}")
-    for section in sorted(sections):
+    for section in list(required) + [s for s in optional if s not in required]:
         table = data.get(section, {})
         need = set(required.get(section, ()))
         allowed = need | set(optional.get(section, ()))
@@ -100,7 +100,8 @@ def parse(data: dict, origin: str):
         missing = sorted(need - set(given))
         if missing:
             raise ShipFileError(f"{origin}: missing key(s) {missing} in [{section}]")
-        for name in allowed:
+        ordered = list(required.get(section, ())) + [n for n in optional.get(section, ()) if n not in need]
+        for name in ordered:  # declared order, so written files are stable
             params[name] = np.float64(given.get(name, 0.0))
             groups[name] = section
     if hasattr(model, "validate_params"):
