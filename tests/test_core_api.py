@@ -180,6 +180,8 @@ def test_nan_initial_state_is_named(sr108_mss):
 def test_zero_speed_is_refused_with_the_reason(sr108_mss):
     with pytest.raises(jaxship.StateError, match="prime system"):
         sr108_mss.initial_state(u=0.0, n=80.0)
+    with pytest.raises(jaxship.StateError, match="u: surge speed"):
+        sr108_mss.initial_state(u=-3.0, v=0.5, n=80.0)
     with pytest.raises(jaxship.StateError, match="n: shaft speed"):
         sr108_mss.initial_state(u=8.0, n=0.0)
 

@@ -170,6 +170,10 @@ def validate_state(P, s):
         problems.append(
             "u, v: speed U = sqrt(u^2 + v^2) must be > 0; the Son & Nomoto model is "
             "non-dimensional in U (prime system) and is singular at U = 0")
+    elif float(s.u) <= 0.0:
+        problems.append(
+            f"u: surge speed must be > 0 m/s (got {float(s.u):g}); the propeller and rudder "
+            "inflow (u_P = u' ..., J = u_P U/(n D)) vanish at u = 0 and the model has no astern motion")
     if float(s.n) <= 0.0:
         problems.append(
             "n: shaft speed must be > 0 rpm; the propeller advance ratio J = u_P U/(n D) is "
