@@ -1,0 +1,393 @@
+"""Identify a Blanke & Jensen-structure 4-DOF model of the KVLCC2 tanker from
+the MARIN free-running zigzags (SIMMAN 2008) and predict the mirrored ones.
+
+    .venv/bin/python datasets/fit_kvlcc2.py [--data DIR] [--out jaxship/ships/kvlcc2-bj.toml]
+
+Data: ../shared/datasets/kvlcc2_marin (or $JAXSHIP_KVLCC2_DIR, or --data);
+nothing of it is copied into the repository. Fitted on zz_10 and zz_20 (first
+rudder to +10 / +20 deg, which turns this ship to PORT: the data use the SNAME
+rudder sign, positive delta = negative yaw moment); predicted, not fitted:
+zz_-10 and zz_-20. Writes jaxship/ships/kvlcc2-bj.toml (coefficients only),
+docs/img/kvlcc2_fit.png, docs/img/kvlcc2_prediction.png and
+docs/img/kvlcc2_results.json (the numbers docs/kvlcc2.md quotes).
+
+Starting ship (STARTING ASSUMPTIONS, docs/kvlcc2.md):
+  * main particulars from model_scale_ship_data.yml x 45.7 (lengths), volume
+    x 45.7^3. The logs are Froude-scaled, so every prime quantity (m' = 2
+    nabla/L^3, W' = 2 g nabla/(L^2 U^2), coefficients) is independent of rho:
+    we keep rho = 1000 (the basin's fresh water, the yml's rho) so m = rho nabla
+    is exactly the model mass x 45.7^3; a salt-water ship (x 1.025) would have
+    the same prime model and the same motions.
+  * I_z from the yml's I_z (k_zz = 0.25 L), I_x = m (0.4 B)^2 (assumed), added
+    roll inertia K_pdot = -0.25 I_x (assumed); GM = 5.71 m and KG = 18.56 m
+    (SIMMAN 2008 published full-scale KVLCC2 values, quoted from memory, not in
+    the shared data: estimates). Vertical origin at G (z_G = 0).
+  * linear sway/yaw velocity and acceleration derivatives from Clarke, Gedling
+    & Hine (1983), "The application of manoeuvring criteria in hull design
+    using linear theory", Trans. RINA 125 (the regression formulas in
+    L, B, T, C_B quoted in Fossen 2011, Handbook of Marine Craft
+    Hydrodynamics, sec. 6.4). Rudder: lift slope 6.13 Lambda / (Lambda + 2.25)
+    (Fujii), A_R, H_R from the yml, inflow U_R = U, hull interaction a_H = 0.3,
+    x_H = -0.45 L (assumed). Roll arms: hull lateral force at T/2, rudder
+    force at its centre, both relative to G. Roll damping 5% of critical.
+  * surge: X' = 0 at the approach (U_norm, n_norm from the training logs'
+    first second), so the logged rpm holds the approach speed; X_u = -3 R',
+    X_n = 2 R' with R' = C_T S / L^2, C_T = 0.0038 (model-scale total
+    resistance, ITTC-57 friction x 1.3), S by Denny-Mumford.
+  * every nonlinear term 0.
+  * the rudder angle and the shaft speed are PRESCRIBED from the logs
+    (identification prescribes the logged actual delta and n); the steering
+    machine limits in the file (35 deg, the logged rudder rate) only matter
+    when the ship is driven by commands.
+
+Preprocessing of each log (in memory): the yaw-rate channel minus its offset
+against d(psi)/dt (mean of r - gradient(psi); ~0.005 deg/s, which over 500 s
+would be 2.5 deg of heading), the initial state the mean of the first 1 s,
+fitted channels psi, r, phi, p, u, v (x, y are integrals of these and are
+quantised to 10 m past 1000 m) with channel weights (FIT_SIGMAS) that are
+model-error scales, not noise levels.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import identification as idf  # noqa: E402  (switches to float64)
+import jaxship  # noqa: E402
+from jaxship import ships  # noqa: E402
+from jaxship.metrics import zigzag_metrics  # noqa: E402
+from jaxship.ship import Ship  # noqa: E402
+from jaxship.state import Control, State, Trajectory  # noqa: E402
+from jaxship.trials import TrialLog, read_kvlcc2_dat  # noqa: E402
+
+DEG = math.pi / 180.0
+SCALE = 45.7
+OUT = ROOT / "jaxship" / "ships" / "kvlcc2-bj.toml"
+IMG = ROOT / "docs" / "img"
+COMMAND = ".venv/bin/python datasets/fit_kvlcc2.py"
+DEFAULT_DIR = ROOT.parent / "shared" / "datasets" / "kvlcc2_marin"
+TRAIN = ("MARIN_FREE_KVLCC2_zz_10_m.dat", "MARIN_FREE_KVLCC2_zz_20_m.dat")
+PREDICT = ("MARIN_FREE_KVLCC2_zz_-10_m.dat", "MARIN_FREE_KVLCC2_zz_-20_m.dat")
+CHANNELS = ("psi", "r", "phi", "p", "u", "v")
+# weights of the fitted channels (SI): scales of the model error we accept, not noise
+FIT_SIGMAS = {"psi": 0.5 * DEG, "r": 0.01 * DEG, "phi": 0.03 * DEG, "p": 0.01 * DEG, "u": 0.05, "v": 0.05}
+
+# Model-scale particulars (model_scale_ship_data.yml); read from the file, these are the keys used.
+YML_KEYS = ("L", "B", "T", "CB", "rho", "x_G", "m", "I_z", "volume", "scale_factor", "x_r", "A_R", "H_R")
+GM_FULL = 5.71     # m, SIMMAN 2008 KVLCC2 (estimate, see the header)
+KG_FULL = 18.56    # m
+C_T = 0.0038
+
+TERMS = (
+    ["X_u", "X_uu", "X_vr", "X_vv", "X_rr", "X_deltadelta"]
+    + [f"{c}_{t}" for c in "YN" for t in ("0", "v", "r", "p", "phi", "vabsv", "rabsv", "vabsr", "rrr",
+                                          "delta", "deltadeltadelta", "deltau", "deltav")]
+    + [f"K_{t}" for t in ("0", "v", "r", "p", "phi", "vabsv", "rabsv", "vabsr", "rrr", "delta")]
+)
+
+
+def data_dir(given=None) -> Path:
+    d = Path(given or os.environ.get("JAXSHIP_KVLCC2_DIR") or DEFAULT_DIR)
+    if not d.is_dir():
+        sys.exit(f"fit_kvlcc2: KVLCC2 data folder {d} not found. It holds the MARIN SIMMAN 2008 zigzags "
+                 "(MARIN_FREE_KVLCC2_zz_*_m.dat and model_scale_ship_data.yml); pass --data DIR or set "
+                 "JAXSHIP_KVLCC2_DIR.")
+    for f in TRAIN + PREDICT + ("model_scale_ship_data.yml",):
+        if not (d / f).is_file():
+            sys.exit(f"fit_kvlcc2: {d / f} is missing")
+    return d
+
+
+def read_yml(path) -> dict:
+    """The flat 'key: number  # comment' yml (no yaml dependency)."""
+    out = {}
+    for line in Path(path).read_text().splitlines():
+        line = line.split("#", 1)[0].strip()
+        if ":" in line:
+            k, v = (s.strip() for s in line.split(":", 1))
+            try:
+                out[k] = float(v)
+            except ValueError:
+                pass
+    missing = [k for k in YML_KEYS if k not in out]
+    if missing:
+        sys.exit(f"fit_kvlcc2: {path}: missing keys {missing}")
+    return out
+
+
+def prepare(log: TrialLog) -> TrialLog:
+    """Yaw-rate offset removed, fitted channels only, weights, averaged initial state."""
+    t = np.asarray(log.t)
+    cols = dict(log.columns)
+    offset = float(np.mean(cols["r"] - np.gradient(cols["psi"], t)))
+    cols["r"] = cols["r"] - offset
+    keep = {k: v for k, v in cols.items() if k in CHANNELS or k in ("delta", "n")}
+    first = t <= t[0] + 1.0
+    init = {f: float(np.mean(cols[f][first])) for f in ("u", "v", "r", "p", "phi")}
+    init.update(psi=float(cols["psi"][0]), x=float(cols["x"][0]), y=float(cols["y"][0]))
+    meta = dict(log.meta, sigmas=dict(FIT_SIGMAS), initial_state=init, r_offset_rad_s=offset)
+    return TrialLog(t, keep, meta, log.path)
+
+
+def clarke(L, B, T, CB):
+    """Clarke, Gedling & Hine (1983) linear derivatives, prime (1/2 rho L^2 U, 1/2 rho L^3 ...)."""
+    k = math.pi * (T / L) ** 2
+    return {
+        "Y_v": -k * (1 + 0.40 * CB * B / T),
+        "Y_r": -k * (-0.5 + 2.2 * B / L - 0.080 * B / T),
+        "N_v": -k * (0.5 + 2.4 * T / L),
+        "N_r": -k * (0.25 + 0.039 * B / T - 0.56 * B / L),
+        "Y_vdot": -k * (1 + 0.16 * CB * B / T - 5.1 * (B / L) ** 2),
+        "Y_rdot": -k * (0.67 * B / L - 0.0033 * (B / T) ** 2),
+        "N_vdot": -k * (1.1 * B / L - 0.041 * B / T),
+        "N_rdot": -k * (1.0 / 12 + 0.017 * CB * B / T - 0.33 * B / L),
+    }
+
+
+def starting_data(yml, logs, rudder_rate_deg_s):
+    s = yml["scale_factor"]
+    L, B, T, CB = yml["L"] * s, yml["B"] * s, yml["T"] * s, yml["CB"]
+    rho = yml["rho"]
+    nabla = yml["volume"] * s**3
+    m = rho * nabla
+    norm_m, norm_I = 0.5 * rho * L**3, 0.5 * rho * L**5
+    I_z = yml["I_z"] * s**5 * rho / yml["rho"]
+    I_x = m * (0.4 * B) ** 2
+    U0 = float(np.mean([math.hypot(lg.meta["initial_state"]["u"], lg.meta["initial_state"]["v"]) for lg in logs]))
+    n0 = float(np.mean([np.mean(lg.columns["n"][lg.t <= lg.t[0] + 1.0]) for lg in logs]))
+    c = clarke(L, B, T, CB)
+    # rudder (Fujii lift slope), SNAME sign: positive delta pushes the stern to starboard
+    A_R = yml["A_R"] * s**2
+    lam = yml["H_R"] ** 2 / yml["A_R"]
+    lift = 6.13 * lam / (lam + 2.25) * A_R / L**2
+    a_H, x_H, x_R = 0.3, -0.45, yml["x_r"] / yml["L"]
+    z_R = (KG_FULL - 0.5 * yml["H_R"] * s) / L        # rudder centre below G
+    z_H = (0.5 * T - (T - KG_FULL)) / L                # hull lateral force at T/2 below the waterline
+    Y_d, N_d = (1 + a_H) * lift, (x_R + a_H * x_H) * lift
+    # roll damping 5% of critical: K_p' = -2 zeta omega (I_x + J_x) / (1/2 rho L^4 U)
+    J_x = 0.25 * I_x
+    omega = math.sqrt(rho * 9.81 * nabla * GM_FULL / (I_x + J_x))
+    K_p = -2 * 0.05 * omega * (I_x + J_x) / (0.5 * rho * L**4 * U0)
+    S = 1.7 * L * T + nabla / T
+    R = C_T * S / L**2
+    lin = {"Y_v": c["Y_v"], "Y_r": c["Y_r"], "Y_delta": Y_d,
+           "N_v": c["N_v"], "N_r": c["N_r"], "N_delta": N_d,
+           "K_v": -z_H * c["Y_v"], "K_r": -z_H * c["Y_r"], "K_p": K_p, "K_delta": -z_R * Y_d}
+    data = {
+        "name": "kvlcc2-bj",
+        "model": "blanke_jensen",
+        "description": "KVLCC2 tanker (full scale, 1:45.7 Froude-scaled model tests), Blanke & Jensen-structure "
+                       "coefficients identified from the MARIN SIMMAN 2008 free-running zigzags",
+        "source": f"identified by `{COMMAND}` (identification.OutputError + LM) from MARIN zz_10, zz_20",
+        "particulars": {"L": L, "rho": rho, "g": 9.81, "nabla": nabla, "GM": GM_FULL, "U_norm": U0, "n_norm": n0},
+        "mass": {"m": m / norm_m, "I_x": I_x / norm_I, "I_z": I_z / norm_I, "x_G": yml["x_G"] / yml["L"],
+                 "z_G": 0.0},
+        "added_mass": {"X_udot": -0.05 * m / norm_m, "Y_vdot": c["Y_vdot"], "Y_rdot": c["Y_rdot"],
+                       "N_vdot": c["N_vdot"], "N_rdot": c["N_rdot"], "K_pdot": -J_x / norm_I},
+        "surge": {"X_u": -3 * R, "X_n": 2 * R, **{t: 0.0 for t in TERMS if t.startswith("X_") and t != "X_u"}},
+        "restoring": {"GZ_phi3": 0.0},
+        "steering": {"delta_max_deg": 35.0, "delta_dot_max_deg": rudder_rate_deg_s, "T_rudder": 1.0},
+        "shaft": {"n_max": 2 * n0, "T_m_coeff": 5.65, "T_m_low": 18.83, "n_low": 0.3},
+    }
+    for ch, section in (("Y", "sway"), ("K", "roll"), ("N", "yaw")):
+        data[section] = {t: lin.get(t, 0.0) for t in TERMS if t.startswith(ch + "_")}
+    return data
+
+
+def rudder_rate(logs):
+    """Median |d delta/dt| over the rudder's ramps (samples moving faster than 1 deg/s)."""
+    rates = []
+    for lg in logs:
+        d = np.asarray(lg.columns["delta"]) / DEG
+        # over 1 s windows: the printed rudder is quantised to 0.01-0.1 deg
+        k = max(1, int(round(1.0 / float(np.median(np.diff(lg.t))))))
+        r = np.abs(d[k:] - d[:-k]) / (lg.t[k:] - lg.t[:-k])
+        rates.append(r[r > 1.0])
+    return float(np.median(np.concatenate(rates)))
+
+
+def ship_from(data, origin="fit_kvlcc2"):
+    model, params, groups, meta = ships.parse(data, origin)
+    return Ship(model, params, groups, meta)
+
+
+def first_side(log):
+    """The side of the first heading excursion: -sign(first rudder) for this ship."""
+    d = np.asarray(log.columns["delta"])
+    k = int(np.argmax(np.abs(d - d[0]) > 2 * DEG))
+    return -1.0 if d[k] > d[0] else 1.0
+
+
+def execute_time(log):
+    d = np.asarray(log.columns["delta"])
+    k = int(np.argmax(np.abs(d - np.mean(d[:5])) > 0.5 * DEG))
+    return float(log.t[max(k - 1, 0)])
+
+
+def switch_deg(log):
+    return float(abs(round(np.max(np.abs(np.asarray(log.columns["delta"]))) / DEG / 10.0) * 10.0))
+
+
+def log_trajectory(log):
+    """A Trajectory built from the measured log (for the metric helpers)."""
+    c = log.columns
+    z = np.zeros_like(log.t)
+    st = State(u=c["u"], v=c["v"], r=c["r"], x=z, y=z, psi=c["psi"], p=c["p"], phi=c["phi"],
+               delta=c["delta"], n=c["n"])
+    return Trajectory(np.asarray(log.t), st, Control(c["delta"], c["n"]))
+
+
+def simulate_log(ship, log, dt=0.5):
+    """Simulate a log from its initial state with its rudder and rpm prescribed; (t, Trajectory)."""
+    p = idf.losses.PreparedLog(log, dt)
+    traj = p.simulate(ship)
+    t = p.grid
+    st = traj.state
+    return Trajectory(t, st, Control(st.delta, st.n))
+
+
+def compare(ship, log, dt=0.5):
+    """Heading / yaw-rate / roll RMS errors and zigzag overshoots, simulated vs measured."""
+    sim = simulate_log(ship, log, dt)
+    t = np.asarray(sim.t)
+    meas = log_trajectory(log)
+    err = {}
+    for name, unit in (("psi", 1 / DEG), ("r", 1 / DEG), ("phi", 1 / DEG), ("u", 1.0)):
+        y = np.interp(t, log.t, log.columns[name])
+        err[name] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
+    kw = dict(switch_deg=switch_deg(log), first_side=first_side(log), execute_time=execute_time(log))
+    ms = zigzag_metrics(sim, **kw)
+    mm = zigzag_metrics(meas, **kw)
+    out = {"log": Path(log.path).name, "duration_s": float(log.duration),
+           "rms_psi_deg": err["psi"], "rms_r_deg_s": err["r"], "rms_phi_deg": err["phi"], "rms_u_m_s": err["u"]}
+    for k in ("overshoot_1_deg", "overshoot_2_deg", "time_to_first_reversal_s", "period_s"):
+        out[k] = {"measured": float(mm[k]), "simulated": float(ms[k]), "error": float(ms[k] - mm[k])}
+    return out, sim
+
+
+def plot(pairs, path, title):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rows = (("psi", "heading [deg]", 1 / DEG), ("delta", "rudder [deg]", 1 / DEG),
+            ("r", "yaw rate [deg/s]", 1 / DEG), ("phi", "roll [deg]", 1 / DEG))
+    fig, axes = plt.subplots(len(rows), len(pairs), figsize=(6.0 * len(pairs), 9.0), sharex="col", squeeze=False)
+    for j, (log, sim) in enumerate(pairs):
+        for i, (name, label, f) in enumerate(rows):
+            ax = axes[i, j]
+            ax.plot(log.t, np.asarray(log.columns[name]) * f, color="0.3", lw=1.0, label="measured (MARIN)")
+            ax.plot(sim.t, np.asarray(getattr(sim.state, name)) * f, color="C3", lw=1.0, ls="--",
+                    label="simulated (kvlcc2-bj)")
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+        axes[0, j].set_title(f"{Path(log.path).stem.replace('MARIN_FREE_KVLCC2_', '')}: {log.meta['manoeuvre']}")
+        axes[-1, j].set_xlabel("t [s]")
+    axes[0, 0].legend(loc="best", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def write_ship(fitted, result, ident, path, start_rms, end_rms, priors, rate):
+    keep = {n for n in fitted.params if fitted.groups[n] in fitted.model.PARAMETERS}
+    keep |= {n for n in fitted.params if float(fitted.params[n]) != 0.0} | set(TERMS) | {"GZ_phi3"}
+    order = [n for names in (*fitted.model.PARAMETERS.values(), *fitted.model.OPTIONAL.values()) for n in names]
+    params = {n: fitted.params[n] for n in order if n in keep}
+    comments = [
+        "KVLCC2 tanker, full scale (Lpp 319.9 m = 7.0 m x 45.7), Blanke & Jensen structure",
+        "(jaxship/models/blanke_jensen.py). Identified from the MARIN SIMMAN 2008 free-running zigzag model tests",
+        "(Froude-scaled to full scale) by jaxship's identification tools (OutputError, Levenberg-Marquardt):",
+        f"    {COMMAND}   (regenerates this file; needs ../shared/datasets/kvlcc2_marin)",
+        f"Fitted on: {', '.join(TRAIN)}. Not used (predicted): {', '.join(PREDICT)}.",
+        f"Fit: {len(result.names)} free terms, {result.status} after {result.iterations} LM iterations; "
+        f"weighted residual RMS {start_rms:.3g} at the start -> {end_rms:.3g}.",
+        "Priors (MAP; 30% relative sd on the start) on: " + (", ".join(priors) or "none") + ".",
+        "Poorly identified (relative se > 10%): " + (", ".join(ident.poorly) or "none") + ".",
+        "Not fitted (estimates): mass and inertias (I_x = m (0.4 B)^2, k_zz = 0.25 L), GM 5.71 m, added mass",
+        "(Clarke et al. 1983; K_pdot = -0.25 I_x), the n'_a terms (rpm ~constant in the tests; X_n a guess).",
+        f"Steering limits: 35 deg, rate {rate:.3g} deg/s (median rudder rate in the logs). rho = 1000 as in the",
+        "basin (all prime quantities, hence the motions, are independent of rho). docs/kvlcc2.md.",
+    ]
+    text = ships.dump(fitted.model, params, fitted.groups, fitted.meta, comments)
+    Path(path).write_text(text)
+    return text
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", default=None, help="folder with the MARIN .dat files (default: $JAXSHIP_KVLCC2_DIR "
+                                                 "or ../shared/datasets/kvlcc2_marin)")
+    ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--img", default=str(IMG))
+    ap.add_argument("--dt", type=float, default=0.5)
+    ap.add_argument("--max-iter", type=int, default=100)
+    ap.add_argument("--tol", type=float, default=1e-7)
+    ap.add_argument("--prior-sd", type=float, default=0.3)
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    d = data_dir(args.data)
+    yml = read_yml(d / "model_scale_ship_data.yml")
+    train = [prepare(read_kvlcc2_dat(d / f)) for f in TRAIN]
+    test = [prepare(read_kvlcc2_dat(d / f)) for f in PREDICT]
+    rate = rudder_rate(train + test)
+    start = ship_from(starting_data(yml, train, rate))
+    problem = idf.OutputError(start, train, free=list(TERMS), dt=args.dt)
+    weak = idf.minimal_priors(problem, problem.z0(), args.prior_sd, 0.1)
+    if weak:
+        problem = problem.with_priors(idf.losses.relative_prior(problem.params, weak, args.prior_sd))
+    n = problem.n_data
+    start_rms = math.sqrt(2 * float(problem.cost(problem.z0())) / n)
+    res = idf.fit(problem, method="lm", max_iter=args.max_iter, tol=args.tol, progress=not args.no_progress)
+    ident = idf.analyse(problem, res.z)
+    end_rms = math.sqrt(2 * res.cost / n)
+    fitted = res.ship()
+    fitted.meta.update({k: v for k, v in start.meta.items() if k in ("name", "description", "source")})
+    write_ship(fitted, res, ident, args.out, start_rms, end_rms, weak, rate)
+    ship = jaxship.load_ship(args.out)
+    results = {"command": COMMAND, "dt": args.dt, "status": res.status, "iterations": res.iterations,
+               "free": list(res.names), "priors": weak, "poorly_identified": list(ident.poorly),
+               "weighted_rms_start": start_rms, "weighted_rms_end": end_rms, "rudder_rate_deg_s": rate,
+               "r_offsets_deg_s": {Path(lg.path).name: lg.meta["r_offset_rad_s"] / DEG for lg in train + test},
+               "fitted": [], "predicted": [], "start_predicted": []}
+    pairs = {"fitted": [], "predicted": []}
+    for key, logs in (("fitted", train), ("predicted", test)):
+        for lg in logs:
+            row, sim = compare(ship, lg, args.dt)
+            results[key].append(row)
+            pairs[key].append((lg, sim))
+    for lg in test:
+        results["start_predicted"].append(compare(start, lg, args.dt)[0])
+    img = Path(args.img)
+    plot(pairs["fitted"], img / "kvlcc2_fit.png", "KVLCC2: fitted zigzags (measured vs kvlcc2-bj)")
+    plot(pairs["predicted"], img / "kvlcc2_prediction.png",
+         "KVLCC2: predicted zigzags, NOT used in the fit (measured vs kvlcc2-bj)")
+    results["elapsed_s"] = time.perf_counter() - t0
+    (img / "kvlcc2_results.json").write_text(json.dumps(results, indent=1) + "\n")
+    print(f"{res.status} after {res.iterations} iterations, weighted RMS {start_rms:.3g} -> {end_rms:.3g}; "
+          f"priors on {weak}; poorly identified: {ident.poorly}; {results['elapsed_s']:.0f} s; wrote {args.out}")
+    for key in ("fitted", "predicted", "start_predicted"):
+        for r in results[key]:
+            print(f"  {key:16s} {r['log']}: psi RMS {r['rms_psi_deg']:.2f} deg, r RMS {r['rms_r_deg_s']:.4f} deg/s, "
+                  f"phi RMS {r['rms_phi_deg']:.3f} deg; overshoot 1 {r['overshoot_1_deg']['simulated']:.2f} vs "
+                  f"{r['overshoot_1_deg']['measured']:.2f}, 2 {r['overshoot_2_deg']['simulated']:.2f} vs "
+                  f"{r['overshoot_2_deg']['measured']:.2f} deg")
+    return 0 if res.status == "converged" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
