@@ -5,8 +5,9 @@ the MARIN free-running zigzags (SIMMAN 2008) and predict the mirrored ones.
 
 Data: ../shared/datasets/kvlcc2_marin (or $JAXSHIP_KVLCC2_DIR, or --data);
 nothing of it is copied into the repository. Fitted on zz_10 and zz_20 (first
-rudder to +10 / +20 deg, which turns this ship to PORT: the data use the SNAME
-rudder sign, positive delta = negative yaw moment); predicted, not fitted:
+rudder to +10 / +20 deg in the files' SNAME sign, which turns the ship to
+PORT; jaxship.trials.read_kvlcc2_dat negates the rudder into jaxship's
+convention, positive delta = turn to starboard); predicted, not fitted:
 zz_-10 and zz_-20. Writes jaxship/ships/kvlcc2-bj.toml (coefficients only),
 docs/img/kvlcc2_fit.png, docs/img/kvlcc2_prediction.png and
 docs/img/kvlcc2_results.json (the numbers docs/kvlcc2.md quotes).
@@ -168,14 +169,14 @@ def starting_data(yml, logs, rudder_rate_deg_s):
     U0 = float(np.mean([math.hypot(lg.meta["initial_state"]["u"], lg.meta["initial_state"]["v"]) for lg in logs]))
     n0 = float(np.mean([np.mean(lg.columns["n"][lg.t <= lg.t[0] + 1.0]) for lg in logs]))
     c = clarke(L, B, T, CB)
-    # rudder (Fujii lift slope), SNAME sign: positive delta pushes the stern to starboard
+    # rudder (Fujii lift slope), jaxship sign: positive delta pushes the stern to port, bow to starboard
     A_R = yml["A_R"] * s**2
     lam = yml["H_R"] ** 2 / yml["A_R"]
     lift = 6.13 * lam / (lam + 2.25) * A_R / L**2
     a_H, x_H, x_R = 0.3, -0.45, yml["x_r"] / yml["L"]
     z_R = (KG_FULL - 0.5 * yml["H_R"] * s) / L        # rudder centre below G
     z_H = (0.5 * T - (T - KG_FULL)) / L                # hull lateral force at T/2 below the waterline
-    Y_d, N_d = (1 + a_H) * lift, (x_R + a_H * x_H) * lift
+    Y_d, N_d = -(1 + a_H) * lift, -(x_R + a_H * x_H) * lift
     # roll damping 5% of critical: K_p' = -2 zeta omega (I_x + J_x) / (1/2 rho L^4 U)
     J_x = 0.25 * I_x
     omega = math.sqrt(rho * 9.81 * nabla * GM_FULL / (I_x + J_x))
@@ -224,10 +225,10 @@ def ship_from(data, origin="fit_kvlcc2"):
 
 
 def first_side(log):
-    """The side of the first heading excursion: -sign(first rudder) for this ship."""
+    """The side of the first heading excursion: the sign of the first rudder (jaxship convention)."""
     d = np.asarray(log.columns["delta"])
     k = int(np.argmax(np.abs(d - d[0]) > 2 * DEG))
-    return -1.0 if d[k] > d[0] else 1.0
+    return 1.0 if d[k] > d[0] else -1.0
 
 
 def execute_time(log):

@@ -386,6 +386,12 @@ def read_kvlcc2_dat(path) -> TrialLog:
     past 100 s) is rebuilt as a uniform grid fitted to the printed times;
     trailing empty rows are dropped. The actual rudder angle ``delta`` and
     shaft speed ``n`` are the inputs (prescribed).
+
+    Rudder sign: the files print the rudder with the SNAME sign (positive =
+    trailing edge to port, which turns the ship to port: in zz_10, +10 deg
+    first, the heading first decreases). jaxship's convention is positive
+    rudder = turn to starboard (as MSS and Son & Nomoto), so ``delta`` is
+    negated here; ``meta["rudder_sign"]`` records it.
     """
     path = Path(path)
     lines = path.read_text().splitlines()
@@ -414,7 +420,7 @@ def read_kvlcc2_dat(path) -> TrialLog:
     psi = np.unwrap(raw["psi"] * deg)
     ue, ve = raw["u_earth"], raw["v_earth"]
     cols = {
-        "delta": raw["delta"] * deg, "n": raw["n"],
+        "delta": -raw["delta"] * deg, "n": raw["n"],  # SNAME sign in the file; see the docstring
         "u": np.cos(psi) * ue + np.sin(psi) * ve, "v": -np.sin(psi) * ue + np.cos(psi) * ve,
         "r": raw["r"] * deg, "x": raw["x"], "y": raw["y"], "psi": psi,
         "p": raw["p"] * deg, "phi": raw["phi"] * deg,
@@ -423,7 +429,8 @@ def read_kvlcc2_dat(path) -> TrialLog:
     manoeuvre = f"zigzag {m.group(1)}/{m.group(2)}" if m else title
     meta = {"format": FORMAT, "ship": "kvlcc2", "manoeuvre": manoeuvre, "sample_rate": 1.0 / slope,
             "sigmas": dict(KVLCC2_SIGMAS), "source": f"MARIN free-running KVLCC2 (SIMMAN 2008): {path.name}",
-            "title": title, "name": path.stem}
+            "title": title, "name": path.stem,
+            "rudder_sign": "negated from the file's SNAME sign (+ = port turn) to jaxship's (+ = starboard turn)"}
     log = TrialLog(t, cols, meta, str(path))
     validate(log)
     return log

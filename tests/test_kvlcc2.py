@@ -43,8 +43,8 @@ def test_ship_file_loads_and_is_the_identified_set():
     ship = jaxship.load_ship("kvlcc2-bj")
     assert ship.model.NAME == "blanke_jensen"
     assert ship.params["L"] == pytest.approx(7.0 * 45.7)
-    # SNAME rudder sign of the data: positive rudder pushes the stern to starboard, bow to port
-    assert float(ship.params["Y_delta"]) > 0 and float(ship.params["N_delta"]) < 0
+    # jaxship's rudder sign (the reader negates the files' SNAME sign): positive rudder turns to starboard
+    assert float(ship.params["Y_delta"]) < 0 and float(ship.params["N_delta"]) > 0
 
 
 def test_unseen_zigzag_heading_rms(unseen):
@@ -57,7 +57,7 @@ def test_unseen_zigzag_heading_rms(unseen):
 
 def test_unseen_zigzag_first_overshoot(unseen):
     _, sim, meas, t_exec = unseen
-    kw = dict(switch_deg=10.0, first_side=1.0, execute_time=t_exec)  # -10 deg rudder turns to starboard
+    kw = dict(switch_deg=10.0, first_side=1.0, execute_time=t_exec)  # the file's -10 deg first is +10 deg (starboard) here
     ms, mm = zigzag_metrics(sim, **kw), zigzag_metrics(meas, **kw)
     o_sim, o_meas = float(ms["overshoot_1_deg"]), float(mm["overshoot_1_deg"])
     assert 6.0 < o_meas < 10.0, o_meas  # the MARIN log's own first overshoot (8.1 deg)

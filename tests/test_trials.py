@@ -90,6 +90,11 @@ def test_kvlcc2_reader(kvlcc2_dir):
     assert set(log.channels) == {"u", "v", "r", "x", "y", "psi", "p", "phi"}
     assert 7.5 < log.columns["u"][0] < 8.5                          # body surge ~ 8 m/s
     assert np.max(np.abs(log.columns["delta"])) < math.radians(12)  # radians now
+    # the file's first rudder is +10 deg (SNAME sign) and the ship turns to port: in jaxship's
+    # convention (positive rudder = starboard turn) the reader gives -10 deg and the heading falls
+    first = int(np.argmax(np.abs(log.columns["delta"] - log.columns["delta"][0]) > math.radians(5)))
+    assert log.columns["delta"][first] < 0
+    assert log.columns["psi"][first + 300] < log.columns["psi"][first] - math.radians(2)
     # the README's claims, checked against the data: d(psi)/dt matches r (slope 1 within 1%,
     # both in rad and rad/s; the data show a yaw-rate offset of about 0.005 deg/s)
     t, r, psi = log.t, log.columns["r"], log.columns["psi"]
