@@ -85,9 +85,11 @@ def render(res: dict) -> str:
         rr = g["grad reverse (checkpointed scan)"]["ratio_to_forward"]
         rf = g["grad forward (jacfwd of loss)"]["ratio_to_forward"]
         rj = g["jacobian jacfwd (batched JVPs)"]["ratio_to_forward"]
-        best = min(rr, rf)
+        rp = g.get("grad reverse (parallel linearisation)", {}).get("ratio_to_forward", float("inf"))
+        best = min(rr, rf, rp)
+        par = f"{rp:.1f}x reverse with `adjoint=\"parallel\"`, " if rp < float("inf") else ""
         L.append(f"| gradient of a trajectory loss, {g['n_coefficients']} coefficients, <= 5x forward | "
-                 f"{rr:.1f}x reverse, {rf:.1f}x forward mode | {'met' if best <= 5 else 'missed'} |")
+                 f"{par}{rr:.1f}x reverse through the scan, {rf:.1f}x forward mode | {'met' if best <= 5 else 'missed'} |")
         L.append(f"| residual jacobian ({g['n_coefficients']} coefficients) <= 15x forward | {rj:.1f}x | "
                  f"{'met' if rj <= 15 else 'missed'} |")
     mem = res.get("mc_memory", {})
@@ -214,12 +216,12 @@ def render(res: dict) -> str:
         f64 = find(rows, impl="jaxship.fast", dtype="float64", devices=ndev, B=10_000)
         if mm and f64:
             c = cost["fast"]
-            per_step = 4 * c.get("compiled_flops_per_derivative", c["compiled_flops_per_ship_step"] / 4) + 40
+            per_step = c["compiled_flops_per_ship_step"]
             useful = 4 * c["jaxpr_per_derivative"]["elementwise_ops"] + 40
             v = f64["ship_steps_per_s"]["median"]
             L += ["", f"A float64 {mm['n']}x{mm['n']} matmul ran at {mm['gflops']:.0f} GFLOP/s in this run. "
                   f"The fast rollout at B = 10^4 ({ndev} devices) executed about {per_step * v / 1e9:.1f} GFLOP/s of compiled "
-                  f"flops (about {per_step:.0f} per ship-step: four compiled derivatives as the stage loop runs them, from "
+                  f"flops (about {per_step:.0f} per ship-step, the compiled RK4 step fast.rollout runs, from "
                   f"XLA's cost analysis, which counts the work its fusion duplicates) and {useful * v / 1e9:.1f} GFLOP/s of "
                   f"the model's own arithmetic (about {useful} operations per step in the jaxpr), "
                   f"{useful * v / 1e9 / mm['gflops'] * 100:.1f}% of the matmul rate."]
@@ -252,12 +254,14 @@ def reading(res, rows, lat, g, cost, ndev):
     kp = (lat or {}).get("kernels_per_step", {})
     if ff and kp:
         per_step = ff["time"]["median"] / 6000
-        kernels = sum(kp.values()) + 3 * max(kp.values())  # the 4-stage inner loop body runs 4 times per step
-        L.append(f"- One ship (B = 1): {per_step * 1e6:.1f} us per RK4 step. The compiled loop bodies launch "
-                 f"{sorted(kp.values())} kernels per iteration (the stage body 4 times per step), about {kernels} "
-                 f"kernels per step, so about {per_step / kernels * 1e9:.0f} ns per kernel: dispatch, not arithmetic, "
-                 f"bounds single-trial latency. XLA's CPU backend emits one kernel per output of a fusion (it does not "
-                 f"fuse siblings with several outputs), so 10 state derivatives cannot become one kernel.")
+        # inline RK4 stages: one loop body per step (a nested 4-iteration stage loop would run its body 4 times)
+        kernels = sum(kp.values()) if len(kp) == 1 else sum(kp.values()) + 3 * max(kp.values())
+        L.append(f"- One ship (B = 1): {per_step * 1e6:.1f} us per RK4 step. The compiled loop body launches "
+                 f"{sorted(kp.values())} kernels per step (fusions; the concatenations that stack each stage's "
+                 f"derivative come on top), so about {per_step / kernels * 1e9:.0f} ns per kernel: dispatch, not "
+                 f"arithmetic (about 2,000 operations per step), bounds single-trial latency. XLA's CPU backend "
+                 f"emits one kernel per output of a fusion (it does not fuse siblings with several outputs) and "
+                 f"cuts fusions at each sqrt, rsqrt and division with several users, about 15 kernels per stage.")
     for d in ("float64", "float32"):
         one = find(rows, impl="jaxship.fast", dtype=d, devices=1, B=10_000)
         two = find(rows, impl="jaxship.fast", dtype=d, devices=ndev, B=10_000)
@@ -283,13 +287,18 @@ def reading(res, rows, lat, g, cost, ndev):
         L.append(f"- Fusion duplication: one compiled fast derivative executes {c['compiled_flops_per_derivative']:.0f} flops "
                  f"and {c['compiled_transcendentals_per_derivative']:.0f} transcendentals for {j} elementwise operations and "
                  f"{c['jaxpr_per_derivative']['transcendentals']} transcendentals written in the model: XLA recomputes shared "
-                 f"subexpressions inside each output's fusion. The RK4 stage loop keeps that duplication inside one stage; "
-                 f"inline stages (`stage_loop=False`) compound it across stages "
-                 f"({c['compiled_flops_per_ship_step']:.0f} flops per inline step).")
+                 f"subexpressions inside each output's fusion ({c['compiled_flops_per_ship_step']:.0f} flops per "
+                 f"compiled step, against about {4 * j + 80} written).")
     if g:
-        L.append(f"- Gradients at B = 1 are bounded like the forward pass, by kernels per step: see the kernel counts "
-                 f"above. Reverse mode re-runs each step (checkpoint) and then its transpose; forward mode carries "
-                 f"{g['n_coefficients']} tangents through the same kernels, each kernel doing {g['n_coefficients']}x the arithmetic.")
+        L.append(f"- Gradients through the scan at B = 1 are bounded like the forward pass, by kernels per step: "
+                 f"reverse mode re-runs each step (checkpoint) and then its transpose, one small kernel at a time; "
+                 f"forward mode carries {g['n_coefficients']} tangents through the same kernels. "
+                 f"`adjoint=\"parallel\"` avoids the sequential transpose: the forward pass stores the states, then "
+                 f"the step Jacobians of all 6000 steps are 10 JVPs of one step on a batch of 6000 states (wide, "
+                 f"vectorised), the adjoint recursion is one 10x10 matrix-vector product per step, and the "
+                 f"coefficient gradient is one batched VJP"
+                 + (f"; it agrees with the scan's gradient to {g['parallel_vs_scan_grad_max_rel_diff']:.1e} (relative)."
+                    if "parallel_vs_scan_grad_max_rel_diff" in g else "."))
     L.append("")
     return L
 

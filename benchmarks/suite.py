@@ -185,8 +185,9 @@ def section_latency(cfg, ship):
     cases = {
         "fast.simulate (trajectory)": jax.jit(lambda s, x, c: fast.simulate(s, x, c, DT, steps)),
         "fast.final_state": jax.jit(lambda s, x, c: fast.final_state(s, x, c, DT, steps)),
-        "fast.final_state unroll=4, inline stages": jax.jit(
-            lambda s, x, c: fast.final_state(s, x, c, DT, steps, unroll=4, stage_loop=False)),
+        "fast.final_state unroll=3": jax.jit(lambda s, x, c: fast.final_state(s, x, c, DT, steps, unroll=3)),
+        "fast.final_state, RK4 stages as a 4-iteration loop": jax.jit(
+            lambda s, x, c: fast.final_state(s, x, c, DT, steps, stage_loop=True)),
         "jaxship.simulate (readable, trajectory)": jax.jit(lambda s, x, c: jaxship.simulate(s, x, c, DT, steps, check=False)),
     }
     for name, f in cases.items():
@@ -236,10 +237,16 @@ def section_gradients(cfg, ship):
     def loss(zz):
         return 0.5 * jnp.sum(residuals(zz) ** 2)
 
+    def loss_parallel(zz):   # the same loss; reverse mode by fast.simulate(adjoint="parallel")
+        tr = fast.simulate(ship.replace(**dict(zip(names, zz))), x0, ctrl, DT, steps, adjoint="parallel")
+        r = jnp.concatenate([tr.psi - meas.psi, tr.r * 100 - meas.r * 100, tr.phi - meas.phi, tr.u - meas.u])
+        return 0.5 * jnp.sum(r ** 2)
+
     cases = {
         "forward loss": jax.jit(loss),
         "forward residuals": jax.jit(residuals),
         "grad reverse (checkpointed scan)": jax.jit(jax.grad(loss)),
+        "grad reverse (parallel linearisation)": jax.jit(jax.grad(loss_parallel)),
         "grad forward (jacfwd of loss)": jax.jit(jax.jacfwd(loss)),
         "jacobian jacfwd (batched JVPs)": jax.jit(jax.jacfwd(residuals)),
     }
@@ -251,7 +258,8 @@ def section_gradients(cfg, ship):
         out[name] = {"time": st, "compile": ct}
         print(f"  {name}: {st['median'] * 1e3:.1f} ms (compile {ct['total_s']:.1f} s)", flush=True)
     fwd = out["forward loss"]["time"]["median"]
-    for name in ("grad reverse (checkpointed scan)", "grad forward (jacfwd of loss)"):
+    for name in ("grad reverse (checkpointed scan)", "grad reverse (parallel linearisation)",
+                 "grad forward (jacfwd of loss)"):
         out[name]["ratio_to_forward"] = out[name]["time"]["median"] / fwd
     out["jacobian jacfwd (batched JVPs)"]["ratio_to_forward"] = (
         out["jacobian jacfwd (batched JVPs)"]["time"]["median"] / out["forward residuals"]["time"]["median"])
@@ -261,6 +269,8 @@ def section_gradients(cfg, ship):
         "jacobian": count_loop_kernels(cases["jacobian jacfwd (batched JVPs)"].lower(z).compile().as_text())}
     g1, g2 = np.asarray(cases["grad reverse (checkpointed scan)"](z)), np.asarray(cases["grad forward (jacfwd of loss)"](z))
     out["reverse_vs_forward_grad_max_rel_diff"] = float(np.max(np.abs(g1 - g2)) / np.max(np.abs(g2)))
+    g3 = np.asarray(cases["grad reverse (parallel linearisation)"](z))
+    out["parallel_vs_scan_grad_max_rel_diff"] = float(np.max(np.abs(g3 - g1)) / np.max(np.abs(g1)))
     return out
 
 
@@ -322,9 +332,12 @@ def section_cost(cfg, ship):
     F = fast.fold(ship.params)
     f_fast = lambda x, c: fast.derivatives(F, x, c)  # noqa: E731
     f_read = lambda x, c: jax.vmap(ship.derivatives)(x, c)  # noqa: E731
+    fast_step = fast._stacked_step(ship, DT, "rk4", jnp.float64)   # the step fast.rollout runs (stacked state)
     for name, f in (("fast", f_fast), ("readable", f_read)):
-        step = jax.jit(lambda x, c, f=f: integrate.rk4_step(f, x, c, DT))
-        ca = step.lower(x0, ctrl).compile().cost_analysis()
+        if name == "fast":
+            ca = jax.jit(lambda v, c: fast_step(ship.params, v, c)).lower(jnp.stack(list(x0)), ctrl).compile().cost_analysis()
+        else:
+            ca = jax.jit(lambda x, c, f=f: integrate.rk4_step(f, x, c, DT)).lower(x0, ctrl).compile().cost_analysis()
         cd = jax.jit(f).lower(x0, ctrl).compile().cost_analysis()
         out[name] = {"compiled_flops_per_derivative": cd.get("flops", 0) / B,
                      "compiled_transcendentals_per_derivative": cd.get("transcendentals", 0) / B,

@@ -172,6 +172,7 @@ def sincos(x):
     return jnp.where(q >= 2.0, -sin, sin), jnp.where(odd ^ (q >= 2.0), -cos, cos)
 
 
+
 def derivatives(F: Folded, s: State, c: Control) -> State:
     """dx/dt of the Son & Nomoto model + kinematics + actuators, elementwise."""
     U2 = s.u * s.u + s.v * s.v
@@ -262,7 +263,7 @@ def _as_float_state(x0):
 
 
 def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, unroll=1,
-            controller_state=(), stage_loop=True, checkpoint=True):
+            controller_state=(), stage_loop=False, checkpoint=True):
     """Run `steps` steps; return (final State, stacked observe(state, control) or None).
 
     x0: a State whose fields have any (broadcastable) shape, e.g. (B,) for a
@@ -287,33 +288,34 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
     step = _stepper(method, stage_loop)
     dt = jnp.asarray(dt, dtype=dtype)
 
-    def f(x, c):
-        return derivatives(F, x, c)
+    def f(v, c):   # on the stacked state: one (10, ...) array in, one out
+        return jnp.stack(list(derivatives(F, State(*v), c)))
 
+    v0 = jnp.stack(list(x0))
     steps = int(steps)
     remat = (lambda f: jax.checkpoint(f, prevent_cse=False)) if checkpoint else (lambda f: f)
     if callable(controls):
         def body(carry, k):
-            x, cs = carry
+            v, cs = carry
+            x = State(*v)
             c, cs = controls(k * dt, x, cs)
             c = Control(*(jnp.asarray(a, dtype=dtype) for a in c))
             y = None if observe is None else observe(x, c)
-            return (step(f, x, c, dt), cs), y
+            return (step(f, v, c, dt), cs), y
 
-        (x_end, cs_end), ys = jax.lax.scan(remat(body), (x0, controller_state),
+        (v_end, cs_end), ys = jax.lax.scan(remat(body), (v0, controller_state),
                                            jnp.arange(steps), unroll=unroll)
-        return x_end, ys, cs_end
+        return State(*v_end), ys, cs_end
 
     c = controls if isinstance(controls, Control) else Control.from_vector(jnp.asarray(controls))
     c = Control(*(jnp.asarray(a, dtype=dtype) for a in c))
     if c.delta_c.ndim <= x0.u.ndim and c.n_c.ndim <= x0.u.ndim:   # held constant
-        def body(x, _):
-            y = None if observe is None else observe(x, c)
-            return step(f, x, c, dt), y
+        def body(v, _):
+            y = None if observe is None else observe(State(*v), c)
+            return step(f, v, c, dt), y
 
-        x_end, ys = jax.lax.scan(remat(body), x0, None, length=steps,
-                                 unroll=unroll)
-        return x_end, ys, ()
+        v_end, ys = jax.lax.scan(remat(body), v0, None, length=steps, unroll=unroll)
+        return State(*v_end), ys, ()
 
     # a field with no more axes than the state is held constant; the other is a series, time first
     c = Control(*(a if a.ndim > x0.u.ndim else jnp.broadcast_to(a, (steps,) + a.shape) for a in c))
@@ -323,12 +325,12 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
                              f"(time first), got shape {a.shape}")
     c = jax.tree.map(lambda a: a[:steps], c)
 
-    def body(x, ck):
-        y = None if observe is None else observe(x, ck)
-        return step(f, x, ck, dt), y
+    def body(v, ck):
+        y = None if observe is None else observe(State(*v), ck)
+        return step(f, v, ck, dt), y
 
-    x_end, ys = jax.lax.scan(remat(body), x0, c, unroll=unroll)
-    return x_end, ys, ()
+    v_end, ys = jax.lax.scan(remat(body), v0, c, unroll=unroll)
+    return State(*v_end), ys, ()
 
 
 # Optional cache blocking (lax.map over blocks of ships). Off by default: at
@@ -338,7 +340,7 @@ BLOCK = None
 
 
 def final_state(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, controller_state=(),
-                stage_loop=True, block=BLOCK):
+                stage_loop=False, block=BLOCK):
     """The state after `steps` steps; nothing else is stored.
 
     A 1-D batch larger than `block`, with controls of scalars or per-ship
@@ -365,19 +367,80 @@ def final_state(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, 
     return rollout(ship, x0, controls, dt, steps, method, None, unroll, controller_state, stage_loop)[0]
 
 
-def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, controller_state=(),
-             stage_loop=True):
-    """Same contract and result as jaxship.simulate (a Trajectory of steps + 1
-    samples, leading batch axes before time), without the finiteness check.
+def _stacked_step(ship, dt, method, dtype):
+    """step(params, v, c): one step of the stacked state v (10, ...) with params folded inside."""
+    stepper = get_stepper(method)
 
-    Each step records one stacked state row (one buffer write per step, not
-    one per field); given controls are not recorded but rebuilt from the input."""
-    x0 = _as_float_state(x0)
-    steps = int(steps)
-    batch = x0.u.ndim
-    shape = x0.u.shape
-    dtype = x0.u.dtype
-    n_state = len(x0)
+    def step(params, v, c):
+        F = jax.tree.map(lambda a: jnp.asarray(a, dtype=dtype), fold(params))
+        return stepper(lambda w, cc: jnp.stack(list(derivatives(F, State(*w), cc))), v, c, dt)
+    return step
+
+
+def _rows_parallel_adjoint(ship, v0, cs, dt, steps, method):
+    """The stacked states (steps + 1, 10, ...) of a rollout under given controls
+    cs (Control of (steps, ...) series), with a reverse-mode rule that
+    linearises all steps at once ("parallel-in-time linearisation"):
+
+    1. the forward pass stores the states x_k (it has to, for the trajectory);
+    2. the step Jacobians J_k = d x_(k+1) / d x_k of all steps come from 10 JVPs
+       of ONE step evaluated on all `steps` states as a batch (batch-last,
+       elementwise: the wide, vectorised case, not 6000 tiny sequential ones);
+    3. the adjoint recursion lambda_k = g_k + J_k^T lambda_(k+1) is the only
+       sequential part: a 10x10 matrix-vector product per step;
+    4. the parameter and control cotangents are one batched VJP of the step on
+       all states with cotangents lambda_(k+1) (the batch sum over k is the
+       sum over time of the adjoint formula).
+
+    Mathematically the same gradient as reverse mode through the scan (rounding
+    differs); it does not support forward mode (it is a custom_vjp).
+    """
+    dtype = v0.dtype
+    step = _stacked_step(ship, dt, method, dtype)
+    batch = v0.shape[1:]
+
+    def run(params, v0, cs):
+        def body(v, c):
+            return step(params, v, c), v
+        v_end, ys = jax.lax.scan(body, v0, cs)
+        return jnp.concatenate([ys, v_end[None]])
+
+    def flat(rows):   # (steps, 10, *batch) -> (10, steps * prod(batch)): time and ships as one batch
+        return jnp.moveaxis(rows, 1, 0).reshape(10, -1)
+
+    def fwd(params, v0, cs):
+        rows = run(params, v0, cs)
+        return rows, (params, rows, cs)
+
+    def bwd(res, g):
+        params, rows, cs = res
+        V = flat(rows[:-1])
+        C = Control(*(a.reshape(-1) for a in cs))
+
+        def jvp_dir(e):
+            t = jnp.broadcast_to(e[:, None], V.shape)
+            return jax.jvp(lambda w: step(params, w, C), (V,), (t,))[1]
+        # Jt[k, j, i] = d x_(k+1)[i] / d x_k[j]  (rows j of J_k^T)
+        Jt = jax.vmap(jvp_dir)(jnp.eye(10, dtype=dtype)).reshape((10, 10, steps) + batch)
+        Jt = jnp.moveaxis(Jt, 2, 0)
+
+        def back(lam, xs):
+            Jk_t, gk = xs
+            return gk + jnp.sum(Jk_t * lam[None], axis=1), lam
+        lam0, lam_next = jax.lax.scan(back, g[-1], (Jt, g[:-1]), reverse=True)
+        _, vjp = jax.vjp(lambda P, c: step(P, V, c), params, C)
+        g_params, g_c = vjp(flat(lam_next))
+        g_cs = Control(*(a.reshape((steps,) + batch) for a in g_c))
+        return g_params, lam0, g_cs
+
+    run_ad = jax.custom_vjp(run)
+    run_ad.defvjp(fwd, bwd)
+    return run_ad(ship.params, v0, cs)
+
+
+def _scan_rows(ship, x0, controls, dt, steps, method, unroll, controller_state, stage_loop):
+    """simulate's rollout through the scan: (x_end, state rows (steps, 10, ...), c_end, c_hist)."""
+    batch, shape, dtype, n_state = x0.u.ndim, x0.u.shape, x0.u.dtype, len(x0)
     if callable(controls):
         def observe(x, c):
             return jnp.stack(list(x) + [jnp.broadcast_to(jnp.asarray(a, dtype), shape) for a in c])
@@ -395,6 +458,50 @@ def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, con
         given = Control(*(jnp.asarray(a, dtype=dtype) for a in given))
         c_end = Control(*(a[-1] if a.ndim > batch else a for a in given))
         c_hist = Control(*(a[:steps] if a.ndim > batch else a for a in given))
+    return x_end, rows, c_end, c_hist
+
+
+def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", unroll=1, controller_state=(),
+             stage_loop=False, adjoint="scan"):
+    """Same contract and result as jaxship.simulate (a Trajectory of steps + 1
+    samples, leading batch axes before time), without the finiteness check.
+
+    Each step records one stacked state row (one buffer write per step, not
+    one per field); given controls are not recorded but rebuilt from the input.
+
+    adjoint: how reverse mode (jax.grad) differentiates the rollout. "scan"
+    (default): JAX's own, through the checkpointed scan; supports every mode
+    (jvp, jacfwd, grad, hessians). "parallel": _rows_parallel_adjoint, a
+    custom reverse rule that linearises all steps as one batch (given
+    controls only, not a controller; reverse mode only).
+    """
+    x0 = _as_float_state(x0)
+    steps = int(steps)
+    batch = x0.u.ndim
+    shape = x0.u.shape
+    dtype = x0.u.dtype
+    if adjoint not in ("scan", "parallel"):
+        raise ValueError(f"adjoint must be 'scan' or 'parallel', got {adjoint!r}")
+    if adjoint == "parallel":
+        if callable(controls):
+            raise ValueError("adjoint='parallel' needs given controls (held or series), not a controller; "
+                             "use adjoint='scan'")
+        _check_model(ship)
+        given = controls if isinstance(controls, Control) else Control.from_vector(jnp.asarray(controls))
+        given = Control(*(jnp.asarray(a, dtype=dtype) for a in given))
+        for name, a in zip(Control._fields, given):
+            if a.ndim > batch and a.shape[0] not in (steps, steps + 1):
+                raise ValueError(f"control {name} must have {steps} or {steps + 1} samples over time "
+                                 f"(time first), got shape {a.shape}")
+        cs = Control(*(jnp.broadcast_to(a[:steps] if a.ndim > batch else a, (steps,) + shape) for a in given))
+        rows = _rows_parallel_adjoint(ship, jnp.stack(list(x0)), cs, jnp.asarray(dt, dtype), steps, method)
+        x_end = State(*rows[-1])
+        rows = rows[:-1]
+        c_end = Control(*(a[-1] if a.ndim > batch else a for a in given))
+        c_hist = Control(*(a[:steps] if a.ndim > batch else a for a in given))
+    else:
+        x_end, rows, c_end, c_hist = _scan_rows(ship, x0, controls, dt, steps, method, unroll, controller_state,
+                                                stage_loop)
 
     def join(h, e):
         h = jnp.broadcast_to(h, (steps,) + shape)

@@ -153,3 +153,51 @@ def test_blocked_final_state_matches_unblocked(sr108):
     b = fast.final_state(sr108, x0, ctrl, DT, 50, block=None)
     for name in STATE_FIELDS:
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-13, atol=1e-15)
+
+
+def test_sincos_within_an_ulp_of_numpy():
+    x = np.concatenate([np.linspace(-20.0, 20.0, 40001), np.random.default_rng(1).uniform(-1e5, 1e5, 20000),
+                        np.arange(-8, 9) * (np.pi / 4)])   # octant boundaries: the quadrant selection
+    s, c = jax.jit(fast.sincos)(jnp.asarray(x))
+    eps = np.finfo(np.float64).eps
+    assert np.max(np.abs(np.asarray(s) - np.sin(x))) <= 2 * eps
+    assert np.max(np.abs(np.asarray(c) - np.cos(x))) <= 2 * eps
+    with jax.enable_x64(False):
+        x32 = np.linspace(-50.0, 50.0, 20001, dtype=np.float32)
+        s32, c32 = jax.jit(fast.sincos)(jnp.asarray(x32))
+        assert s32.dtype == jnp.float32
+        ref = x32.astype(np.float64)
+        assert np.max(np.abs(np.asarray(s32, np.float64) - np.sin(ref))) <= 2 * np.finfo(np.float32).eps
+        assert np.max(np.abs(np.asarray(c32, np.float64) - np.cos(ref))) <= 2 * np.finfo(np.float32).eps
+    # its derivative is the cos / -sin it computes
+    g = jax.vmap(jax.grad(lambda t: fast.sincos(t)[0]))(jnp.asarray(x[:50]))
+    np.testing.assert_allclose(np.asarray(g), np.cos(x[:50]), rtol=0, atol=4 * eps)
+
+
+def test_parallel_adjoint_gradient_matches_scan(sr108):
+    """adjoint='parallel' (batched step Jacobians + adjoint recursion): the same forward trajectory and the
+    same gradient w.r.t. coefficients, initial state and the control series as reverse mode through the scan."""
+    B, steps = 2, 150
+    t = jnp.arange(steps) * DT
+    names = ["N_r", "Y_v", "x_R", "K_T1"]
+    p0 = {n: jnp.asarray(sr108.params[n]) for n in names}
+    x0 = jaxship.State(jnp.array([8.0, 6.5]), jnp.array([0.0, 0.2]), *[jnp.zeros(B)] * 7, jnp.array([80.0, 70.0]))
+    delta_c = jnp.where(t[:, None] > 1.0, jnp.array([0.3, -0.2]), 0.0)   # a series per ship
+    n_c = jnp.array([80.0, 75.0])                                        # held per ship
+
+    def loss(adjoint, params, x, d):
+        tr = fast.simulate(sr108.replace(**params), x, jaxship.Control(d, n_c), DT, steps, adjoint=adjoint)
+        return jnp.sum(tr.psi ** 2) + jnp.sum(tr.r * tr.u) + jnp.sum(jnp.sin(tr.phi)) + jnp.sum(tr.x * 1e-3)
+
+    grads = {a: jax.jit(jax.grad(lambda p, x, d, a=a: loss(a, p, x, d), argnums=(0, 1, 2)))(p0, x0, delta_c)
+             for a in ("scan", "parallel")}
+    for ref, got in zip(jax.tree.leaves(grads["scan"]), jax.tree.leaves(grads["parallel"])):
+        scale = max(float(jnp.max(jnp.abs(ref))), 1e-300)
+        assert float(jnp.max(jnp.abs(ref - got))) <= 1e-9 * scale
+    assert float(jnp.max(jnp.abs(grads["scan"][2]))) > 0   # the control series does enter
+    a = fast.simulate(sr108, x0, jaxship.Control(delta_c, n_c), DT, steps, adjoint="parallel")
+    b = fast.simulate(sr108, x0, jaxship.Control(delta_c, n_c), DT, steps)
+    for name in STATE_FIELDS:
+        assert _rel_err(getattr(b, name), getattr(a, name)) < 1e-12, name
+    with pytest.raises(ValueError, match="controller"):
+        fast.simulate(sr108, sr108.initial_state(u=8.0, n=80.0), zigzag, DT, 10, adjoint="parallel")
