@@ -168,7 +168,7 @@ def render(res: dict) -> str:
             L.append(f"Kernels (fusions, loops) per iteration of the compiled while bodies of fast.final_state: "
                      f"{', '.join(f'{v}' for v in kp.values())}. At B = 1 each step is a chain of small kernels, "
                      f"so the per-step time ({lat['fast.final_state']['time']['median'] / 6000 * 1e6:.1f} us) is kernel "
-                     f"dispatch, not arithmetic (one step is about 1,000 flops).")
+                     f"dispatch, not arithmetic (one step is about 1,400 elementwise operations).")
         L.append("")
 
     if g:
@@ -242,9 +242,81 @@ def render(res: dict) -> str:
         else:
             L.append(fit.get("note", fit.get("error", "")))
         L.append("")
+    L += [ROUND_2]
     L.append("Regenerate: `python -m benchmarks` (full, under 10 min on 2 cores) or `python -m benchmarks --quick`; "
              "re-render only: `python -m benchmarks.render`.")
     return "\n".join(L) + "\n"
+
+
+ROUND_2 = """## Optimisation round 2 (issue 6): what was tried
+
+Before/after in one process on the same (quiet, load average 0.9-1.3) machine,
+`python -m benchmarks.compare_revisions 9f75d6c` (9f75d6c: the fast.py measured
+in the previous full run), medians of 7 (B = 1: 9) runs:
+
+| | before | after |
+| --- | --- | --- |
+| float64, B = 10^4, 1 device | 4.29 M ship-steps/s | 7.83 M |
+| float64, B = 10^4, 2 devices | 6.48 M | 14.44 M |
+| float32, B = 10^4, 1 device | 7.62 M | 15.70 M |
+| float32, B = 10^4, 2 devices | 13.82 M | 29.50 M |
+| one 600 s trial, final_state | 23.70 ms | 12.91 ms |
+| one 600 s trial, simulate (trajectory) | 47.94 ms | 21.47 ms |
+
+Kept (each measured on its own first, same session):
+
+- `fast.sincos` (Cody-Waite reduction by pi/2, fdlibm polynomials, within 1 ulp)
+  for every sin/cos in the step. XLA's CPU sin and cos are scalar library calls:
+  about 10 and 7 ns per float64 element against 0.16 ns for a multiply-add and
+  2.3 ns for the polynomial sin + cos pair (a 1000-fold fori_loop over 10^4
+  elements). float64 B = 10^4, 1 device: 4.2 -> 7.5 M ship-steps/s.
+- The stacked state: the scan carries one (10, ...) array and each RK4 stage
+  stacks its derivative, stages inline. B = 1: 62 fusions per step instead of
+  11 + 4 x 29, 23.8 -> 13.1 ms per trial (final state) and 61.7 -> 21.5 ms
+  with the trajectory; batched float64 about +10% per CPU-second.
+- `fast.simulate(..., adjoint="parallel")`, a custom reverse rule: batched
+  step Jacobians of all steps (10 JVPs of one step on a batch of 6000
+  states), a 10x10 adjoint recursion, one batched VJP for the coefficients.
+  The 64-coefficient gradient in this session: 212 ms through the scan, 44 ms
+  parallel, forward 20 ms.
+
+Tried and not kept:
+
+- XLA flags (one subprocess each): `--xla_cpu_prefer_vector_width=512`,
+  `--xla_cpu_use_thunk_runtime=false`, `--xla_cpu_enable_fast_math=true` were
+  within noise (float64 B = 10^4 1 device 4.4-4.8 against 4.6 M, B = 1
+  22-26 ms against 22.4 ms); `--xla_cpu_use_fusion_emitters=false` was slower
+  (4.0 / 7.0 M float64 / float32). `--xla_cpu_use_multi_output_fusion` and
+  `--xla_cpu_small_while_loop_byte_threshold` are not flags of this jaxlib
+  (the process aborts).
+- `unroll` 2, 4, 8 of the stacked scan at B = 1: 13.2, 13.2, 15.8 ms against
+  12.5 ms (kernels per iteration grow linearly; nothing fuses across steps).
+  Recording the trajectory in chunks of K steps per iteration (one write of K
+  rows): 19.4-26.5 ms against 20.7 ms for K = 1.
+- The 4-iteration stage loop with the stacked state: B = 10^4 float64 1.7 M
+  against 4.9 M inline (dynamic indexing of the stage coefficients).
+- Stopping XLA's duplication of shared subexpressions: `lax.optimization_barrier`
+  is removed by the CPU pipeline (none left in the compiled HLO, no change);
+  materialising sd/cd, F_N or the monomials by dividing by a run-time 1.0 cut
+  compiled flops from 5008 to 4470-4700 per step, but throughput stayed within
+  noise and B = 1 got slower (70-126 kernels per step). Lateral accelerations
+  as a (3, 14) x (14, B) dot: 3.1 against 4.5 M ship-steps per CPU-second.
+- Cache blocking of B = 10^4 (blocks of 1000-5000 ships): within noise.
+- Gradient variants: reverse through the scan without checkpoint 827 ms
+  (checkpointed 218 ms), jacfwd of the loss 247-366 ms.
+
+What now bounds the missed targets (measured above and in this run):
+
+- One trial: about 62 fusions (+4 stacking concatenations) per step at about
+  30 ns each; XLA CPU cuts a fusion at each sqrt, rsqrt and division with
+  several users and emits one kernel per fusion output, about 15 per stage.
+  3 ms would need <= ~15 kernels per step. Recording the trajectory adds about
+  8 ms (1.3 us per step for one dynamic-update-slice kernel; not explained).
+- Batched: XLA executes about 3x the written arithmetic (compiled flops per
+  step, 4362 in the full run, against about 1,450 elementwise operations written), at about 24
+  GFLOP/s per core; 20 M float64 ship-steps/s on 2 cores would need the step
+  to run without that duplication.
+"""
 
 
 def reading(res, rows, lat, g, cost, ndev):
@@ -259,7 +331,7 @@ def reading(res, rows, lat, g, cost, ndev):
         L.append(f"- One ship (B = 1): {per_step * 1e6:.1f} us per RK4 step. The compiled loop body launches "
                  f"{sorted(kp.values())} kernels per step (fusions; the concatenations that stack each stage's "
                  f"derivative come on top), so about {per_step / kernels * 1e9:.0f} ns per kernel: dispatch, not "
-                 f"arithmetic (about 2,000 operations per step), bounds single-trial latency. XLA's CPU backend "
+                 f"arithmetic (about 1,400 elementwise operations per step), bounds single-trial latency. XLA's CPU backend "
                  f"emits one kernel per output of a fusion (it does not fuse siblings with several outputs) and "
                  f"cuts fusions at each sqrt, rsqrt and division with several users, about 15 kernels per stage.")
     for d in ("float64", "float32"):
@@ -273,9 +345,13 @@ def reading(res, rows, lat, g, cost, ndev):
         one = find(rows, impl="jaxship.fast", dtype=d, devices=1, B=10_000)
         if one and one["time"].get("cpu_median"):
             cpu_rate = one["B"] * one["steps"] / one["time"]["cpu_median"]
-            L.append(f"- Contention: {d}, B = 10^4, 1 device ran at {one['ship_steps_per_s']['median'] / 1e6:.2f} M ship-steps/s "
-                     f"of wall time but {cpu_rate / 1e6:.2f} M per second of this process's CPU time; the gap is time "
-                     f"the process waited for a core.")
+            wall_rate = one["ship_steps_per_s"]["median"]
+            why = (f"the process waited for a core about {1 - cpu_rate / wall_rate:.0%} of the time"
+                   if cpu_rate > wall_rate * 1.05 else
+                   f"on average {wall_rate / cpu_rate:.2f} cores were busy: XLA splits large loop fusions over "
+                   f"threads even on one device" if wall_rate > cpu_rate * 1.05 else "one core, fully used")
+            L.append(f"- CPU time: {d}, B = 10^4, 1 device ran at {wall_rate / 1e6:.2f} M ship-steps/s "
+                     f"of wall time and {cpu_rate / 1e6:.2f} M per second of this process's CPU time: {why}.")
     a = find(rows, impl="jaxship.fast", dtype="float32", devices=1, B=10_000)
     b = find(rows, impl="jaxship.fast", dtype="float64", devices=1, B=10_000)
     if a and b:

@@ -22,12 +22,21 @@ The transformations (each exact in real arithmetic):
   cos(phi) by the kinematics; U^2 = u^2 + v^2 replaces U/U' round trips; the
   thrust is written without 1/U^2 (the U^2 scaling cancels it); J and 1/J come
   from one division.
+* sin and cos by `sincos` (Cody-Waite reduction + fdlibm polynomials): XLA's
+  CPU sin/cos are scalar library calls, ~10 ns per float64 element, and were
+  about 40% of the batched step; the polynomial vectorises (within 1 ulp).
 * Batch-last structure of arrays: every state component is an array of shape
   (B,) (or any shape; all code is elementwise and broadcasts), so a batch of
   ships is one wide vector loop, not B small ones. Batches of parameters go
   through jax.vmap (each sample's folded constants are then vectors too).
+* The scan carries the state stacked as one (10, ...) array and each RK4
+  stage's derivative is stacked into one array: the stage arithmetic is one
+  kernel instead of ten, and at B = 1 a step is about 62 kernels, not 127.
 * The scan body is wrapped in jax.checkpoint, so reverse mode stores only the
   carry per step and recomputes the step in the backward pass.
+* simulate(..., adjoint="parallel"): a reverse-mode rule that linearises all
+  steps as one batch (see _rows_parallel_adjoint), about 2x the forward
+  rollout instead of about 10x through the scan.
 
 What is NOT shared: trigonometry across the four RK4 stages (each stage
 evaluates at a different state, so sharing would change the result).
@@ -231,9 +240,10 @@ def derivatives(F: Folded, s: State, c: Control) -> State:
 def rk4_stage_loop(f, x, c, dt):
     """The classical RK4 step of jaxship.integrate.rk4_step, with its four
     stages as a 4-iteration loop. Same arithmetic in the same order (bit for
-    bit, given the same f); the loop stops XLA's CPU fusion from recomputing
-    each stage's derivative inside every consumer of the next stage, which
-    cost about 1.5x in throughput for batches."""
+    bit, given the same f). With the per-field state it stopped XLA's CPU
+    fusion from recomputing each stage inside the next; with the stacked state
+    (the default) inline stages are faster (B = 1: 12.8 vs 15.4 ms per 6000
+    steps; B = 10^4: 4.9 vs 1.7 M ship-steps/s, float64), so it is optional."""
     offsets = jnp.stack([0.0 * dt, dt / 2, dt / 2, dt])   # stage s evaluates at x + offsets[s] k_(s-1)
     weights = jnp.array([0.0, 1.0, 2.0, 2.0], dtype=dt.dtype)  # k_(s-1) enters the sum at stage s
 
@@ -249,8 +259,6 @@ def rk4_stage_loop(f, x, c, dt):
 
 
 def _stepper(method, stage_loop):
-    # The stage loop is as fast as the inline stages for one ship and ~2x faster
-    # for batches; it stays the default so vmapped callers get it too.
     return rk4_stage_loop if (method == "rk4" and stage_loop) else get_stepper(method)
 
 
@@ -276,7 +284,7 @@ def rollout(ship, x0, controls, dt=0.1, steps=6000, method="rk4", observe=None, 
     (steps, B), and a field of shape (B,) is held constant per ship.
     observe(state, control) is recorded BEFORE each step (steps samples, time
     first); None records nothing, which is what throughput and Monte-Carlo of
-    final states want. stage_loop=False uses jaxship.integrate's inline RK4.
+    final states want. stage_loop=True runs the RK4 stages as a 4-iteration loop (rk4_stage_loop; slower with the stacked state).
     checkpoint=True wraps the scan body in jax.checkpoint (reverse mode then
     stores one carry per step and recomputes the step).
     Returns (x_end, observations, final controller state).
