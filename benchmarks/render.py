@@ -300,7 +300,11 @@ Tried and not kept:
   materialising sd/cd, F_N or the monomials by dividing by a run-time 1.0 cut
   compiled flops from 5008 to 4470-4700 per step, but throughput stayed within
   noise and B = 1 got slower (70-126 kernels per step). Lateral accelerations
-  as a (3, 14) x (14, B) dot: 3.1 against 4.5 M ship-steps per CPU-second.
+  as a (3, 14) x (14, B) dot: 3.1 against 4.5 M ship-steps per CPU-second; as
+  one broadcast (3, B) expression: 5608 compiled flops per step against 5008,
+  4.1 against 4.5 M per CPU-second.
+- The parallel adjoint also runs in float32 (checked against the scan's
+  gradient by hand, not in the timed runs).
 - Cache blocking of B = 10^4 (blocks of 1000-5000 ships): within noise.
 - Gradient variants: reverse through the scan without checkpoint 827 ms
   (checkpointed 218 ms), jacfwd of the loss 247-366 ms.
