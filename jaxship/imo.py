@@ -128,7 +128,7 @@ def report(ship, x0=None, n=None, u0=None, dt=manoeuvres.DEFAULT_DT, method="rk4
         rows.append(_row("stopping: track reach <= 15 L", "crash stop", _f(sm["track_reach_L"]),
                          STOPPING_LIMIT_L, "L"))
     else:
-        stop_note = manoeuvres.ASTERN_REASON.format(model=ship.model.NAME)
+        stop_note = manoeuvres.astern_reason(ship)
         rows.append({"criterion": "stopping: track reach <= 15 L", "trial": "crash stop", "measured": None,
                      "limit": STOPPING_LIMIT_L, "unit": "L", "status": "not evaluated", "note": stop_note})
 

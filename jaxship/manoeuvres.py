@@ -393,9 +393,13 @@ def supports_astern(ship) -> bool:
     return bool(getattr(ship.model, "ASTERN_THRUST", False))
 
 
-ASTERN_REASON = ("the {model} model has no astern thrust: the advance ratio J = u_P U/(n D) is "
-                 "singular at n = 0 and its thrust/rudder-inflow terms are only valid ahead (n > 0), "
+ASTERN_REASON = ("the {model} model does not declare astern thrust (ASTERN_THRUST = True), "
                  "so a stopping or crash-stop trial cannot be simulated with it")
+
+
+def astern_reason(ship) -> str:
+    """Why a crash stop cannot be run: the model's own ASTERN_REASON, else the generic one."""
+    return getattr(ship.model, "ASTERN_REASON", ASTERN_REASON).format(model=ship.model.NAME)
 
 
 def stopping(ship, n_astern=None, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.0, execute_time=0.0,
@@ -404,7 +408,7 @@ def stopping(ship, n_astern=None, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.0
 
     Only for models declaring ASTERN_THRUST = True; raises ManoeuvreNotSupported otherwise."""
     if not supports_astern(ship):
-        raise ManoeuvreNotSupported(ASTERN_REASON.format(model=ship.model.NAME))
+        raise ManoeuvreNotSupported(astern_reason(ship))
     x0 = _x0(ship, x0, u0, n)
     n_astern = -abs(float(np.max(np.asarray(_n_of(x0, n))))) if n_astern is None else n_astern
     args = (jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(n_astern, dtype=float),

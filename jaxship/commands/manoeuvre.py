@@ -124,11 +124,11 @@ def run(args):
         return 0
 
     if args.kind == "stopping" and not M.supports_astern(ship):
-        print(f"jaxship manoeuvre: stopping not evaluated: {M.ASTERN_REASON.format(model=ship.model.NAME)}")
+        print(f"jaxship manoeuvre: stopping not evaluated: {M.astern_reason(ship)}")
         if args.json:
             with open(args.json, "w") as fh:
                 json.dump({"ship": ship.name, "manoeuvre": "stopping", "status": "not evaluated",
-                           "reason": M.ASTERN_REASON.format(model=ship.model.NAME)}, fh, indent=1)
+                           "reason": M.astern_reason(ship)}, fh, indent=1)
         return 3
 
     x0, rpm = _approach(ship, args, default_steady=False)

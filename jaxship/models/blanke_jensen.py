@@ -61,6 +61,10 @@ import jax.numpy as jnp
 from jaxship import prime, rigid_body
 
 NAME = "blanke_jensen"
+ASTERN_REASON = ("the {model} structure as used here has no astern thrust model: its propeller "
+                 "terms are polynomials in n'_a = (n - n_norm)/n_norm about the ahead approach, "
+                 "with no four-quadrant propeller or astern rudder flow, so a stopping or "
+                 "crash-stop trial cannot be simulated with it")
 
 N_TABLE = 12
 

@@ -55,6 +55,9 @@ import jax.numpy as jnp
 from jaxship import prime
 
 NAME = "son_nomoto"
+ASTERN_REASON = ("the {model} model has no astern thrust: the advance ratio J = u_P U/(n D) is "
+                 "singular at n = 0 and K_T and the rudder inflow are only valid ahead (n > 0), "
+                 "so a stopping or crash-stop trial cannot be simulated with it")
 
 # Parameter names by ship-file section. Every one is a differentiable leaf.
 PARAMETERS = {
