@@ -5,7 +5,9 @@ from __future__ import annotations
 
 def add_parser(sub):
     p = sub.add_parser("ships", help="list built-in ships or print one as TOML",
-                       description="List the built-in ships; with SHIP, print its full, editable ship file.")
+                       description="List the built-in ships; with SHIP, print its full, editable ship file. "
+                                   "Coefficients are prime (non-dimensional), particulars SI; keys ending "
+                                   "in _deg are degrees (deg/s for rates), everything else radians.")
     p.add_argument("ship", nargs="?", help="ship name or file to print in full")
     p.set_defaults(func=run)
 
