@@ -266,6 +266,13 @@ def test_cli_help_explains_units():
     assert "radians" in res.stdout and "starboard" in res.stdout
     res = subprocess.run([sys.executable, "-m", "jaxship.cli", "--help"], capture_output=True, text=True)
     assert "SNAME" in res.stdout
+    from jaxship.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    for name, p in sub.choices.items():
+        text = p.format_help()
+        assert ("starboard" in text) or ("radians" in text), f"`jaxship {name} --help` states no sign or unit convention"
 
 
 def test_cli_bad_ship_file_is_a_clear_error(tmp_path):
