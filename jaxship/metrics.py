@@ -138,14 +138,6 @@ def _batched(fn):
     return wrapper
 
 
-def _hashable(a):
-    if isinstance(a, np.ndarray):
-        return tuple(a.tolist())
-    if isinstance(a, np.generic):
-        return a.item()
-    return a
-
-
 def _rudder_info(traj, delta_max, mask):
     dc = jnp.where(mask, jnp.abs(traj.delta_c), 0.0)
     da = jnp.where(mask, jnp.abs(traj.delta), 0.0)
