@@ -24,6 +24,7 @@ y east, z down.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import jax.numpy as jnp
@@ -37,6 +38,55 @@ STATE_UNITS = {
     "p": "rad/s", "phi": "rad", "delta": "rad", "n": "rpm",
 }
 CONTROL_UNITS = {"delta_c": "rad", "n_c": "rpm"}
+
+# The one unit table. Trial logs, CSV files and plots all take their units
+# from here; nothing else converts units by its own factors.
+
+#: Physical dimension of every named column (time, the state and the controls).
+DIMENSION = {
+    "t": "time", "x": "length", "y": "length", "u": "speed", "v": "speed",
+    "psi": "angle", "phi": "angle", "delta": "angle", "delta_c": "angle",
+    "r": "rate", "p": "rate", "n": "shaft", "n_c": "shaft",
+}
+
+#: Every unit accepted in a file: unit -> (dimension, factor to SI).
+#: A value in that unit times the factor is the value in SI_UNIT[dimension].
+UNIT_TO_SI = {
+    "s": ("time", 1.0),
+    "m": ("length", 1.0),
+    "m/s": ("speed", 1.0), "kn": ("speed", 1852.0 / 3600.0),
+    "rad": ("angle", 1.0), "deg": ("angle", math.pi / 180.0),
+    "rad/s": ("rate", 1.0), "deg/s": ("rate", math.pi / 180.0),
+    "rpm": ("shaft", 1.0), "rps": ("shaft", 60.0),
+}
+
+#: The in-memory unit of each dimension (SI, radians, shaft speed in rpm).
+SI_UNIT = {"time": "s", "length": "m", "speed": "m/s", "angle": "rad", "rate": "rad/s", "shaft": "rpm"}
+
+#: Units that figures show: angles in deg and rates in deg/s, the rest SI.
+DISPLAY_UNITS = {
+    "t": "s", "u": "m/s", "v": "m/s", "r": "deg/s", "x": "m", "y": "m", "psi": "deg",
+    "p": "deg/s", "phi": "deg", "delta": "deg", "n": "rpm", "delta_c": "deg", "n_c": "rpm",
+}
+
+
+def si_unit(name: str) -> str:
+    """The SI (in-memory) unit of a named column: 'r' -> 'rad/s'."""
+    return SI_UNIT[DIMENSION[name]]
+
+
+def convert(values, unit: str, to: str):
+    """values in `unit` expressed in `to` (same dimension): convert(1.0, "kn", "m/s")."""
+    (d_from, f_from), (d_to, f_to) = UNIT_TO_SI[unit], UNIT_TO_SI[to]
+    if d_from != d_to:
+        raise ValueError(f"cannot convert {unit!r} ({d_from}) to {to!r} ({d_to})")
+    return values * (f_from / f_to) if f_from != f_to else values
+
+
+def to_display(name: str, values):
+    """(values of a named column from SI into its display unit, that unit)."""
+    unit = DISPLAY_UNITS[name]
+    return convert(values, si_unit(name), unit), unit
 
 
 class State(NamedTuple):

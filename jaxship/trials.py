@@ -48,29 +48,13 @@ from pathlib import Path
 import numpy as np
 
 from jaxship.errors import TrialLogError
-from jaxship.state import STATE_FIELDS
+from jaxship.state import DIMENSION, SI_UNIT, STATE_FIELDS, UNIT_TO_SI as UNITS  # the one unit table
 
 FORMAT = "jaxship-trial-1"
 INPUT_COMMANDS = ("delta_c", "n_c")
 ANGLES = ("psi", "phi", "delta", "delta_c")
 RATES = ("r", "p")
 KNOWN_COLUMNS = ("t",) + STATE_FIELDS + INPUT_COMMANDS
-
-# unit -> (dimension, factor to SI)
-UNITS = {
-    "s": ("time", 1.0),
-    "m": ("length", 1.0),
-    "m/s": ("speed", 1.0), "kn": ("speed", 1852.0 / 3600.0),
-    "rad": ("angle", 1.0), "deg": ("angle", math.pi / 180.0),
-    "rad/s": ("rate", 1.0), "deg/s": ("rate", math.pi / 180.0),
-    "rpm": ("shaft", 1.0), "rps": ("shaft", 60.0),
-}
-DIMENSION = {
-    "t": "time", "x": "length", "y": "length", "u": "speed", "v": "speed",
-    "psi": "angle", "phi": "angle", "delta": "angle", "delta_c": "angle",
-    "r": "rate", "p": "rate", "n": "shaft", "n_c": "shaft",
-}
-SI_UNIT = {"time": "s", "length": "m", "speed": "m/s", "angle": "rad", "rate": "rad/s", "shaft": "rpm"}
 
 # Physical plausibility limits in SI: a value in "rad" beyond these is almost
 # certainly degrees.
