@@ -102,10 +102,14 @@ def solve_accelerations(mass, tau):
     return jnp.linalg.solve(mass, tau)
 
 
-def mass_matrix_4dof_heeled(m, x_g, z_g, i_x, i_z, phi):
+def mass_matrix_4dof_heeled(m, x_g, z_g, i_x, i_z, phi, cos_phi=None, as_rows=False):
     """M_RB of eq. 32 for nu4 = [u v p r]: eq. 16 with the sway-roll coupling
-    m z_G scaled by cos(phi) (Blanke & Jensen). Equals mass_matrix_4dof at phi = 0."""
-    mzc = m * z_g * jnp.cos(phi)
+    m z_G scaled by cos(phi) (Blanke & Jensen). Equals mass_matrix_4dof at phi = 0.
+    cos_phi: cos(phi) when the caller has it already. as_rows: nested lists of
+    entries (each broadcasting over a batch, structural zeros as 0.0) instead of an array."""
+    mzc = m * z_g * (jnp.cos(phi) if cos_phi is None else cos_phi)
+    if as_rows:
+        return [[m, 0.0, 0.0, 0.0], [0.0, m, -mzc, m * x_g], [0.0, -mzc, i_x, 0.0], [0.0, m * x_g, 0.0, i_z]]
     zero = 0.0 * mzc
     return jnp.array([
         [m + zero, zero, zero, zero],
@@ -115,7 +119,7 @@ def mass_matrix_4dof_heeled(m, x_g, z_g, i_x, i_z, phi):
     ])
 
 
-def coriolis_forces_4dof_heeled(m, x_g, z_g, nu4, phi):
+def coriolis_forces_4dof_heeled(m, x_g, z_g, nu4, phi, cos_phi=None):
     """The velocity terms on the left of eq. 32, for nu4 = [u v p r]:
 
         surge  m(-v r - x_G r^2 + z_G p r cos(phi))
@@ -125,7 +129,7 @@ def coriolis_forces_4dof_heeled(m, x_g, z_g, nu4, phi):
 
     At phi = 0 this is coriolis_4dof(m, x_g, z_g, nu4) @ nu4."""
     u, v, p, r = nu4
-    c = jnp.cos(phi)
+    c = jnp.cos(phi) if cos_phi is None else cos_phi
     return jnp.stack([
         m * (-v * r - x_g * r**2 + z_g * p * r * c),
         m * u * r,

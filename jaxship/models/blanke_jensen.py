@@ -51,6 +51,13 @@ Restoring GZ(phi) in metres, from section [restoring]:
 Either way the small-angle limit is GM phi.
 
 The model is singular at U = 0 (prime system).
+
+Hooks of the model contract (jaxship.models): body_accelerations (above),
+validate_params, validate_state, FAST (the same equations with the coefficient
+matrices and the GZ knots built once per rollout and the heeled mass matrix
+solved elementwise; checked against body_accelerations by
+tests/test_backends.py), linear_prime (eq. 40-42), IDENTIFICATION (the
+hydrodynamic sections, terms present in the ship file), ASTERN_REASON.
 """
 
 from __future__ import annotations
@@ -59,6 +66,8 @@ import jax
 import jax.numpy as jnp
 
 from jaxship import prime, rigid_body
+from jaxship.models import FastForm, IdentificationHints
+from jaxship.numerics import solve_elementwise
 
 NAME = "blanke_jensen"
 ASTERN_REASON = ("the {model} structure as used here has no astern thrust model: its propeller "
@@ -173,13 +182,17 @@ def has_table(P):
     return P["table_phi_1"] > 0
 
 
-def gz(P, phi):
-    """Righting arm GZ(phi) in m (odd in phi, slope GM at 0)."""
+def _gz(P, knots, phi):
     poly = P["GM"] * phi + P["GZ_phi3"] * phi**3 + P["GZ_phi5"] * phi**5
-    x, y, m = _table_knots(P)
+    x, y, m = knots
     side = jax.lax.stop_gradient(jnp.where(phi >= 0, 1.0, -1.0))
     table = side * _hermite(x, y, m, side * phi)
     return jnp.where(has_table(P), table, poly)
+
+
+def gz(P, phi):
+    """Righting arm GZ(phi) in m (odd in phi, slope GM at 0)."""
+    return _gz(P, _table_knots(P), phi)
 
 
 # --------------------------------------------------------------------------
@@ -239,14 +252,15 @@ def body_accelerations(P, s):
     return prime.accelerations_from_prime(acc, U, L)
 
 
-def linear_prime(P, s):
+def linear_prime(P, s, include_rudder_inflow=True):
     """(M, F, G, U) of eq. 40-42 at straight running (v = p = r = phi = delta = 0), prime.
 
     F rows Y, K, N; columns v', p', r', phi, psi. The Delta u' terms of eq. 41
     are the u'_a couplings (Y_vu, Y_pu, Y_ru, ...); the Coriolis terms are
     -m u' (Y), +m z_G u' (K), -m x_G u' (N) (eq. 32 with Newton's sign; the
     seed prints +m x_G Delta u' in the N row). G adds the u'_a and n'_a
-    couplings of the delta term."""
+    couplings of the delta term. The rudder force is a polynomial in delta
+    here, so include_rudder_inflow changes nothing."""
     U, q = prime_variables(P, s)
     ua, na, u1 = q["ua"], q["na"], q["u1"]
     L = P["L"]
@@ -262,6 +276,53 @@ def linear_prime(P, s):
     G = jnp.stack([P[f"{c}_delta"] + P[f"{c}_deltau"] * ua + P[f"{c}_deltan"] * na for c in "YKN"])
     M = mass_matrix(P, 0.0 * U)[1:, 1:]
     return M, F, G, U
+
+
+# --------------------------------------------------------------------------
+# Fast form: coefficient matrices and GZ knots once per rollout, the heeled
+# mass matrix solved elementwise (no batched LAPACK call in the step)
+# --------------------------------------------------------------------------
+
+def fast_prepare(P):
+    """Constants of the fast form: the params plus stacked coefficients and knots."""
+    return {
+        "P": P,
+        "cx": [P[f"X_{k}"] for k in SURGE_TERMS],
+        "c": [[P[f"{a}_{k}"] for k in LATERAL_TERMS] for a in "YKN"],
+        "knots": _table_knots(P),
+        "W0": 2.0 * P["g"] * P["nabla"] / P["L"] ** 2,   # W' U^2
+    }
+
+
+def fast_body_accelerations(F, s, sincos):
+    """SI (u_dot, v_dot, p_dot, r_dot), elementwise over the state's batch shape."""
+    P = F["P"]
+    L = P["L"]
+    U2 = s.u * s.u + s.v * s.v
+    inv_U = jax.lax.rsqrt(U2)
+    U = U2 * inv_U
+    q = {"u1": s.u * inv_U, "v": s.v * inv_U, "p": s.p * (L * inv_U), "r": s.r * (L * inv_U), "phi": s.phi,
+         "d": s.delta, "ua": 1.0 - P["U_norm"] * inv_U, "na": (s.n - P["n_norm"]) / P["n_norm"]}
+    sur = [f(q) for f in SURGE_TERMS.values()]
+    lat = [f(q) for f in LATERAL_TERMS.values()]
+    X = sum(c * m for c, m in zip(F["cx"], sur)) + P["X_ext"]
+    Y, K, N = (sum(c * m for c, m in zip(row, lat)) + P[f"{a}_ext"] for row, a in zip(F["c"], "YKN"))
+    K = K - F["W0"] * inv_U * inv_U * _gz(P, F["knots"], s.phi) / L
+    cphi = sincos(s.phi)[1]
+    nu = (q["u1"], q["v"], q["p"], q["r"])
+    cor = rigid_body.coriolis_forces_4dof_heeled(P["m"], P["x_G"], P["z_G"], nu, s.phi, cos_phi=cphi)
+    M = rigid_body.mass_matrix_4dof_heeled(P["m"], P["x_G"], P["z_G"], P["I_x"], P["I_z"], s.phi,
+                                           cos_phi=cphi, as_rows=True)
+    MA = added_mass_matrix(P)
+    # surge decouples: M_A has structural zeros between surge and (sway, roll, yaw)
+    M = [[M[i][j] - MA[i, j] if (i == 0) == (j == 0) else 0.0 for j in range(4)] for i in range(4)]
+    acc = solve_elementwise(M, [X - cor[0], Y - cor[1], K - cor[2], N - cor[3]])
+    return prime.accelerations_from_prime(acc, U, L)
+
+
+FAST = FastForm(prepare=fast_prepare, body_accelerations=fast_body_accelerations)
+
+IDENTIFICATION = IdentificationHints(free_sections=("surge", "sway", "roll", "yaw"), skip_zero=True)
 
 
 # --------------------------------------------------------------------------

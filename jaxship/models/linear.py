@@ -27,7 +27,13 @@ kinematics so a linear ship draws a track.
 
 from __future__ import annotations
 
+from jaxship.models import IdentificationHints
+
 NAME = "linear"
+ASTERN_REASON = ("the {model} model has no surge dynamics (u stays at the operating point), "
+                 "so a stopping or crash-stop trial cannot be simulated with it")
+# body_accelerations is already elementwise, so the fast backend runs it as it is (no FAST form).
+IDENTIFICATION = IdentificationHints(free_sections=("linear",), skip_zero=True)
 
 ROWS = ("v", "p", "r")
 COLUMNS = ("v", "p", "r", "phi", "psi")

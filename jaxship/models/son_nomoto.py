@@ -44,15 +44,25 @@ Rudder (eq. 25-30), n in rps:
     T'    = rho D^4 K_T n|n| / (rho/2 L^2 U^2)
 
 The model is singular at U = 0 and at n = 0 (J = u_P U / (n D)).
+
+Hooks of the model contract (jaxship.models): body_accelerations (the readable
+equations above), validate_state, FAST (the same equations with constants
+folded once per rollout and the rudder inflow without atan; checked against
+body_accelerations by tests/test_backends.py), linear_prime (eq. 40-42 with
+the linearised rudder), IDENTIFICATION (default free set, exact products),
+ASTERN_REASON.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 
 from jaxship import prime
+from jaxship.models import FastForm, IdentificationHints, Redundancy
 
 NAME = "son_nomoto"
 ASTERN_REASON = ("the {model} model has no astern thrust: the advance ratio J = u_P U/(n D) is "
@@ -182,3 +192,193 @@ def validate_state(P, s):
             "n: shaft speed must be > 0 rpm; the propeller advance ratio J = u_P U/(n D) is "
             "singular at n = 0 and the model has no astern thrust")
     return problems
+
+
+# --------------------------------------------------------------------------
+# Analytic linear form (seed eq. 40-42), for linearize(method="analytic")
+# --------------------------------------------------------------------------
+
+def rudder_derivatives(P, U, u_prime, v0, n_rpm):
+    """Linearised rudder normal force of eq. 25-30 at straight running:
+    (dF_N'/d delta, dF_N'/dv', dF_N'/dr') in the prime system, about alpha_R = 0:
+
+        F_N ~ -C u_R0^2 delta - C u_R0 (gamma v' + c_Rr r'),  C = 6.13 Lambda/(Lambda + 2.25) A_R/L^2
+    """
+    lam = P["aspect_ratio"]
+    C = 6.13 * lam / (lam + 2.25) * P["A_R"] / P["L"] ** 2
+    u_P = u_prime * (1.0 - P["w_p"])
+    J = u_P * U / (n_rpm / 60.0 * P["D"])
+    K_T = P["K_T0"] + P["K_T1"] * J
+    u_R = u_P * P["epsilon"] * jnp.sqrt(1.0 + 8.0 * P["k"] * K_T / (math.pi * J**2))
+    gamma = jnp.where(v0 > 0, P["gamma_pos"], P["gamma_neg"])  # same branch as the model at v = 0
+    return -C * u_R**2, -C * u_R * gamma, -C * u_R * P["c_Rr"]
+
+
+def linear_prime(P, s, include_rudder_inflow=True):
+    """Prime (M, F, G, U) of eq. 40-42 at straight running (v = p = r = phi = delta = 0).
+
+    F rows Y, K, N (after the -Y x_G row operation of eq. 31), columns v', p',
+    r', phi, psi; G the rudder column. include_rudder_inflow=False is eq. 41 as
+    printed: the hull coefficients only, without the rudder's gamma v' and
+    c_Rr r' inflow terms that the jacobian has."""
+    U = jnp.sqrt(s.u**2 + s.v**2)
+    L = P["L"]
+    u1 = s.u / U
+    M = mass_matrix(P)[1:, 1:]
+    W = 2.0 * P["g"] * P["nabla"] / (L**2 * U**2)
+    dF_d, dF_v, dF_r = rudder_derivatives(P, U, u1, s.v, s.n)
+    k_rud = 1.0 if include_rudder_inflow else 0.0
+    arms = {"Y": 1.0 + P["a_H"], "K": -(1.0 + P["a_H"]) * P["z_R"], "N": P["x_R"] + P["a_H"] * P["x_H"]}
+
+    def hull(prefix):
+        a = arms[prefix]
+        return jnp.stack([P[f"{prefix}_v"] + k_rud * a * dF_v, P[f"{prefix}_p"],
+                          P[f"{prefix}_r"] + k_rud * a * dF_r, P[f"{prefix}_phi"], 0.0 * U])
+
+    Y, K, N = hull("Y"), hull("K"), hull("N")
+    F = jnp.stack([
+        Y.at[2].add(-(P["m"] + P["m_x"]) * u1),
+        K.at[2].add(P["m_x"] * P["l_x"] * u1).at[3].add(-W * P["GM"] / L),
+        N - P["x_G"] * Y,
+    ])
+    G_Y = arms["Y"] * dF_d
+    G = jnp.stack([G_Y, arms["K"] * dF_d, arms["N"] * dF_d - P["x_G"] * G_Y])
+    return M, F, G, U
+
+
+# --------------------------------------------------------------------------
+# Fast form: the same accelerations, constants folded once per rollout
+# --------------------------------------------------------------------------
+# Each transformation is exact in real arithmetic (tests/test_backends.py holds
+# the result to the readable equations above):
+#  * the mass matrix (eq. 31) is inverted once; the surge row decouples, and
+#    the inverse, the -Y x_G row operation, the prime-to-SI scaling (U^2/L,
+#    U^2/L^2) and the hull coefficients fold into one 3 x 14 matrix acting on
+#    the monomials (v', r', p', phi, v'^3, ...): no linear solve in the step;
+#  * the rudder inflow angle without atan and sin:
+#      (u_R^2 + v_R^2) sin(delta + atan(v_R/u_R)) = R (sin(delta)|u_R| + cos(delta) v_R sgn(u_R)),
+#    R = sqrt(u_R^2 + v_R^2);
+#  * U^2 = u^2 + v^2 replaces U/U' round trips; the thrust is written without
+#    1/U^2 (the U^2 scaling cancels it); J and 1/J come from one division.
+
+class Folded(NamedTuple):
+    """Constants of one ship, folded from its params (a pytree of scalars)."""
+
+    L: jnp.ndarray
+    surge: jnp.ndarray      # (6,) on [u'^2, v'r', v'^2, r'^2, phi^2, F_N sin(delta)], times U^2
+    a_T: jnp.ndarray        # thrust coefficient, n in rpm
+    lat: jnp.ndarray        # (3, 14) rows v_dot, p_dot, r_dot on the lateral monomials, times U^2
+    lat_phi: jnp.ndarray    # (3,) restoring term, times phi (no U^2)
+    gamma_pos: jnp.ndarray
+    gamma_neg: jnp.ndarray
+    c_Rr: jnp.ndarray
+    c_Rrrr: jnp.ndarray
+    c_Rrrv: jnp.ndarray
+    one_minus_wp: jnp.ndarray
+    tau: jnp.ndarray
+    x_p: jnp.ndarray
+    c_pv: jnp.ndarray
+    c_pr: jnp.ndarray
+    K_T0: jnp.ndarray
+    K_T1: jnp.ndarray
+    j_scale: jnp.ndarray    # J = j_scale u_P U / n  (n in rpm)
+    ur_coeff: jnp.ndarray   # u_R = u_P eps sqrt(1 + ur_coeff K_T / J^2)
+    epsilon: jnp.ndarray
+    rudder_force: jnp.ndarray  # F_N = rudder_force R (sd |u_R| + cd v_R sgn u_R)
+
+
+def fold(P) -> Folded:
+    """Fold a Son & Nomoto params dict into the constants of the fast form."""
+    from jaxship.numerics import inv3
+
+    L = P["L"]
+    M = mass_matrix(P)
+    lat_inv = inv3(M[1:, 1:])  # eq. 31: surge decouples from (sway, roll, yaw)
+    # rows of tau_lat = [Y - (m+m_x) u'r', K + m_x l_x u'r' - W GM' phi, N - Y x_G]
+    row_op = jnp.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-P["x_G"], 0.0, 1.0]])
+    si = jnp.stack([1.0 / L, 1.0 / L**2, 1.0 / L**2])[:, None]
+    G = si * (lat_inv @ row_op)  # (3, 3): [Y, K, N] -> SI accelerations / U^2
+    C = jnp.array([[P[f"{side}_{name}"] for name, _ in _LATERAL_TERMS] for side in "YKN"])  # (3, 12)
+    rud = jnp.stack([1.0 + P["a_H"], -(1.0 + P["a_H"]) * P["z_R"], P["x_R"] + P["a_H"] * P["x_H"]])
+    coriolis = jnp.stack([-(P["m"] + P["m_x"]), P["m_x"] * P["l_x"], 0.0 * L])  # times u'r'
+    lat = jnp.concatenate([G @ C, (G @ rud)[:, None], (si * (lat_inv @ coriolis[:, None]))], axis=1)
+    # W' GM' phi with W' = 2 g nabla / (L^2 U^2): times U^2 it is U-free
+    lat_phi = si[:, 0] * lat_inv[:, 1] * (-(2.0 * P["g"] * P["nabla"] / L**2) * (P["GM"] / L))
+    scale_u = 1.0 / (M[0, 0] * L)
+    surge = scale_u * jnp.stack([P["X_uu"], P["X_vr"] + P["m"] + P["m_y"], P["X_vv"], P["X_rr"],
+                                 P["X_phiphi"], P["c_RX"]])
+    a_T = scale_u * (1.0 - P["t"]) * 2.0 * P["D"] ** 4 / L**2 / 3600.0
+    lam = P["aspect_ratio"]
+    return Folded(
+        L=L, surge=surge, a_T=a_T, lat=lat, lat_phi=lat_phi,
+        gamma_pos=P["gamma_pos"], gamma_neg=P["gamma_neg"],
+        c_Rr=P["c_Rr"], c_Rrrr=P["c_Rrrr"], c_Rrrv=P["c_Rrrv"],
+        one_minus_wp=1.0 - P["w_p"], tau=P["tau"], x_p=P["x_p"], c_pv=P["c_pv"], c_pr=P["c_pr"],
+        K_T0=P["K_T0"], K_T1=P["K_T1"], j_scale=60.0 / P["D"],
+        ur_coeff=8.0 * P["k"] / math.pi, epsilon=P["epsilon"],
+        rudder_force=-(6.13 * lam / (lam + 2.25)) * (P["A_R"] / L**2),
+    )
+
+
+def fast_body_accelerations(F: Folded, s, sincos):
+    """SI (u_dot, v_dot, p_dot, r_dot) from folded constants, elementwise over the batch."""
+    U2 = s.u * s.u + s.v * s.v
+    inv_U = jax.lax.rsqrt(U2)
+    U = U2 * inv_U
+    u = s.u * inv_U
+    v = s.v * inv_U
+    r = s.r * (F.L * inv_U)
+    p = s.p * (F.L * inv_U)
+    phi = s.phi
+    sd, cd = sincos(s.delta)
+
+    # rudder and propeller (eq. 25-30)
+    gamma = jnp.where(v > 0, F.gamma_pos, F.gamma_neg)
+    r2 = r * r
+    v_R = gamma * v + F.c_Rr * r + F.c_Rrrr * r2 * r + F.c_Rrrv * r2 * v
+    vxr = v + F.x_p * r
+    u_P = u * (F.one_minus_wp + F.tau * (vxr * vxr + F.c_pv * v + F.c_pr * r))
+    a = F.j_scale * u_P * U                   # J = a / n
+    inv_an = 1.0 / (a * s.n)
+    J = a * a * inv_an
+    inv_J = s.n * s.n * inv_an
+    K_T = F.K_T0 + F.K_T1 * J
+    u_R = u_P * F.epsilon * jnp.sqrt(1.0 + F.ur_coeff * K_T * inv_J * inv_J)
+    R = jnp.sqrt(u_R * u_R + v_R * v_R)
+    v_R_signed = jnp.where(u_R < 0, -v_R, v_R)
+    F_N = F.rudder_force * R * (sd * jnp.abs(u_R) + cd * v_R_signed)
+
+    # body accelerations (eq. 20-24, 31) through the folded inverse mass matrix
+    v2 = v * v
+    phi2 = phi * phi
+    vr = v * r
+    a_s = F.surge
+    u_dot = (U2 * (a_s[0] * u * u + a_s[1] * vr + a_s[2] * v2 + a_s[3] * r2 + a_s[4] * phi2 + a_s[5] * F_N * sd)
+             + F.a_T * K_T * s.n * jnp.abs(s.n))
+    mono = (v, r, p, phi, v2 * v, r2 * r, v2 * r, v * r2, v2 * phi, v * phi2, r2 * phi, r * phi2, F_N * cd, u * r)
+    lat = F.lat
+    v_dot, p_dot, r_dot = (U2 * sum(lat[i, j] * mono[j] for j in range(len(mono))) + F.lat_phi[i] * phi
+                           for i in range(3))
+    return u_dot, v_dot, p_dot, r_dot
+
+
+FAST = FastForm(prepare=fold, body_accelerations=fast_body_accelerations)
+
+
+# --------------------------------------------------------------------------
+# Identification hints
+# --------------------------------------------------------------------------
+
+IDENTIFICATION = IdentificationHints(
+    free_sections=("hull", "rudder"),
+    redundant={
+        "aspect_ratio": Redundancy(("A_R",), "enters only as 6.13 L/(L + 2.25) * A_R: A_R is the free "
+                                             "effective rudder-lift gain"),
+        "a_H": Redundancy(("A_R", "c_RX", "x_R"), "enters as (1 + a_H) F_N with F_N ~ A_R and as a_H x_H: "
+                                                   "absorbed exactly by A_R, c_RX, x_R"),
+        "x_H": Redundancy(("x_R",), "enters only as x_R + a_H x_H: absorbed by x_R (the free rudder yaw lever)"),
+        "epsilon": Redundancy(("A_R", "gamma_pos", "gamma_neg", "c_Rr", "c_Rrrr", "c_Rrrv"),
+                              "scaling epsilon by s, gamma_pos, gamma_neg, c_Rr, c_Rrrr, c_Rrrv by s and A_R "
+                              "by 1/s^2 leaves every force unchanged"),
+    },
+)
