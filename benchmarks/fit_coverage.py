@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 
 import identification as idf  # noqa: E402
 import jaxship  # noqa: E402
-from jaxship.trials import read_trial  # noqa: E402
+from identification.trials import read_trial  # noqa: E402
 
 
 def main():

@@ -5,7 +5,7 @@
 (a) All SR108 hull, rudder and roll coefficients from three shipped noisy
     manoeuvres, in float64, starting +-30% off (seed 0), Levenberg-Marquardt.
     - The four rudder terms that enter only as exact products with others
-      (identification.losses.REDUNDANT_TERMS: aspect_ratio, a_H, x_H,
+      (jaxship.models.redundant_terms: aspect_ratio, a_H, x_H,
       epsilon) are fixed at the file values: no trial can separate them, and
       A_R carries the effective rudder-lift gain. The other 51 are free.
     - Which three manoeuvres: every 3-of-4 combination of the shipped logs is
@@ -40,10 +40,9 @@ sys.path.insert(0, str(ROOT))
 
 import identification as idf  # noqa: E402
 import jaxship  # noqa: E402
-from identification.fit import _jitted  # noqa: E402
+from identification.trials import read_trial  # noqa: E402
 from identification.uncertainty import jacobian  # noqa: E402
 from jaxship import manoeuvres, metrics  # noqa: E402
-from jaxship.trials import read_trial  # noqa: E402
 
 DATA = ROOT / "datasets" / "sr108"
 LOGS = ("zigzag_20_20", "turning_35_stbd", "prbs_15", "zigzag_10_10")   # preference order for ties
@@ -63,12 +62,12 @@ def free_set(ship, groups):
 
 def timed_jacobian(p, z, repeat=3):
     t0 = time.perf_counter()
-    jax.block_until_ready(_jitted(p)[1](z))
+    jax.block_until_ready(p.compiled()[1](z))
     first = time.perf_counter() - t0
     ts = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        jax.block_until_ready(_jitted(p)[1](z))
+        jax.block_until_ready(p.compiled()[1](z))
         ts.append(time.perf_counter() - t0)
     return first, min(ts)
 

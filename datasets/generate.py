@@ -48,7 +48,7 @@ jaxship.enable_x64()
 
 from jaxship import manoeuvres  # noqa: E402
 from jaxship.state import Control  # noqa: E402
-from jaxship.trials import from_trajectory, write_trial  # noqa: E402
+from identification.trials import from_trajectory, write_trial  # noqa: E402
 
 DEG = math.pi / 180.0
 SIGMAS = {"x": 1.0, "y": 1.0, "psi": 0.1 * DEG, "r": 0.01 * DEG, "p": 0.02 * DEG, "phi": 0.02 * DEG,

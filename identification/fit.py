@@ -81,6 +81,19 @@ class FitResult:
         return ("MAP (maximum a posteriori: Gaussian priors on " + ", ".join(self.problem.params.priors) + ")"
                 if self.is_map else "maximum likelihood (weighted least squares, no priors)")
 
+    def as_output_error(self) -> "FitResult":
+        """This result seen through the loss's output-error view (the same
+        parameters; for multiple shooting without the segment states, with
+        the output-error cost), as reports and validation want it."""
+        view = self.problem.output_error_view()
+        if view is self.problem:
+            return self
+        npar = view.params.size
+        z = np.asarray(self.z)[:npar]
+        z_start = None if self.z_start is None else np.asarray(self.z_start)[:npar]
+        return FitResult(view, z, float(view.cost(z)), self.iterations, self.status,
+                         f"{self.method} ({self.problem.kind})", self.history, z_start, self.elapsed, self.message)
+
     def ship(self):
         """The fitted Ship (a concrete copy with float64 leaves)."""
         s = self.problem.params.ship_at(jnp.asarray(self.z[: self.problem.params.size]))
@@ -146,37 +159,6 @@ def fit(problem, method="lm", z0=None, max_iter=100, tol=1e-10, gtol=1e-8, check
     return res
 
 
-def _jitted(problem):
-    """Residual and (jacobian, residual) functions of z. The data residuals
-    compile once per problem family (copies made by with_data / with_priors /
-    with_bounds share them: the measurements enter as an argument, not as
-    constants); the prior rows are linear in z and are appended outside."""
-    fam = getattr(problem, "_compiled", None)
-    if fam is None:
-        res = jax.jit(lambda z, d: problem.data_residuals(z, d))
-        jac = jax.jit(jax.jacfwd(lambda z, d: (problem.data_residuals(z, d),) * 2, has_aux=True))
-        fam = (res, jac)
-        problem._compiled = fam
-    res, jac = fam
-    data = problem.data
-    Jp = problem.prior_jacobian()
-
-    def residuals(z):
-        r = res(z, data)
-        if not len(Jp):
-            return r
-        return jnp.concatenate([r, problem.params.prior_residuals(jnp.asarray(z)[: problem.params.size])])
-
-    def jacobian(z):
-        J, r = jac(z, data)
-        if not len(Jp):
-            return J, r
-        return (jnp.concatenate([J, jnp.asarray(Jp)]),
-                jnp.concatenate([r, problem.params.prior_residuals(jnp.asarray(z)[: problem.params.size])]))
-
-    return residuals, jacobian
-
-
 class _SigintGuard:
     """Turn SIGINT into KeyboardInterrupt only between iterations (so a
     checkpoint is never half-written)."""
@@ -210,7 +192,7 @@ def _bar(progress, total, initial, desc):
 
 
 def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0):
-    res_fn, jac_fn = _jitted(problem)
+    res_fn, jac_fn = problem.compiled()
     lo, hi = problem.params.z_bounds() if problem.size == problem.params.size else (
         np.concatenate([problem.params.z_bounds()[0], np.full(problem.size - problem.params.size, -np.inf)]),
         np.concatenate([problem.params.z_bounds()[1], np.full(problem.size - problem.params.size, np.inf)]))

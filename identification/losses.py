@@ -33,7 +33,6 @@ Priors (optional): Gaussian on theta, appended as residuals
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import jax
@@ -41,47 +40,29 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxship
+from identification.trials.prepare import PreparedLog, PrescribedInputs  # noqa: F401  (old import path)
+from jaxship import models
 from jaxship.simulate import simulate
 from jaxship.state import STATE_FIELDS, Control, State
-
-DEFAULT_GROUPS = ("hull", "rudder", "propeller", "roll")
 
 # Natural sizes of the state fields, for continuity defects and smoothing.
 STATE_SCALES = {"u": 0.1, "v": 0.1, "r": 1e-3, "x": 1.0, "y": 1.0, "psi": 1e-2, "p": 1e-3, "phi": 1e-3,
                 "delta": 1e-2, "n": 1.0}
 
 
-# Parameters that the model only uses in products with other parameters, so
-# that no trial can separate them (exact invariances of every simulated
-# trajectory; checked by tests/test_identification.py). Per model: name ->
-# why it is fixed when its partners are free.
-REDUNDANT_TERMS = {
-    "son_nomoto": {
-        "aspect_ratio": "enters only as 6.13 L/(L + 2.25) * A_R: A_R is the free effective rudder-lift gain",
-        "a_H": "enters as (1 + a_H) F_N with F_N ~ A_R and as a_H x_H: absorbed exactly by A_R, c_RX, x_R",
-        "x_H": "enters only as x_R + a_H x_H: absorbed by x_R (the free rudder yaw lever)",
-        "epsilon": "scaling epsilon by s, gamma_pos, gamma_neg, c_Rr, c_Rrrr, c_Rrrv by s and A_R by 1/s^2 "
-                   "leaves every force unchanged",
-    },
-}
-
-
 def redundant_terms(ship, names) -> dict:
     """{name: reason} for the names the trials cannot separate from the rest of
-    `names` (REDUNDANT_TERMS of the ship's model); fix them at their file values."""
-    table = REDUNDANT_TERMS.get(getattr(ship.model, "NAME", ""), {})
-    names = list(names)
-    partners = {"aspect_ratio": ("A_R",), "a_H": ("A_R", "c_RX", "x_R"), "x_H": ("x_R",),
-                "epsilon": ("A_R", "gamma_pos", "gamma_neg", "c_Rr", "c_Rrrr", "c_Rrrv")}
-    return {n: r for n, r in table.items() if n in names and all(q in names for q in partners.get(n, ()))}
+    `names` (the model's IDENTIFICATION hints); fix them at their file values."""
+    return models.redundant_terms(ship, names)
 
 
 def free_names(ship, free=None) -> list[str]:
-    """Resolve a free-parameter spec: None (default groups the ship has), a
-    comma string or list mixing group names and parameter names."""
+    """Resolve a free-parameter spec: None (the model's default free set,
+    jaxship.models.default_free), a comma string or list mixing group names
+    and parameter names."""
     groups = set(ship.groups.values())
     if free is None:
-        free = [g for g in DEFAULT_GROUPS if g in groups]
+        free = models.default_free(ship)
     if isinstance(free, str):
         free = [s.strip() for s in free.split(",") if s.strip()]
     out = []
@@ -173,125 +154,6 @@ def relative_prior(params: ParameterSet, names, rel_sd):
     return out
 
 
-# --- prescribed actual rudder / shaft speed ---------------------------------
-
-@jax.tree_util.register_pytree_node_class
-class PrescribedInputs:
-    """A ship whose rudder angle and/or shaft speed follow the log instead of
-    the actuator models. Over a step, the control's delta_c (n_c) field then
-    carries the prescribed rate d(delta)/dt (dn/dt), which integrates a
-    piecewise-linear logged signal exactly."""
-
-    def __init__(self, ship, delta=False, n=False):
-        self.ship, self.delta, self.n = ship, bool(delta), bool(n)
-
-    def tree_flatten(self):
-        return (self.ship,), (self.delta, self.n)
-
-    @classmethod
-    def tree_unflatten(cls, aux, children):
-        return cls(children[0], *aux)
-
-    def check_state(self, state):
-        return self.ship.check_state(state)
-
-    def derivatives(self, x, c):
-        base_c = Control(x.delta if self.delta else c.delta_c, x.n if self.n else c.n_c)
-        xd = self.ship.derivatives(x, base_c)
-        if self.delta:
-            xd = xd._replace(delta=c.delta_c)
-        if self.n:
-            xd = xd._replace(n=c.n_c)
-        return xd
-
-
-# --- one prepared trial -----------------------------------------------------
-
-class PreparedLog:
-    """Static (NumPy) arrays for replaying one log on a uniform simulation grid."""
-
-    def __init__(self, log, dt, channels=None):
-        self.log = log
-        self.dt = float(dt)
-        t = np.asarray(log.t, dtype=float)
-        self.t0 = float(t[0])
-        self.steps = max(1, int(math.ceil((t[-1] - t[0]) / self.dt - 1e-9)))
-        grid = self.t0 + self.dt * np.arange(self.steps + 1)
-        self.grid = grid
-        self.prescribe_delta = log.rudder_input == "delta"
-        self.prescribe_n = log.shaft_input == "n"
-        self.controls = Control(self._input(log, log.rudder_input, grid, t),
-                                self._input(log, log.shaft_input, grid, t))
-        x0 = log.initial_state()
-        if self.prescribe_delta:
-            x0["delta"] = float(np.interp(grid[0], t, log.columns["delta"]))
-        if self.prescribe_n:
-            x0["n"] = float(np.interp(grid[0], t, log.columns["n"]))
-        self.x0 = x0
-        wanted = log.channels if channels is None else [c for c in log.channels if c in channels]
-        self.channels = []
-        for name in wanted:
-            y = np.asarray(log.columns[name], dtype=float)
-            ok = np.isfinite(y)
-            if not ok.any():
-                continue
-            ts = t[ok]
-            pos = (ts - self.t0) / self.dt
-            i = np.clip(np.floor(pos + 1e-9).astype(int), 0, self.steps - 1)
-            w = np.clip(pos - i, 0.0, 1.0)
-            self.channels.append(dict(name=name, field=STATE_FIELDS.index(name), idx=i, w=w, y=y[ok],
-                                      sigma=log.sigma(name), t=ts))
-        self.size = sum(len(c["y"]) for c in self.channels)
-
-    @staticmethod
-    def _input(log, name, grid, t):
-        v = np.asarray(log.columns[name], dtype=float)
-        if name in ("delta_c", "n_c"):
-            # zero-order hold: the last sample at or before each grid time
-            k = np.clip(np.searchsorted(t, grid + 1e-9, side="right") - 1, 0, len(t) - 1)
-            return v[k][:-1]
-        # prescribed actual signal: per-step rate of its linear interpolation
-        vals = np.interp(grid, t, v)
-        return np.diff(vals) / (grid[1] - grid[0])
-
-    def model(self, ship):
-        if self.prescribe_delta or self.prescribe_n:
-            return PrescribedInputs(ship, self.prescribe_delta, self.prescribe_n)
-        return ship
-
-    def simulate(self, ship, x0=None, method="rk4", checkpoint=False):
-        x0 = self.x0_state() if x0 is None else x0
-        ctrl = Control(jnp.asarray(self.controls.delta_c), jnp.asarray(self.controls.n_c))
-        return simulate(self.model(ship), x0, ctrl, dt=self.dt, steps=self.steps, method=method,
-                        checkpoint=checkpoint, check=False)
-
-    def x0_state(self):
-        return State(**{k: jnp.asarray(self.x0[k], dtype=float) for k in STATE_FIELDS})
-
-    def predicted(self, traj):
-        """Simulated values at each channel's sample times (list of arrays)."""
-        out = []
-        for c in self.channels:
-            series = getattr(traj.state, c["name"])
-            a = series[c["idx"]]
-            b = series[c["idx"] + 1]
-            out.append(a + c["w"] * (b - a))
-        return out
-
-    def data(self):
-        return [jnp.asarray(c["y"]) for c in self.channels]
-
-    def residuals(self, traj, ys=None):
-        res = []
-        ys = [c["y"] for c in self.channels] if ys is None else ys
-        for c, pred, y in zip(self.channels, self.predicted(traj), ys):
-            d = pred - y
-            if c["name"] == "psi":
-                d = jnp.arctan2(jnp.sin(d), jnp.cos(d))
-            res.append(d / c["sigma"])
-        return jnp.concatenate(res)
-
-
 class _Loss:
     """Shared parts: residual function over z, data/prior row split."""
 
@@ -305,11 +167,47 @@ class _Loss:
         """Data residuals followed by prior residuals (theta - mean)/sd."""
         return jnp.concatenate([self.data_residuals(z, data), self.params.prior_residuals(z[: self.params.size])])
 
+    def compiled(self):
+        """(residuals(z), jacobian(z) -> (J, r)) of the full residual vector
+        (data and priors), jitted.
+
+        The data residuals and their jacobian (jax.jacfwd) are compiled once
+        per problem and cached on it; the copies that with_data / with_priors /
+        with_bounds make share them, because the measurements enter as an
+        argument, not as constants. The prior rows are linear in z and are
+        appended outside the compiled part."""
+        family = self.__dict__.get("_family")
+        if family is None:
+            res = jax.jit(lambda z, d: self.data_residuals(z, d))
+            jac = jax.jit(jax.jacfwd(lambda z, d: (self.data_residuals(z, d),) * 2, has_aux=True))
+            family = self._family = (res, jac)
+        res, jac = family
+        data, Jp, params = self.data, self.prior_jacobian(), self.params
+
+        def residuals(z):
+            r = res(z, data)
+            if not len(Jp):
+                return r
+            return jnp.concatenate([r, params.prior_residuals(jnp.asarray(z)[: params.size])])
+
+        def jacobian(z):
+            J, r = jac(z, data)
+            if not len(Jp):
+                return J, r
+            return (jnp.concatenate([J, jnp.asarray(Jp)]),
+                    jnp.concatenate([r, params.prior_residuals(jnp.asarray(z)[: params.size])]))
+
+        return residuals, jacobian
+
     def cost(self, z):
         """0.5 |residuals(z)|^2 (data and priors), through the compiled residuals."""
-        from identification.fit import _jitted
-        r = np.asarray(_jitted(self)[0](jnp.asarray(z)))
+        r = np.asarray(self.compiled()[0](jnp.asarray(z)))
         return 0.5 * float(r @ r)
+
+    def output_error_view(self):
+        """The output-error loss over the same logs and free parameters, the
+        view a fit is reported and validated in (see FitResult.as_output_error)."""
+        raise NotImplementedError(f"a {self.kind} loss has no output-error view")
 
     def prior_jacobian(self):
         """d(prior residuals)/dz: constant (the priors are linear in z)."""
@@ -326,8 +224,7 @@ class _Loss:
         the compiled residual and jacobian, so no recompilation."""
         import copy
 
-        from identification.fit import _jitted
-        _jitted(self)  # compile first so that the copy shares it
+        self.compiled()  # compile first so that the copy shares it
         new = copy.copy(self)
         new.logs = list(logs)
         new.data = [PreparedLog(log, p.dt, [c["name"] for c in p.channels]).data()
@@ -395,6 +292,9 @@ class OutputError(_Loss):
     def z0(self):
         return np.zeros(self.params.size)
 
+    def output_error_view(self):
+        return self
+
     def _groups(self):
         """Logs with the same input kinds run as one vmapped scan (padded to the
         longest), so the whole problem compiles one scan body, not one per log."""
@@ -454,7 +354,7 @@ class OutputError(_Loss):
     def synthetic_logs(self, z, rng=None):
         """Logs with this problem's layout whose measurements are the model's
         predictions at z (plus Gaussian noise of the logs' sigmas with rng)."""
-        from jaxship.trials import TrialLog
+        from identification.trials import TrialLog
         logs = []
         for p, pred in zip(self.prepared, self.predict(z)):
             cols = dict(p.log.columns)
@@ -507,6 +407,11 @@ class MultipleShooting(_Loss):
     @property
     def size(self):
         return self.params.size + self.n_states
+
+    def output_error_view(self):
+        """The output-error loss of the same logs, free set and priors (the
+        segment states are only a device of the optimiser)."""
+        return self.base
 
     def z0(self, z_params=None):
         """Segment states initialised from an output-error simulation at z_params."""

@@ -37,11 +37,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxship import montecarlo
+from jaxship import models, montecarlo
 
 
 def _check_names(ship, names):
-    names = list(names) if names is not None else ship.names("hull", "roll", "rudder", "propeller")
+    # default: the model's hydrodynamic coefficients (its IDENTIFICATION hints)
+    names = list(names) if names is not None else models.default_free(ship)
     for name in names:
         if name not in ship.params:
             raise KeyError(f"sensitivity: {name!r} is not a parameter of ship {ship.name!r}; see ship.names()")

@@ -19,12 +19,13 @@ A coefficient is poorly identified if its relative standard error exceeds
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import jax.numpy as jnp
 import numpy as np
 
-from identification.fit import _jitted
+from jaxship import models
 
 Z95 = 1.959963984540054
 
@@ -64,22 +65,67 @@ class Identifiability:
         }
 
 
-def suggest_manoeuvre(names) -> str:
-    """Which extra trial would excite these parameters (a heuristic from what
-    each term multiplies)."""
-    tips = []
-    def has(pred):
-        return any(pred(n) for n in names)
-    if has(lambda n: "phi" in n or n.startswith("K_") or n in ("z_R",)):
-        tips.append("a trial with large heel: a high-speed turning circle or 20/20 zigzag at higher rpm")
-    if has(lambda n: any(s in n for s in ("vvv", "rrr", "vvr", "vrr", "Rrrr", "Rrrv"))):
-        tips.append("larger amplitudes (35 deg turning circles both ways) for the cubic terms")
-    if has(lambda n: n.startswith("X_") or n in ("t", "w_p", "K_T0", "K_T1", "tau", "D", "x_p")):
-        tips.append("speed changes: rpm steps or an acceleration/deceleration trial")
-    if has(lambda n: n in ("Y_v", "Y_r", "N_v", "N_r", "Y_p", "N_p", "gamma_pos", "gamma_neg", "c_Rr")):
-        tips.append("a pseudo-random rudder sequence (broad-band excitation of sway and yaw)")
-    if has(lambda n: n in ("A_R", "aspect_ratio", "x_R", "a_H", "x_H", "epsilon", "k", "c_RX")):
-        tips.append("these rudder terms enter mostly as products; fix all but one of each product")
+# Variables a force/moment coefficient's name multiplies, after its first "_"
+# (Y_vvr = Y'_{vvr} v v r; Y_vabsr = Y'_{v|r|} v |r|; N_deltau = N'_{delta u} delta u).
+_FACTORS = re.compile(r"abs|phi|delta|dot|[0uvrpn]")
+_MOTION = ("u", "v", "r", "p", "phi", "delta", "n")
+_TIPS = {
+    "heel": "a trial with large heel: a high-speed turning circle or 20/20 zigzag at higher rpm",
+    "large": "larger amplitudes (35 deg turning circles both ways) for the cubic and |.| terms",
+    "speed": "speed changes: rpm steps or an acceleration/deceleration trial",
+    "prbs": "a pseudo-random rudder sequence (broad-band excitation of sway and yaw)",
+    "products": "these terms enter mostly as products; fix all but one of each product",
+}
+
+
+def monomial(name):
+    """(force, [factors]) of a coefficient name like 'Y_vvr' -> ('Y', ['v', 'v', 'r']);
+    None when the part after the first '_' is not a product of motion variables."""
+    force, sep, suffix = name.partition("_")
+    if not sep or force not in ("X", "Y", "K", "N") or not suffix:
+        return None
+    factors = _FACTORS.findall(suffix)
+    if "".join(factors) != suffix:
+        return None
+    return force, factors
+
+
+def suggest_manoeuvre(names, model=None) -> str:
+    """Which extra trial would excite these parameters: a heuristic from what
+    each term multiplies (its monomial, see monomial()), for any model. A model
+    may add advice for its other terms (MANOEUVRE_HINTS: {name: text}); terms
+    its IDENTIFICATION hints list as exact products get the product advice."""
+    kinds, extra = [], []
+    hints = models.identification_hints(model) if model is not None else None
+    products = set()
+    if hints is not None:
+        for n, r in hints.redundant.items():
+            products |= {n, *r.partners}
+    own = getattr(model, "MANOEUVRE_HINTS", {}) if model is not None else {}
+
+    def add(kind):
+        if kind not in kinds:
+            kinds.append(kind)
+
+    for n in names:
+        mono = monomial(n)
+        if mono is not None:
+            force, factors = mono
+            motion = [f for f in factors if f in _MOTION]
+            if "phi" in factors or force == "K":
+                add("heel")
+            if "abs" in factors or len(motion) >= 3:
+                add("large")
+            if force == "X" or "u" in factors or "n" in factors:
+                add("speed")
+            if force in ("Y", "N", "K") and len(motion) == 1 and motion[0] in ("v", "r", "p"):
+                add("prbs")
+        if n in own and own[n] not in extra:
+            extra.append(own[n])
+        if n in products:
+            add("products")
+    order = ("heel", "large", "speed", "prbs", "products")
+    tips = [_TIPS[k] for k in order if k in kinds] + extra
     return "; ".join(tips) or "a manoeuvre that excites these terms differently from the logged ones"
 
 
@@ -91,7 +137,7 @@ def analyse(problem, z, J=None, threshold=0.1, scale_by_residual=False, data_onl
     (the data's own Fisher information).
     """
     z = np.asarray(z, dtype=float)
-    res_fn, jac = _jitted(problem)
+    res_fn, jac = problem.compiled()
     if J is None:
         J, r = jac(jnp.asarray(z))
         J, r = np.asarray(J), np.asarray(r)
@@ -128,7 +174,7 @@ def analyse(problem, z, J=None, threshold=0.1, scale_by_residual=False, data_onl
         order = np.argsort(-np.abs(v))
         comb = [(params.names[i], round(float(v[i]), 4)) for i in order[:4] if abs(v[i]) > 0.15]
         weak.append({"sd_relative": float(sd), "combination": comb,
-                     "suggest": suggest_manoeuvre([c for c, _ in comb])})
+                     "suggest": suggest_manoeuvre([c for c, _ in comb], params.ship.model)})
     poorly = [n for n, rs in zip(params.names, rel) if not rs <= threshold]
     cond = float(S.max() / S.min()) if S.size and S.min() > 0 else float("inf")
     return Identifiability(list(params.names), values, se, rel, corr, S, weak, poorly, threshold, cond,
@@ -174,7 +220,7 @@ def crlb(problem, z_true=None) -> np.ndarray:
 
 
 def jacobian(problem, z):
-    _, jac = _jitted(problem)
+    _, jac = problem.compiled()
     J, r = jac(jnp.asarray(z))
     return np.asarray(J), np.asarray(r)
 

@@ -12,7 +12,7 @@ DATA = ROOT / "datasets" / "sr108"
 sys.path.insert(0, str(ROOT))
 
 from datasets import generate  # noqa: E402
-from jaxship.trials import read_trial  # noqa: E402
+from identification.trials import read_trial  # noqa: E402
 
 
 def test_shipped_logs_read_and_are_small():

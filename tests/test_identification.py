@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import identification as idf
-from jaxship.trials import read_trial
+from identification.trials import read_trial
 
 DATA = Path(__file__).resolve().parents[1] / "datasets" / "sr108"
 FREE = ["Y_v", "Y_r", "N_v", "N_r", "K_phi", "Y_rrr", "Y_rphiphi"]
@@ -97,8 +97,7 @@ def test_priors_make_a_map_estimate(setup):
     pm = problem.with_priors(priors)
     res = idf.fit(pm, method="lm", progress=False, max_iter=40)
     assert res.is_map and "MAP" in res.estimate_kind
-    from identification.fit import _jitted
-    assert _jitted(pm)[0](res.z).shape[0] == pm.n_data + 1
+    assert pm.compiled()[0](res.z).shape[0] == pm.n_data + 1
 
 
 def test_bounds_are_respected(setup):

@@ -9,7 +9,7 @@ import pytest
 import identification as idf
 import jaxship
 from jaxship.cli import main
-from jaxship.trials import read_trial
+from identification.trials import read_trial
 
 DATA = Path(__file__).resolve().parents[1] / "datasets" / "sr108"
 

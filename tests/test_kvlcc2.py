@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 import jaxship
-from identification.losses import PreparedLog
+from identification.trials import PreparedLog, read_kvlcc2_dat
 from jaxship.metrics import zigzag_metrics
 from jaxship.state import Control, State, Trajectory
-from jaxship.trials import read_kvlcc2_dat
 
 DEG = math.pi / 180.0
 HEADING_RMS_BOUND_DEG = 5.0       # measured 3.97

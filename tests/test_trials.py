@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from identification.trials import TrialLog, read_kvlcc2_dat, read_trial, validate, write_trial
 from jaxship import TrialLogError
-from jaxship.trials import TrialLog, read_kvlcc2_dat, read_trial, validate, write_trial
 
 
 def _log(n=50, rate=2.0):

@@ -1,0 +1,165 @@
+"""Reader and writer of jaxship's own trial-log files (CSV + JSON sidecar).
+
+On disk a trial log is two files with one stem:
+
+    turning_35.csv    time series. The header row names every column with its
+                      unit in brackets: ``t [s],psi [rad],r [deg/s],...``.
+                      An empty cell is a missing sample (allowed, not fitted);
+                      a literal nan/inf is an error.
+    turning_35.json   metadata (the "sidecar"):
+                        format        "jaxship-trial-1"
+                        ship          ship name or file the log belongs to
+                        manoeuvre     free text ("zigzag 10/10", ...)
+                        sample_rate   declared rate in Hz, or null if irregular
+                        sigmas        {channel: noise standard deviation, in
+                                       the column's declared unit}
+                        initial_state {state field: value, SI/rad/rpm}: the
+                                       approach condition before the manoeuvre
+                                       (optional; the fit falls back on the
+                                       first samples)
+                        anything else (seed, generator, true_ship, ...) is kept.
+
+Columns. ``t`` is required. Inputs: a commanded rudder ``delta_c`` or, if only
+the actual rudder ``delta`` is logged, that (prescribed to the simulation);
+shaft speed ``n_c`` or ``n`` likewise. Measured channels are any subset of the
+state fields u v r x y psi p phi delta n (GPS x north/y east, compass psi,
+gyro r and p, inclinometer phi, speed log u, v). A channel that is absent is
+simply not fitted.
+
+Units accepted (jaxship.state's unit table): s; m; m/s, kn; rad, deg; rad/s,
+deg/s; rpm, rps. Values are converted to SI, radians and rpm on reading.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from identification.trials.log import FORMAT, KNOWN_COLUMNS, TrialLog, _err, sidecar_path, validate
+from jaxship.errors import TrialLogError
+from jaxship.state import DIMENSION, SI_UNIT, UNIT_TO_SI as UNITS
+
+_HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[\s*([^\]]*?)\s*\])?\s*$")
+
+
+def read_trial(path) -> TrialLog:
+    """Read a trial log (CSV + JSON sidecar), convert to SI and validate."""
+    path = Path(path)
+    if not path.is_file():
+        raise TrialLogError(f"{path}: no such trial log")
+    meta = {}
+    side = sidecar_path(path)
+    if side.is_file():
+        try:
+            meta = json.loads(side.read_text())
+        except json.JSONDecodeError as exc:
+            raise _err(side, f"metadata is not valid JSON: {exc}") from None
+        if meta.get("format", FORMAT) != FORMAT:
+            raise _err(side, f"format {meta.get('format')!r} is not {FORMAT!r}")
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    if not rows:
+        raise _err(path, "empty file (expected a header row)")
+    names, units = [], {}
+    side_units = meta.get("units", {})
+    for j, head in enumerate(rows[0]):
+        m = _HEADER.match(head)
+        if not m:
+            raise _err(path, f"header column {j + 1} {head!r} is not 'name' or 'name [unit]'")
+        name, unit = m.group(1), m.group(2)
+        if name in names:
+            raise _err(path, f"column {name!r} appears twice in the header")
+        unit = unit or side_units.get(name)
+        if name in DIMENSION:
+            dim = DIMENSION[name]
+            unit = unit or SI_UNIT[dim]
+            if unit not in UNITS or UNITS[unit][0] != dim:
+                ok = [u for u, (d, _) in UNITS.items() if d == dim]
+                raise _err(path, f"column {name!r}: unit {unit!r} is not a {dim} unit; use one of {ok}")
+        names.append(name)
+        units[name] = unit
+    data = {n: np.empty(len(rows) - 1) for n in names}
+    for i, row in enumerate(rows[1:], start=1):
+        if len(row) != len(names):
+            raise _err(path, f"row {i} has {len(row)} fields, the header has {len(names)}")
+        for name, cell in zip(names, row):
+            cell = cell.strip()
+            if cell == "":
+                data[name][i - 1] = np.nan
+                continue
+            try:
+                value = float(cell)
+            except ValueError:
+                raise _err(path, f"column {name!r}, row {i}: {cell!r} is not a number") from None
+            if not math.isfinite(value):
+                raise _err(path, f"column {name!r}, row {i}: value {cell!r} is not finite "
+                                 "(leave the cell empty for a missing sample)")
+            data[name][i - 1] = value
+    columns = {}
+    for name in names:
+        if name in DIMENSION:
+            columns[name] = data[name] * UNITS[units[name]][1]
+        else:
+            columns[name] = data[name]  # extra columns ride along unchanged
+    sigmas = {}
+    for name, value in (meta.get("sigmas") or {}).items():
+        unit = units.get(name) or (SI_UNIT[DIMENSION[name]] if name in DIMENSION else None)
+        factor = UNITS[unit][1] if unit in UNITS else 1.0
+        sigmas[name] = float(value) * factor
+    meta = dict(meta)
+    meta["sigmas"] = sigmas
+    meta["units"] = units
+    t = columns.pop("t", None)
+    if t is None:
+        raise _err(path, f"missing required column 't' (time, s); columns are {names}")
+    log = TrialLog(t, columns, meta, str(path))
+    validate(log, declared_units=units)
+    if "psi" in log.columns:
+        log.columns["psi"] = _unwrap_nan(log.columns["psi"])
+    return log
+
+
+def _unwrap_nan(psi):
+    out = psi.copy()
+    ok = np.isfinite(psi)
+    out[ok] = np.unwrap(psi[ok])
+    return out
+
+
+def _fmt(v):
+    return "" if not np.isfinite(v) else f"{v:.9g}"
+
+
+def write_trial(log: TrialLog, path, units=None) -> Path:
+    """Write CSV + JSON sidecar. units: {column: unit} to write in (default SI, rad)."""
+    path = Path(path)
+    units = dict(units or {})
+    names = ["t"] + [c for c in KNOWN_COLUMNS[1:] if c in log.columns] + \
+        [c for c in log.columns if c not in KNOWN_COLUMNS]
+    out_units, factors = {}, {}
+    for name in names:
+        if name in DIMENSION:
+            unit = units.get(name, SI_UNIT[DIMENSION[name]])
+            if UNITS.get(unit, (None,))[0] != DIMENSION[name]:
+                raise TrialLogError(f"{path}: cannot write column {name!r} in unit {unit!r}")
+            out_units[name], factors[name] = unit, UNITS[unit][1]
+        else:
+            out_units[name], factors[name] = None, 1.0
+    header = [f"{n} [{out_units[n]}]" if out_units[n] else n for n in names]
+    cols = [np.asarray(log.t if n == "t" else log.columns[n], dtype=float) / factors[n] for n in names]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
+        fh.write(",".join(header) + "\n")
+        for row in zip(*cols):
+            fh.write(",".join(_fmt(v) for v in row) + "\n")
+    meta = {k: v for k, v in log.meta.items() if k not in ("units",)}
+    meta["format"] = FORMAT
+    meta["sigmas"] = {k: float(v) / factors.get(k, 1.0) for k, v in (log.meta.get("sigmas") or {}).items()}
+    meta = {"format": FORMAT, **{k: v for k, v in meta.items() if k != "format"}}
+    sidecar_path(path).write_text(json.dumps(meta, indent=2, sort_keys=False) + "\n")
+    return path

@@ -1,0 +1,210 @@
+"""The trial-log format in memory: TrialLog (times, SI columns, metadata),
+its validation, and sampling a simulated Trajectory into one.
+
+A trial log is a time series of logged inputs (commanded rudder ``delta_c`` or
+actual ``delta``; shaft ``n_c`` or ``n``) and measured state channels (any
+subset of u v r x y psi p phi delta n), plus metadata (the "sidecar"): noise
+sigmas per channel, the approach state, the manoeuvre, anything else.
+
+In memory everything is SI, radians and rpm, like jaxship.state. Commanded
+inputs are held (zero-order) from one sample to the next; a prescribed actual
+rudder or shaft speed is interpolated linearly (identification.trials.prepare).
+Readers for the on-disk formats: identification.trials.jaxship_csv (the
+jaxship CSV + JSON sidecar) and identification.trials.marin (MARIN .dat).
+
+Validation raises jaxship.TrialLogError naming the file, column and row (row
+numbers count the CSV's data rows from 1, the header being row 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from jaxship.errors import TrialLogError
+from jaxship.state import DIMENSION, SI_UNIT, STATE_FIELDS, UNIT_TO_SI as UNITS  # the one unit table
+
+FORMAT = "jaxship-trial-1"
+INPUT_COMMANDS = ("delta_c", "n_c")
+ANGLES = ("psi", "phi", "delta", "delta_c")
+RATES = ("r", "p")
+KNOWN_COLUMNS = ("t",) + STATE_FIELDS + INPUT_COMMANDS
+
+# Physical plausibility limits in SI: a value in "rad" beyond these is almost
+# certainly degrees.
+ANGLE_LIMITS = {"phi": math.radians(60.0), "delta": math.radians(60.0), "delta_c": math.radians(60.0)}
+RATE_LIMIT = 1.0  # rad/s (57 deg/s): no ship turns or rolls this fast
+HEADING_RATE_LIMIT = 1.0  # rad/s between samples, after removing compass wraps
+SAMPLE_RATE_TOLERANCE = 0.05
+
+
+@dataclass
+class TrialLog:
+    """One trial in memory: times, columns (SI, rad, rpm; NaN = missing) and metadata."""
+
+    t: np.ndarray
+    columns: dict
+    meta: dict = field(default_factory=dict)
+    path: str | None = None
+
+    @property
+    def name(self) -> str:
+        return self.meta.get("name") or (Path(self.path).stem if self.path else "trial")
+
+    @property
+    def rudder_input(self) -> str:
+        """'delta_c' (commanded, through the steering machine) or 'delta' (prescribed)."""
+        return "delta_c" if "delta_c" in self.columns else "delta"
+
+    @property
+    def shaft_input(self) -> str:
+        return "n_c" if "n_c" in self.columns else "n"
+
+    @property
+    def channels(self) -> list[str]:
+        """Measured state channels that a fit compares (inputs excluded)."""
+        used = {self.rudder_input, self.shaft_input} - set(INPUT_COMMANDS)
+        return [f for f in STATE_FIELDS if f in self.columns and f not in used]
+
+    def sigma(self, name) -> float:
+        """Noise standard deviation of a channel, SI units."""
+        sig = self.meta.get("sigmas", {})
+        if name not in sig:
+            raise TrialLogError(f"{self.path or self.name}: no noise sigma for channel {name!r} in the metadata 'sigmas'")
+        return float(sig[name])
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def initial_state(self) -> dict:
+        """Approach condition: metadata initial_state, else the first finite samples, else 0."""
+        given = dict(self.meta.get("initial_state") or {})
+        out = {}
+        for f in STATE_FIELDS:
+            if f in given:
+                out[f] = float(given[f])
+            elif f in self.columns:
+                col = self.columns[f]
+                finite = np.flatnonzero(np.isfinite(col))
+                out[f] = float(col[finite[0]]) if finite.size else 0.0
+            else:
+                out[f] = 0.0
+        if "n" not in given and "n" not in self.columns and "n_c" in self.columns:
+            out["n"] = float(self.columns["n_c"][0])
+        if "delta" not in given and "delta" not in self.columns and "delta_c" in self.columns:
+            out["delta"] = 0.0
+        return out
+
+    def subset(self, t_max=None, channels=None) -> "TrialLog":
+        """A copy limited to t <= t_max and/or to some measured channels (inputs kept)."""
+        keep = np.ones_like(self.t, dtype=bool) if t_max is None else self.t <= t_max + 1e-9
+        cols = {}
+        for k, v in self.columns.items():
+            if channels is None or k in channels or k in (self.rudder_input, self.shaft_input):
+                cols[k] = v[keep]
+        return TrialLog(self.t[keep], cols, dict(self.meta), self.path)
+
+
+def _err(path, msg):
+    return TrialLogError(f"{path}: {msg}")
+
+
+def sidecar_path(csv_path) -> Path:
+    return Path(csv_path).with_suffix(".json")
+
+
+def validate(log: TrialLog, declared_units=None):
+    """Raise TrialLogError naming the file, column and row of the first problem."""
+    path = log.path or log.name
+    declared_units = declared_units or {}
+    t = np.asarray(log.t, dtype=float)
+    if t.size < 2:
+        raise _err(path, "a trial log needs at least two rows")
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise _err(path, f"column 't', row {bad[0] + 1}: time is missing or not finite")
+    step = np.diff(t)
+    back = np.flatnonzero(step <= 0)
+    if back.size:
+        i = back[0]
+        raise _err(path, f"column 't', row {i + 2}: time {t[i + 1]:g} s does not increase "
+                         f"(previous row {i + 1} is {t[i]:g} s); time must be strictly increasing")
+    for need, options in (("rudder", ("delta_c", "delta")), ("shaft speed", ("n_c", "n"))):
+        if not any(o in log.columns for o in options):
+            raise _err(path, f"missing required column: {need} input, one of {list(options)}")
+    for name in (log.rudder_input, log.shaft_input):
+        miss = np.flatnonzero(~np.isfinite(log.columns[name]))
+        if miss.size:
+            raise _err(path, f"column {name!r}, row {miss[0] + 1}: input is missing (inputs need every sample)")
+    if not log.channels:
+        raise _err(path, f"no measured channel: give at least one of {list(STATE_FIELDS)} besides the inputs")
+    for name, col in log.columns.items():
+        if name not in DIMENSION:
+            continue
+        if np.isinf(col).any():
+            i = int(np.flatnonzero(np.isinf(col))[0])
+            raise _err(path, f"column {name!r}, row {i + 1}: value is not finite")
+        unit = declared_units.get(name, SI_UNIT[DIMENSION[name]])
+        if unit not in ("rad", "rad/s"):
+            continue
+        finite = np.where(np.isfinite(col), col, 0.0)
+        limit = ANGLE_LIMITS.get(name, RATE_LIMIT if name in RATES else None)
+        if limit is not None:
+            over = np.flatnonzero(np.abs(finite) > limit)
+            if over.size:
+                i = over[0]
+                raise _err(path, f"column {name!r}, row {i + 1}: {col[i]:g} {unit} is implausible for a ship "
+                                 f"(limit {limit:.3g} {unit}); the values look like degrees where {unit} is declared")
+        if name == "psi":
+            ok = np.flatnonzero(np.isfinite(col))
+            d = np.diff(col[ok])
+            d = np.where(np.abs(np.abs(d) - 2 * math.pi) < 0.5, 0.0, d)  # compass wraps
+            rate = np.abs(d) / np.diff(t[ok])
+            over = np.flatnonzero(rate > HEADING_RATE_LIMIT)
+            if over.size or (np.abs(finite).max() > 100 * math.pi):
+                i = ok[over[0] + 1] if over.size else int(np.argmax(np.abs(finite)))
+                raise _err(path, f"column 'psi', row {i + 1}: heading changes implausibly fast for radians "
+                                 f"({col[i]:g} rad); the values look like degrees where rad is declared")
+    rate = log.meta.get("sample_rate")
+    if rate is not None:
+        rate = float(rate)
+        if not rate > 0:
+            raise _err(sidecar_path(path), f"sample_rate {rate!r} must be > 0 Hz (or null for irregular sampling)")
+        median = float(np.median(step))
+        if abs(median * rate - 1.0) > SAMPLE_RATE_TOLERANCE:
+            raise _err(path, f"column 't': median sample interval {median:g} s means {1 / median:.4g} Hz, "
+                             f"inconsistent with the declared sample_rate {rate:g} Hz in the metadata")
+    for name in log.channels:
+        if name in log.meta.get("sigmas", {}):
+            if not float(log.meta["sigmas"][name]) > 0:
+                raise _err(sidecar_path(path), f"sigmas[{name!r}] must be > 0")
+    return log
+
+
+def from_trajectory(traj, channels, every=1, sigmas=None, seed=None, inputs=("delta_c", "n_c"), meta=None,
+                    t_offset=0.0) -> TrialLog:
+    """A TrialLog sampled from a simulated Trajectory (every `every`-th step).
+
+    With `seed`, Gaussian noise of the given SI sigmas is added to the measured
+    channels (inputs stay exact, as logged commands are). Without, the log is
+    noise-free but still carries the sigmas as the fit's weights.
+    """
+    cols = traj.columns()
+    idx = np.arange(0, len(cols["t"]), every)
+    sigmas = dict(sigmas or {})
+    rng = np.random.default_rng(seed) if seed is not None else None
+    out = {}
+    for name in list(inputs) + [c for c in channels if c not in inputs]:
+        col = np.asarray(cols[name], dtype=float)[idx].copy()
+        if rng is not None and name in channels and name not in INPUT_COMMANDS:
+            col = col + rng.normal(0.0, sigmas[name], size=col.shape)
+        out[name] = col
+    m = dict(meta or {})
+    m.setdefault("sigmas", {k: float(sigmas[k]) for k in channels if k in sigmas})
+    dt = float(cols["t"][1] - cols["t"][0]) * every
+    m.setdefault("sample_rate", 1.0 / dt)
+    return TrialLog(np.asarray(cols["t"], dtype=float)[idx] + t_offset, out, m, None)

@@ -1,0 +1,75 @@
+"""Reader for the MARIN KVLCC2 free-running zigzag files (SIMMAN 2008, .dat)."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from identification.trials.log import FORMAT, TrialLog, validate
+from jaxship.errors import TrialLogError
+
+KVLCC2_COLUMNS = ("t", "x", "y", "phi", "psi", "u_earth", "v_earth", "p", "r", "delta", "n")
+# Quantisation of the printed values (three significant digits) as noise levels.
+KVLCC2_SIGMAS = {"x": 3.0, "y": 3.0, "psi": math.radians(0.05), "phi": math.radians(0.01),
+                 "r": math.radians(0.005), "p": math.radians(0.01), "u": 0.02, "v": 0.02}
+
+
+def read_kvlcc2_dat(path) -> TrialLog:
+    """Read a MARIN KVLCC2 zigzag .dat file into a TrialLog (SI, radians, body u/v).
+
+    Degrees become radians; earth-fixed velocities are rotated by psi into
+    body surge/sway; the time column (three significant digits, so repeated
+    past 100 s) is rebuilt as a uniform grid fitted to the printed times;
+    trailing empty rows are dropped. The actual rudder angle ``delta`` and
+    shaft speed ``n`` are the inputs (prescribed).
+
+    Rudder sign: the files print the rudder with the SNAME sign (positive =
+    trailing edge to port, which turns the ship to port: in zz_10, +10 deg
+    first, the heading first decreases). jaxship's convention is positive
+    rudder = turn to starboard (as MSS and Son & Nomoto), so ``delta`` is
+    negated here; ``meta["rudder_sign"]`` records it.
+    """
+    path = Path(path)
+    lines = path.read_text().splitlines()
+    title = " ".join(line.strip() for line in lines[:2])
+    rows = []
+    for i, line in enumerate(lines[2:], start=3):
+        fields = line.split()
+        if not fields:
+            continue
+        if len(fields) != len(KVLCC2_COLUMNS):
+            raise TrialLogError(f"{path}: line {i} has {len(fields)} fields, expected {len(KVLCC2_COLUMNS)}")
+        try:
+            rows.append([float(f) for f in fields])
+        except ValueError:
+            raise TrialLogError(f"{path}: line {i} is not numeric: {line.strip()!r}") from None
+    a = np.array(rows)
+    raw = dict(zip(KVLCC2_COLUMNS, a.T))
+    k = np.arange(len(a))
+    slope, intercept = np.polyfit(k, raw["t"], 1)
+    t = intercept + slope * k
+    worst = np.max(np.abs(t - raw["t"]) / np.maximum(np.abs(raw["t"]), 1.0))
+    if worst > 0.01:
+        raise TrialLogError(f"{path}: column time is not uniformly sampled (printed times differ from a uniform "
+                            f"grid by {worst:.2%}); cannot rebuild the time axis")
+    deg = math.pi / 180.0
+    psi = np.unwrap(raw["psi"] * deg)
+    ue, ve = raw["u_earth"], raw["v_earth"]
+    cols = {
+        "delta": -raw["delta"] * deg, "n": raw["n"],  # SNAME sign in the file; see the docstring
+        "u": np.cos(psi) * ue + np.sin(psi) * ve, "v": -np.sin(psi) * ue + np.cos(psi) * ve,
+        "r": raw["r"] * deg, "x": raw["x"], "y": raw["y"], "psi": psi,
+        "p": raw["p"] * deg, "phi": raw["phi"] * deg,
+    }
+    m = re.search(r"(-?\d+)\s*/\s*(-?\d+)", title)
+    manoeuvre = f"zigzag {m.group(1)}/{m.group(2)}" if m else title
+    meta = {"format": FORMAT, "ship": "kvlcc2", "manoeuvre": manoeuvre, "sample_rate": 1.0 / slope,
+            "sigmas": dict(KVLCC2_SIGMAS), "source": f"MARIN free-running KVLCC2 (SIMMAN 2008): {path.name}",
+            "title": title, "name": path.stem,
+            "rudder_sign": "negated from the file's SNAME sign (+ = port turn) to jaxship's (+ = starboard turn)"}
+    log = TrialLog(t, cols, meta, str(path))
+    validate(log)
+    return log
