@@ -1,19 +1,18 @@
-"""Standard manoeuvres as closed-loop controllers, and runners that roll them out.
+"""Runners: roll out the standard manoeuvres, singly or batched, from an
+initial state.
 
-Every manoeuvre is a controller for `jaxship.simulate`: a pure function
-(t, state, controller_state) -> (Control, controller_state) plus its initial
-controller state, so the whole trial runs inside one lax.scan and traces under
-jit, vmap and grad. Switching logic lives in the controller state and uses
-jnp.where, never Python branches on traced values.
+Each runner builds a controller (jaxship.manoeuvres.controllers) and runs it
+through `jaxship.simulate` in one compiled scan; ship params, x0 fields and
+the trial arguments may carry a leading batch shape (vmap).
 
-Units: the controller factories take radians and rpm (the API convention);
-the convenience runners take degrees in arguments whose names end in _deg.
-Signs: positive rudder turns to starboard (positive yaw rate); side = +1 is
-starboard, -1 is port.
+Units: the runners take degrees in arguments whose names end in _deg (and
+deg/s in _deg_s), m/s, rpm and s elsewhere. Signs: positive rudder turns to
+starboard (positive yaw rate); side = +1 is starboard, -1 is port.
 
 Trial conventions (docs/manoeuvres.md gives them in full):
-  * initial state: ship.initial_state(u=u0, n=n) (all else zero, rudder 0), or
-    `approach_state(ship, n)` for the straight-running steady state at n rpm;
+  * initial state: straight running at u = u0 m/s and n rpm (all else zero,
+    rudder 0), or `approach_state(ship, n)`, the straight-running steady state
+    at n rpm (the one trim solver, jaxship.linear.trim.speed_at_rpm);
   * the shaft is commanded at the initial rpm throughout (rudder trials);
   * execute at t = execute_time (default 0): the rudder command steps from 0;
   * zigzag: command side*delta at execute; at each sample where the heading
@@ -22,27 +21,28 @@ Trial conventions (docs/manoeuvres.md gives them in full):
     command +delta; psi_ref is the heading at execute;
   * rk4, dt = 0.1 s, the control held over each step (zero-order hold).
 
-Stopping / crash stop needs astern thrust. A model declares it with a module
-attribute ASTERN_THRUST = True; Son & Nomoto does not have it (J = u_P U/(n D)
-is singular at n = 0 and K_T has no astern branch), so `stopping` raises
-ManoeuvreNotSupported for it.
+Stopping / crash stop needs astern thrust, which the model states in the
+model contract (jaxship.models.has_astern_thrust / astern_reason); `stopping`
+raises ManoeuvreNotSupported with the model's own reason otherwise.
 """
 
 from __future__ import annotations
 
 from functools import partial
-from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxship import models
 from jaxship.errors import StateError
+from jaxship.linear.trim import speed_at_rpm, straight_state as _straight_state
+from jaxship.manoeuvres.controllers import (pull_out_controller, reverse_spiral_controller, spiral_controller,
+                                            stopping_controller, turning_controller, zigzag_controller)
 from jaxship.simulate import check_finite, simulate
-from jaxship.state import Control, State
+from jaxship.state import State
 
 DEFAULT_DT = 0.1
-_T_EPS = 1e-6  # t = k*dt is compared with execute times; absorb rounding.
 
 
 class ManoeuvreNotSupported(ValueError):
@@ -50,150 +50,20 @@ class ManoeuvreNotSupported(ValueError):
 
 
 # --------------------------------------------------------------------------
-# Controllers
-# --------------------------------------------------------------------------
-
-class ZigzagState(NamedTuple):
-    side: jnp.ndarray       # +1 rudder to starboard, -1 to port (after execute)
-    psi_ref: jnp.ndarray    # heading at execute, rad
-    executed: jnp.ndarray   # bool: execute time reached
-    reversals: jnp.ndarray  # number of rudder reversals so far
-
-
-def turning_controller(rudder, n_c, execute_time=0.0):
-    """Turning circle: rudder (rad, + starboard) from execute_time on, shaft at n_c rpm.
-
-    Returns (controller, controller_state0) for simulate(..., controller_state=cs0).
-    """
-    def controller(t, x, cs):
-        on = t >= execute_time - _T_EPS
-        return Control(jnp.where(on, rudder, 0.0) + 0.0 * x.u, jnp.asarray(n_c) + 0.0 * x.u), cs
-
-    return controller, ()
-
-
-def zigzag_controller(rudder, switch_heading, n_c, first_side=+1, execute_time=0.0, psi0=None):
-    """Zigzag delta/psi: rudder and switch_heading in rad (magnitudes), n_c in rpm.
-
-    At execute the rudder goes to first_side * |rudder|. Whenever the heading
-    change psi - psi_ref reaches +|switch_heading| with the rudder to
-    starboard, the rudder is reversed to port, and vice versa. psi_ref is psi0
-    if given, else the heading at the execute sample (latched in the state).
-    The reversal is commanded at the first sample at which the heading has
-    reached the switch value (the control is then held for that step).
-    """
-    amp = jnp.abs(jnp.asarray(rudder, dtype=float))
-    switch = jnp.abs(jnp.asarray(switch_heading, dtype=float))
-    side0 = jnp.sign(jnp.asarray(first_side, dtype=float))
-    fixed_ref = psi0 is not None
-    psi0 = jnp.asarray(0.0 if psi0 is None else psi0, dtype=float)
-    cs0 = ZigzagState(side=side0 + 0.0 * amp, psi_ref=psi0 + 0.0 * amp,
-                      executed=jnp.asarray(False), reversals=jnp.asarray(0, dtype=jnp.int32))
-
-    def controller(t, x, cs):
-        executed = cs.executed | (t >= execute_time - _T_EPS)
-        ref_now = psi0 if fixed_ref else x.psi
-        psi_ref = jnp.where(cs.executed, cs.psi_ref, ref_now).astype(cs.psi_ref.dtype)
-        dpsi = x.psi - psi_ref
-        flip = executed & (((cs.side > 0) & (dpsi >= switch)) | ((cs.side < 0) & (dpsi <= -switch)))
-        side = jnp.where(flip, -cs.side, cs.side)
-        delta_c = jnp.where(executed, side * amp, 0.0)
-        new = ZigzagState(side=side.astype(cs.side.dtype), psi_ref=psi_ref, executed=executed,
-                          reversals=cs.reversals + flip.astype(cs.reversals.dtype))
-        return Control(delta_c.astype(x.u.dtype), (jnp.asarray(n_c) + 0.0 * x.u)), new
-
-    return controller, cs0
-
-
-def pull_out_controller(rudder, n_c, release_time, execute_time=0.0):
-    """Pull-out: rudder (rad) from execute_time until release_time, then 0."""
-    def controller(t, x, cs):
-        on = (t >= execute_time - _T_EPS) & (t < release_time - _T_EPS)
-        return Control(jnp.where(on, rudder, 0.0) + 0.0 * x.u, jnp.asarray(n_c) + 0.0 * x.u), cs
-
-    return controller, ()
-
-
-def stopping_controller(n_ahead, n_astern, execute_time=0.0):
-    """Crash stop: rudder 0, shaft commanded n_ahead rpm until execute_time, then n_astern."""
-    def controller(t, x, cs):
-        on = t >= execute_time - _T_EPS
-        return Control(0.0 * x.u, jnp.where(on, n_astern, n_ahead) + 0.0 * x.u), cs
-
-    return controller, ()
-
-
-def spiral_controller(rudders, hold_time, n_c, execute_time=0.0):
-    """Dieudonné spiral: the rudder angles (rad, 1-D array, static length) each held hold_time s."""
-    rudders = jnp.asarray(rudders, dtype=float)
-    k_last = rudders.shape[-1] - 1
-
-    def controller(t, x, cs):
-        k = jnp.clip(jnp.floor((t - execute_time + _T_EPS) / hold_time), 0, k_last).astype(jnp.int32)
-        on = t >= execute_time - _T_EPS
-        return Control(jnp.where(on, rudders[k], 0.0) + 0.0 * x.u, jnp.asarray(n_c) + 0.0 * x.u), cs
-
-    return controller, ()
-
-
-class RateHoldState(NamedTuple):
-    integral: jnp.ndarray   # integral of the yaw-rate error, rad
-    t_prev: jnp.ndarray     # last sample time, s
-
-
-def reverse_spiral_controller(yaw_rates, hold_time, n_c, gain, integral_time, delta_max,
-                              execute_time=0.0):
-    """Bech's reverse spiral: a PI autopilot holds each commanded yaw rate (rad/s)
-    for hold_time s; the mean rudder it needs gives the r-delta curve, unstable
-    branch included. delta_c = gain * (e + integral(e)/integral_time), e = r_c - r,
-    gain in s (rad of rudder per rad/s of error); the integral is clamped so the
-    command stays within +-delta_max (anti-windup).
-    """
-    yaw_rates = jnp.asarray(yaw_rates, dtype=float)
-    k_last = yaw_rates.shape[-1] - 1
-    cs0 = RateHoldState(integral=jnp.asarray(0.0), t_prev=jnp.asarray(0.0))
-
-    def controller(t, x, cs):
-        k = jnp.clip(jnp.floor((t - execute_time + _T_EPS) / hold_time), 0, k_last).astype(jnp.int32)
-        on = t >= execute_time - _T_EPS
-        err = yaw_rates[k] - x.r
-        h = jnp.maximum(t - cs.t_prev, 0.0)
-        limit = delta_max * integral_time / gain
-        integral = jnp.clip(cs.integral + jnp.where(on, err * h, 0.0), -limit, limit)
-        delta_c = jnp.clip(gain * (err + integral / integral_time), -delta_max, delta_max)
-        new = RateHoldState(integral=integral.astype(cs.integral.dtype), t_prev=jnp.asarray(t, cs.t_prev.dtype))
-        return Control(jnp.where(on, delta_c, 0.0).astype(x.u.dtype), jnp.asarray(n_c) + 0.0 * x.u), new
-
-    return controller, cs0
-
-
-# --------------------------------------------------------------------------
 # Initial states
 # --------------------------------------------------------------------------
 
-def straight_state(u0, n):
+def straight_state(u0, n) -> State:
     """State with surge u0 (m/s) and shaft n (rpm), everything else zero. Traceable."""
-    u0 = jnp.asarray(u0, dtype=float)
-    n = jnp.asarray(n, dtype=float)
-    z = jnp.zeros(jnp.broadcast_shapes(u0.shape, n.shape), dtype=u0.dtype)
-    return State(u=u0 + z, v=z, r=z, x=z, y=z, psi=z, p=z, phi=z, delta=z, n=n + z)
+    return _straight_state(u0, n)
 
 
-def steady_speed(ship, n, u_guess=8.0, iterations=30):
-    """Straight-running steady surge speed (m/s) at shaft speed n rpm: solves
-    du/dt = 0 with v = r = p = phi = delta = 0 by Newton's method. Traceable,
-    vmappable over ship params and n, differentiable."""
-    n = jnp.asarray(n, dtype=float)
-
-    def udot(u):
-        s = straight_state(u, n)
-        return ship.derivatives(s, Control(jnp.zeros_like(u), n)).u
-
-    def newton(_, u):
-        f, df = jax.jvp(udot, (u,), (jnp.ones_like(u),))
-        return jnp.maximum(u - f / df, 0.1)
-
-    return jax.lax.fori_loop(0, iterations, newton, jnp.asarray(u_guess, dtype=float) + 0.0 * n)
+def steady_speed(ship, n, u_guess=8.0, iterations=40):
+    """Straight-running steady surge speed (m/s) at shaft speed n rpm (du/dt = 0
+    with v = r = p = phi = delta = 0): the one trim solver,
+    jaxship.linear.trim.speed_at_rpm. Traceable, vmappable over ship params
+    and n, differentiable."""
+    return speed_at_rpm(ship, n, u_guess, iterations)
 
 
 def approach_state(ship, n, u_guess=8.0):
@@ -210,15 +80,6 @@ def _steps(duration, dt):
     if steps < 1:
         raise ValueError(f"duration ({duration} s) must be at least one time step dt ({dt} s)")
     return steps
-
-
-def _check_positive(name, value, why):
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, jax.errors.TracerArrayConversionError):
-        return
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise StateError(f"{name} must be finite and > 0 ({why}); got {value}")
 
 
 def _batch_shape(tree):
@@ -258,11 +119,32 @@ def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, 
     return traj
 
 
+def _concrete(value):
+    """value as a float array, or None while tracing."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, jax.errors.TracerArrayConversionError, jax.errors.ConcretizationTypeError):
+        return None
+
+
 def _x0(ship, x0, u0, n):
+    """The initial state: x0 if given, else straight running at u0 (m/s) and n
+    (rpm). u0 and n must be finite; whether a value is singular (U = 0, n = 0
+    for a propeller model...) is the model's to say (validate_state), for each
+    distinct (u0, n) of a batch."""
     if x0 is not None:
         return x0
-    _check_positive("u0", u0, "the Son & Nomoto prime system is singular at U = 0")
-    _check_positive("n", n, "J = u_P U/(n D) is singular at n = 0")
+    u, rpm = _concrete(u0), _concrete(n)
+    for name, arr, value in (("u0", u, u0), ("n", rpm, n)):
+        if arr is not None and not np.all(np.isfinite(arr)):
+            raise StateError(f"{name} must be finite; got {value}")
+    if u is not None and rpm is not None:
+        pairs = np.unique(np.stack(np.broadcast_arrays(u, rpm), axis=-1).reshape(-1, 2), axis=0)
+        for a, b in pairs:
+            try:
+                ship.check_state(straight_state(a, b))
+            except StateError as e:
+                raise StateError(f"initial state u0 = {a:g} m/s, n = {b:g} rpm: {e}") from None
     return straight_state(u0, n)
 
 
@@ -390,23 +272,24 @@ def initial_turning(ship, rudder_deg=10.0, u0=8.0, n=80.0, dt=DEFAULT_DT, durati
 
 
 def supports_astern(ship) -> bool:
-    return bool(getattr(ship.model, "ASTERN_THRUST", False))
+    """Whether the ship's model declares astern thrust (the model contract)."""
+    return models.has_astern_thrust(ship.model)
 
 
-ASTERN_REASON = ("the {model} model does not declare astern thrust (ASTERN_THRUST = True), "
-                 "so a stopping or crash-stop trial cannot be simulated with it")
+ASTERN_REASON = models.GENERIC_ASTERN_REASON
 
 
 def astern_reason(ship) -> str:
-    """Why a crash stop cannot be run: the model's own ASTERN_REASON, else the generic one."""
-    return getattr(ship.model, "ASTERN_REASON", ASTERN_REASON).format(model=ship.model.NAME)
+    """Why a crash stop cannot be run: the model's own reason (jaxship.models.astern_reason)."""
+    return models.astern_reason(ship.model)
 
 
 def stopping(ship, n_astern=None, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.0, execute_time=0.0,
              x0=None, method="rk4"):
     """Crash stop: shaft commanded from ahead to n_astern (rpm, < 0) at execute, rudder 0.
 
-    Only for models declaring ASTERN_THRUST = True; raises ManoeuvreNotSupported otherwise."""
+    Only for models with astern thrust (jaxship.models.has_astern_thrust);
+    raises ManoeuvreNotSupported with the model's reason otherwise."""
     if not supports_astern(ship):
         raise ManoeuvreNotSupported(astern_reason(ship))
     x0 = _x0(ship, x0, u0, n)

@@ -1,0 +1,137 @@
+"""The trial controllers: each standard manoeuvre as a closed-loop controller.
+
+A controller is a pure function (t, state, controller_state) -> (Control,
+controller_state), returned with its initial controller state, for
+`jaxship.simulate(..., controller_state=cs0)`: the whole trial runs inside one
+lax.scan and traces under jit, vmap and grad. Switching logic lives in the
+controller state and uses jnp.where, never Python branches on traced values.
+
+Units: rudder angles and headings in rad, yaw rates in rad/s, shaft speeds in
+rpm, times in s. Signs: positive rudder turns to starboard (positive yaw
+rate); side = +1 is starboard, -1 is port.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+from jaxship.state import Control
+
+_T_EPS = 1e-6  # t = k*dt is compared with execute times; absorb rounding.
+
+
+class ZigzagState(NamedTuple):
+    side: jnp.ndarray       # +1 rudder to starboard, -1 to port (after execute)
+    psi_ref: jnp.ndarray    # heading at execute, rad
+    executed: jnp.ndarray   # bool: execute time reached
+    reversals: jnp.ndarray  # number of rudder reversals so far
+
+
+def turning_controller(rudder, n_c, execute_time=0.0):
+    """Turning circle: rudder (rad, + starboard) from execute_time on, shaft at n_c rpm.
+
+    Returns (controller, controller_state0) for simulate(..., controller_state=cs0).
+    """
+    def controller(t, x, cs):
+        on = t >= execute_time - _T_EPS
+        return Control(jnp.where(on, rudder, 0.0) + 0.0 * x.u, jnp.asarray(n_c) + 0.0 * x.u), cs
+
+    return controller, ()
+
+
+def zigzag_controller(rudder, switch_heading, n_c, first_side=+1, execute_time=0.0, psi0=None):
+    """Zigzag delta/psi: rudder and switch_heading in rad (magnitudes), n_c in rpm.
+
+    At execute the rudder goes to first_side * |rudder|. Whenever the heading
+    change psi - psi_ref reaches +|switch_heading| with the rudder to
+    starboard, the rudder is reversed to port, and vice versa. psi_ref is psi0
+    if given, else the heading at the execute sample (latched in the state).
+    The reversal is commanded at the first sample at which the heading has
+    reached the switch value (the control is then held for that step).
+    """
+    amp = jnp.abs(jnp.asarray(rudder, dtype=float))
+    switch = jnp.abs(jnp.asarray(switch_heading, dtype=float))
+    side0 = jnp.sign(jnp.asarray(first_side, dtype=float))
+    fixed_ref = psi0 is not None
+    psi0 = jnp.asarray(0.0 if psi0 is None else psi0, dtype=float)
+    cs0 = ZigzagState(side=side0 + 0.0 * amp, psi_ref=psi0 + 0.0 * amp,
+                      executed=jnp.asarray(False), reversals=jnp.asarray(0, dtype=jnp.int32))
+
+    def controller(t, x, cs):
+        executed = cs.executed | (t >= execute_time - _T_EPS)
+        ref_now = psi0 if fixed_ref else x.psi
+        psi_ref = jnp.where(cs.executed, cs.psi_ref, ref_now).astype(cs.psi_ref.dtype)
+        dpsi = x.psi - psi_ref
+        flip = executed & (((cs.side > 0) & (dpsi >= switch)) | ((cs.side < 0) & (dpsi <= -switch)))
+        side = jnp.where(flip, -cs.side, cs.side)
+        delta_c = jnp.where(executed, side * amp, 0.0)
+        new = ZigzagState(side=side.astype(cs.side.dtype), psi_ref=psi_ref, executed=executed,
+                          reversals=cs.reversals + flip.astype(cs.reversals.dtype))
+        return Control(delta_c.astype(x.u.dtype), (jnp.asarray(n_c) + 0.0 * x.u)), new
+
+    return controller, cs0
+
+
+def pull_out_controller(rudder, n_c, release_time, execute_time=0.0):
+    """Pull-out: rudder (rad) from execute_time until release_time, then 0."""
+    def controller(t, x, cs):
+        on = (t >= execute_time - _T_EPS) & (t < release_time - _T_EPS)
+        return Control(jnp.where(on, rudder, 0.0) + 0.0 * x.u, jnp.asarray(n_c) + 0.0 * x.u), cs
+
+    return controller, ()
+
+
+def stopping_controller(n_ahead, n_astern, execute_time=0.0):
+    """Crash stop: rudder 0, shaft commanded n_ahead rpm until execute_time, then n_astern."""
+    def controller(t, x, cs):
+        on = t >= execute_time - _T_EPS
+        return Control(0.0 * x.u, jnp.where(on, n_astern, n_ahead) + 0.0 * x.u), cs
+
+    return controller, ()
+
+
+def spiral_controller(rudders, hold_time, n_c, execute_time=0.0):
+    """Dieudonné spiral: the rudder angles (rad, 1-D array, static length) each held hold_time s."""
+    rudders = jnp.asarray(rudders, dtype=float)
+    k_last = rudders.shape[-1] - 1
+
+    def controller(t, x, cs):
+        k = jnp.clip(jnp.floor((t - execute_time + _T_EPS) / hold_time), 0, k_last).astype(jnp.int32)
+        on = t >= execute_time - _T_EPS
+        return Control(jnp.where(on, rudders[k], 0.0) + 0.0 * x.u, jnp.asarray(n_c) + 0.0 * x.u), cs
+
+    return controller, ()
+
+
+class RateHoldState(NamedTuple):
+    integral: jnp.ndarray   # integral of the yaw-rate error, rad
+    t_prev: jnp.ndarray     # last sample time, s
+
+
+def reverse_spiral_controller(yaw_rates, hold_time, n_c, gain, integral_time, delta_max,
+                              execute_time=0.0):
+    """Bech's reverse spiral: a PI autopilot holds each commanded yaw rate (rad/s)
+    for hold_time s; the mean rudder it needs gives the r-delta curve, unstable
+    branch included. delta_c = gain * (e + integral(e)/integral_time), e = r_c - r,
+    gain in s (rad of rudder per rad/s of error); the integral is clamped so the
+    command stays within +-delta_max (anti-windup).
+    """
+    yaw_rates = jnp.asarray(yaw_rates, dtype=float)
+    k_last = yaw_rates.shape[-1] - 1
+    cs0 = RateHoldState(integral=jnp.asarray(0.0), t_prev=jnp.asarray(0.0))
+
+    def controller(t, x, cs):
+        k = jnp.clip(jnp.floor((t - execute_time + _T_EPS) / hold_time), 0, k_last).astype(jnp.int32)
+        on = t >= execute_time - _T_EPS
+        err = yaw_rates[k] - x.r
+        h = jnp.maximum(t - cs.t_prev, 0.0)
+        limit = delta_max * integral_time / gain
+        integral = jnp.clip(cs.integral + jnp.where(on, err * h, 0.0), -limit, limit)
+        delta_c = jnp.clip(gain * (err + integral / integral_time), -delta_max, delta_max)
+        new = RateHoldState(integral=integral.astype(cs.integral.dtype), t_prev=jnp.asarray(t, cs.t_prev.dtype))
+        return Control(jnp.where(on, delta_c, 0.0).astype(x.u.dtype), jnp.asarray(n_c) + 0.0 * x.u), new
+
+    return controller, cs0
+
