@@ -254,7 +254,7 @@ def test_cli_simulate_writes_csv_and_png(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     header = out.read_text().splitlines()[0].split(",")
-    assert header[:11] == ["t", "u", "v", "r", "p", "phi", "psi", "x", "y", "delta", "n"]
+    assert [h.split(" [")[0] for h in header[:11]] == ["t", "u", "v", "r", "p", "phi", "psi", "x", "y", "delta", "n"]
     rows = np.loadtxt(out, delimiter=",", skiprows=1)
     assert rows.shape == (121, 13)
     assert rows[-1, 9] == pytest.approx(math.radians(10.0), rel=1e-6)  # radians in the file

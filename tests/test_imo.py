@@ -85,7 +85,7 @@ def test_cli_turning_zigzag_stopping(tmp_path, capsys):
     assert "rudder capped" in out and "tactical_diameter_m" in out
     m = json.loads(js.read_text())["metrics"]
     assert m["rudder_capped"] is True and m["rudder_actual_max_deg"] == pytest.approx(10.0, abs=1e-6)
-    assert csv.read_text().splitlines()[0].startswith("t,u,v,r")
+    assert csv.read_text().splitlines()[0].startswith("t [s],u [m/s],v [m/s],r [rad/s]")
     assert png.stat().st_size > 10000
     assert main(["manoeuvre", "sr108-mss", "zigzag", "10/5", "--dt", "0.5", "--duration", "150",
                  "--side", "port", "--json", str(js)]) == 0

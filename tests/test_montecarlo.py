@@ -142,7 +142,7 @@ def test_cli_writes_samples_and_final_states(tmp_path, capsys):
                    "--chunk", "5", "--out", str(out), "--out-dir", str(tmp_path / "run")])
     assert rc == 0
     rows = out.read_text().splitlines()
-    assert rows[0].startswith("param:N_r,final_u") and len(rows) == 13
+    assert rows[0].startswith("param:N_r [-],final_u [m/s]") and len(rows) == 13
     assert "3 of 3 chunks" in capsys.readouterr().out
     rc = cli.main(["montecarlo", "sr108", "--n", "12", "--perturb", "N_r=normal:0.1", "--out", str(out)])
     assert rc == 2 and "KIND must be gauss or uniform" in capsys.readouterr().err

@@ -4,15 +4,21 @@ perturbed coefficients and initial speed, chunked and resumable."""
 from __future__ import annotations
 
 import argparse
-import csv
 import math
+
+from jaxship import csvio
+from jaxship.cli.common import add_ship_argument
+from jaxship.state import STATE_UNITS
 
 HELP = """\
 Draw --n samples of the ship with the --perturb'ed coefficients (relative:
 NAME=gauss:SIGMA or NAME=uniform:HALFWIDTH, e.g. N_r=gauss:0.1) and optionally
 a perturbed initial surge speed (--u0-sd, m/s), run each for --duration s with
 a constant commanded rudder (degrees, + = starboard) and shaft speed (rpm), and
-write the drawn values and the final states to --out (CSV, SI units, radians).
+write the drawn values and the final states to --out (CSV, SI units, radians,
+"name [unit]" headers). Columns: param:NAME [-] (the drawn coefficient, in the
+ship file's units: prime coefficients are non-dimensional), state:u [m/s],
+final_u [m/s] ... final_n [rpm].
 With --out-dir the run keeps one file per chunk there and a rerun resumes.
 """
 
@@ -20,7 +26,7 @@ With --out-dir the run keeps one file per chunk there and a rerun resumes.
 def add_parser(sub):
     p = sub.add_parser("montecarlo", help="Monte-Carlo of final states under perturbed coefficients",
                        description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("ship", help="built-in ship name (sr108, sr108-mss) or a ship .toml file")
+    add_ship_argument(p)
     p.add_argument("--n", type=int, default=10_000, help="number of samples (default 10000)")
     p.add_argument("--perturb", action="append", default=[], metavar="NAME=KIND:SCALE",
                    help="a coefficient to perturb, relative; KIND gauss or uniform (repeatable)")
@@ -68,16 +74,23 @@ def run(args):
     fn = mc.final_state_metric(jaxship.Control(math.radians(args.rudder), args.rpm), dt=args.dt, steps=steps)
     res = mc.run(fn, sampler, n=args.n, chunk_size=args.chunk, out_dir=args.out_dir, progress=True,
                  label=f"final state, rudder {args.rudder} deg, {args.rpm} rpm, {args.duration} s, dt {args.dt}")
-    cols = dict(res.samples)
-    cols.update({f"final_{k}": np.asarray(v) for k, v in zip(jaxship.STATE_FIELDS, res.outputs)})
-    with open(args.out, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(list(cols))
-        for row in zip(*cols.values()):
-            w.writerow([f"{v:.10g}" for v in row])
+    cols, units = sample_columns(res.samples)
+    for k, v in zip(jaxship.STATE_FIELDS, res.outputs):
+        cols[f"final_{k}"], units[f"final_{k}"] = np.asarray(v), STATE_UNITS[k]
+    csvio.write_columns(args.out, cols, units)
     psi = np.degrees(res.outputs.psi)
     phi = np.degrees(res.outputs.phi)
     print(f"{ship.name}: {args.n} samples, {args.duration:g} s, rudder {args.rudder:g} deg, {args.rpm:g} rpm "
           f"({len(res.computed)} of {res.n_chunks} chunks computed now)")
     print(f"  final heading {psi.mean():.3f} +- {psi.std():.3f} deg, heel {phi.mean():.3f} +- {phi.std():.3f} deg")
     print(f"  wrote {args.out}")
+
+
+def sample_columns(samples):
+    """(columns, units) of the drawn values: "param:N_r" -> "-", "state:u" -> "m/s"."""
+    cols, units = {}, {}
+    for name, v in samples.items():
+        kind, _, field = name.partition(":")
+        cols[name] = v
+        units[name] = STATE_UNITS[field] if kind == "state" and field in STATE_UNITS else "-"
+    return cols, units

@@ -5,10 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 
+from jaxship.cli.common import add_ship_argument
+
 HELP = """\
 Run a standard manoeuvre and print its metrics (angles in degrees, lengths in m
 and ship lengths L), optionally writing them as JSON, the trajectory as CSV
-(SI units, radians; the `jaxship simulate` layout) and a plot.
+(SI units, radians, "name [unit]" headers; the `jaxship simulate` layout)
+and a plot.
 
   jaxship manoeuvre sr108-mss turning --rudder 35        turning circle
   jaxship manoeuvre sr108-mss zigzag 20/20               zigzag delta/psi
@@ -29,7 +32,7 @@ KINDS = ("turning", "zigzag", "pullout", "spiral", "reverse-spiral", "initial", 
 def add_parser(sub):
     p = sub.add_parser("manoeuvre", help="standard manoeuvres and the IMO report", description=HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("ship", help="built-in ship name (sr108, sr108-mss) or a ship .toml file")
+    add_ship_argument(p)
     p.add_argument("kind", choices=KINDS, help="the manoeuvre")
     p.add_argument("spec", nargs="?", help="zigzag rudder/switch angles in deg, e.g. 10/10 or 20/20")
     p.add_argument("--rudder", type=float, help="rudder angle, deg (turning 35, initial 10, pullout 20)")
@@ -100,7 +103,8 @@ def _print_metrics(m):
 
 def run(args):
     import jaxship
-    from jaxship import imo, manoeuvre_plots as plots, manoeuvres as M, metrics
+    from jaxship import csvio, imo, manoeuvres as M, metrics
+    from jaxship.plots import manoeuvres as plots
 
     ship = jaxship.load_ship(args.ship)
     side = 1.0 if args.side == "starboard" else -1.0
@@ -117,9 +121,8 @@ def run(args):
             for p in plots.imo_plots(rep, ship, prefix):
                 print(f"wrote {p}")
         if args.csv:
-            from jaxship.commands.simulate import write_csv
             import jax
-            write_csv(jax.tree.map(lambda a: a[0], rep["_trajectories"]["turning"]), args.csv)
+            csvio.write_trajectory(args.csv, jax.tree.map(lambda a: a[0], rep["_trajectories"]["turning"]))
             print(f"wrote {args.csv} (starboard turning circle)")
         return 0
 
@@ -203,8 +206,7 @@ def run(args):
                        "execute_time_s": args.execute, "metrics": m}, fh, indent=1)
         print(f"  wrote {args.json}")
     if args.csv:
-        from jaxship.commands.simulate import write_csv
-        write_csv(traj, args.csv)
+        csvio.write_trajectory(args.csv, traj)
         print(f"  wrote {args.csv}")
     if fig_path:
         print(f"  wrote {fig_path}")

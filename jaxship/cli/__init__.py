@@ -1,20 +1,14 @@
-"""The `jaxship` command. Each subcommand lives in its own module exposing
-`add_parser(subparsers)`; list it in COMMAND_MODULES."""
+"""The `jaxship` command. Each subcommand lives in its own module of this
+package exposing `add_parser(subparsers)`; add it to `commands()`. This is the
+only place in jaxship that imports identification (fit does, when it runs:
+importing identification switches JAX to float64)."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 
-COMMAND_MODULES = (
-    "jaxship.commands.simulate",
-    "jaxship.commands.ships",
-    "jaxship.commands.linearize",
-    "jaxship.commands.manoeuvre",
-    "jaxship.commands.montecarlo",
-    "identification.cli",
-)
+from jaxship.cli import fit, linearize, manoeuvre, montecarlo, ships, simulate
 
 CONVENTIONS = """\
 units and signs: SI units; angles in radians in files and the API (degrees
@@ -31,9 +25,14 @@ def build_parser():
         description="Differentiable 4-DOF ship manoeuvring simulation and identification.",
         epilog=CONVENTIONS, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).add_parser(sub)
+    for module in commands():
+        module.add_parser(sub)
     return parser
+
+
+def commands():
+    """The subcommand modules, in the order `jaxship --help` lists them."""
+    return (simulate, ships, linearize, manoeuvre, montecarlo, fit)
 
 
 def main(argv=None):

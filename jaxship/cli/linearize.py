@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
+from jaxship.cli.common import add_ship_argument
+
 HELP = """\
 Linearise a ship (seed eq. 39-42) about straight running (default Froude
 number 0.2) or a steady turn, and print A (5x5) and B (5x1) for the states
@@ -19,7 +21,7 @@ the rudder -> yaw-rate step response. Positive rudder turns to starboard.
 def add_parser(sub):
     p = sub.add_parser("linearize", help="linear model A, B, eigenvalues, roll mode, Nomoto; Bode plot",
                        description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("ship", help="built-in ship name (sr108, sr108-mss) or a ship .toml file")
+    add_ship_argument(p)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--froude", type=float, help="straight running at this Froude number (default 0.2)")
     g.add_argument("--speed", type=float, help="straight running at this speed, m/s")
@@ -93,7 +95,7 @@ def run(args):
     print(f"  from the full transfer function: K = G(0) = {nm.K_dc:.5f} 1/s, "
           f"T_equivalent = sum T_poles - sum T_zeros = {nm.T_equivalent:.3f} s")
     if args.bode:
-        from jaxship import linear_plots
+        from jaxship.plots import linear as linear_plots
 
         linear_plots.bode(lin, args.bode, title=f"{ship.name}: {where}, Fn {ship.froude(U):.3f}")
         print(f"  wrote {args.bode}")

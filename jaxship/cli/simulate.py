@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import math
-from pathlib import Path
+
+from jaxship import csvio
+from jaxship.cli.common import add_ship_argument
 
 HELP = """\
 Simulate a ship from straight running with a constant commanded rudder angle
 (applied from --execute seconds on) and constant commanded shaft speed.
 
-Output CSV columns (SI, radians): t [s], u, v [m/s], r, p [rad/s], phi, psi [rad],
-x (north), y (east) [m], delta [rad], n [rpm], delta_c [rad], n_c [rpm].
+Output CSV (SI, radians; each header cell is "name [unit]"): t [s], u [m/s],
+v [m/s], r [rad/s], p [rad/s], phi [rad], psi [rad], x [m] (north), y [m]
+(east), delta [rad], n [rpm], delta_c [rad], n_c [rpm].
 Positive rudder turns to starboard; positive phi is starboard side down.
 """
 
@@ -20,7 +22,7 @@ Positive rudder turns to starboard; positive phi is starboard side down.
 def add_parser(sub):
     p = sub.add_parser("simulate", help="simulate a ship and write a CSV / PNG", description=HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("ship", help="built-in ship name (sr108, sr108-mss) or a ship .toml file")
+    add_ship_argument(p)
     p.add_argument("--u0", type=float, default=8.0, help="initial surge speed, m/s (default 8)")
     p.add_argument("--rpm", type=float, default=80.0, help="initial and commanded shaft speed, rpm (default 80)")
     p.add_argument("--rudder", type=float, default=10.0, help="commanded rudder angle, degrees (+ = starboard, default 10)")
@@ -37,7 +39,7 @@ def run(args):
     import jax.numpy as jnp
 
     import jaxship
-    from jaxship import plot
+    from jaxship.plots import trajectory
 
     ship = jaxship.load_ship(args.ship)
     steps = int(round(args.duration / args.dt))
@@ -48,24 +50,17 @@ def run(args):
     controls = jaxship.Control(delta_c, jnp.full_like(t, args.rpm))
     x0 = ship.initial_state(u=args.u0, n=args.rpm)
     traj = jaxship.simulate(ship, x0, controls, dt=args.dt, steps=steps, method=args.method)
-    write_csv(traj, args.out)
+    csvio.write_trajectory(args.out, traj)
     U = float(traj.speed[-1])
     print(f"{ship.name}: {args.duration:g} s, rudder {args.rudder:g} deg, {args.rpm:g} rpm, {args.method} dt={args.dt:g} s")
     print(f"  final speed {U:.3f} m/s (Fn {ship.froude(U):.3f}), yaw rate {math.degrees(float(traj.r[-1])):.4f} deg/s, "
           f"heel {math.degrees(float(traj.phi[-1])):.3f} deg, max rudder {math.degrees(float(jnp.max(jnp.abs(traj.delta)))):.2f} deg")
     print(f"  wrote {args.out}")
     if args.plot:
-        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
-        plot.overview(traj, title=f"{ship.name}: rudder {args.rudder:g} deg, {args.rpm:g} rpm", path=args.plot)
+        trajectory.overview(traj, title=f"{ship.name}: rudder {args.rudder:g} deg, {args.rpm:g} rpm", path=args.plot)
         print(f"  wrote {args.plot}")
 
 
 def write_csv(traj, path):
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    cols = traj.columns()
-    names = ["t", "u", "v", "r", "p", "phi", "psi", "x", "y", "delta", "n", "delta_c", "n_c"]
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(names)
-        for row in zip(*(cols[n] for n in names)):
-            w.writerow([f"{v:.10g}" for v in row])
+    """The trajectory as CSV, `name [unit]` headers (kept for callers of the old name)."""
+    return csvio.write_trajectory(path, traj)

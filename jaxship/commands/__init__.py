@@ -1,1 +1,0 @@
-"""Subcommands of the `jaxship` command line, one module each."""

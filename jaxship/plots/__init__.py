@@ -1,0 +1,5 @@
+"""jaxship's figures: one style (style.py: sizes, colours, the units-aware
+labeller, the lazy backend), trajectory.py (track, time histories, measured
+against simulated), manoeuvres.py (trial-report figures), linear.py (Bode,
+linear against nonlinear) and histories.py (paged grids of time histories).
+Importing any of them neither imports pyplot nor changes matplotlib's backend."""

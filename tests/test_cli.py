@@ -1,0 +1,146 @@
+"""The `jaxship` command package and the one CSV dialect (jaxship.csvio): every
+CSV the command writes has `name [unit]` headers and reads back to the numbers
+the API gives; help texts name the built-in ships from the registry."""
+
+import math
+import os
+import re
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxship
+from jaxship import csvio
+from jaxship.cli import build_parser, main
+from jaxship.state import CONTROL_UNITS, STATE_UNITS
+
+UNITS = {"t": "s", **STATE_UNITS, **CONTROL_UNITS}
+
+
+# --- csvio ------------------------------------------------------------------------------------
+
+def test_columns_round_trip_atomically(tmp_path):
+    path = tmp_path / "deep" / "er" / "a.csv"
+    cols = {"t": np.arange(4) * 0.1, "psi": np.array([0.0, 1e-12, -3.25, np.nan]), "n": np.full(4, 80.0)}
+    csvio.write_columns(path, cols, {"t": "s", "psi": "rad", "n": "rpm"})
+    assert path.read_text().splitlines()[0] == "t [s],psi [rad],n [rpm]"
+    back, units = csvio.read_columns(path)
+    assert units == {"t": "s", "psi": "rad", "n": "rpm"} and list(back) == ["t", "psi", "n"]
+    for k in cols:
+        np.testing.assert_allclose(back[k], cols[k], rtol=1e-10, equal_nan=True)
+    csvio.write_columns(path, {"t": [1.0]}, {"t": "s"})     # replaces, leaves no temporary file
+    assert os.listdir(path.parent) == ["a.csv"]
+    assert csvio.read_columns(path)[0]["t"].tolist() == [1.0]
+    assert (path.stat().st_mode & 0o777) == 0o666 & ~_umask()
+
+
+def _umask():
+    m = os.umask(0o022)
+    os.umask(m)
+    return m
+
+
+def test_write_columns_refuses_bad_input(tmp_path):
+    path = tmp_path / "b.csv"
+    with pytest.raises(ValueError, match="'psi' has no unit"):
+        csvio.write_columns(path, {"t": [0.0], "psi": [0.0]}, {"t": "s"})
+    with pytest.raises(ValueError, match="'psi' has 2 rows"):
+        csvio.write_columns(path, {"t": [0.0], "psi": [0.0, 1.0]}, {"t": "s", "psi": "rad"})
+    assert not path.exists() and os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("text, match", [
+    ("t,psi [rad]\n0,1\n", r"header column 1 't' is not 'name \[unit\]'"),
+    ("t [s],t [s]\n0,1\n", "'t' appears twice"),
+    ("t [s],psi [rad]\n0,1\n1\n", "row 2 has 1 cells"),
+    ("t [s],psi [rad]\n0,1\n1,abc\n", "column 'psi', row 2: 'abc' is not a number"),
+])
+def test_read_columns_errors_name_file_column_and_row(tmp_path, text, match):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=match) as e:
+        csvio.read_columns(path)
+    assert "bad.csv" in str(e.value)
+
+
+# --- the command's CSV files -----------------------------------------------------------------
+
+def _header(path):
+    return path.read_text().splitlines()[0].split(",")
+
+
+def test_simulate_csv_matches_the_api(tmp_path, capsys):
+    out = tmp_path / "out" / "run.csv"
+    assert main(["simulate", "sr108-mss", "--duration", "30", "--dt", "0.5", "--rudder", "10",
+                 "--execute", "2", "--out", str(out)]) == 0
+    names = list(csvio.TRAJECTORY_COLUMNS)
+    assert _header(out) == [f"{k} [{UNITS[k]}]" for k in names]
+    cols, units = csvio.read_columns(out)
+    assert list(cols) == names and units == {k: UNITS[k] for k in names}
+    ship = jaxship.load_ship("sr108-mss")
+    steps = 60
+    t = jnp.arange(steps) * 0.5
+    controls = jaxship.Control(jnp.where(t >= 2.0, math.radians(10.0), 0.0), jnp.full_like(t, 80.0))
+    traj = jaxship.simulate(ship, ship.initial_state(u=8.0, n=80.0), controls, dt=0.5, steps=steps)
+    api = traj.columns()
+    for k in names:
+        np.testing.assert_allclose(cols[k], api[k], rtol=1e-9, atol=1e-300, err_msg=k)
+
+
+def test_manoeuvre_csv_matches_the_api(tmp_path, capsys):
+    from jaxship import manoeuvres as M
+
+    out = tmp_path / "turn.csv"
+    assert main(["manoeuvre", "sr108-mss", "turning", "--rudder", "20", "--dt", "0.5", "--duration", "60",
+                 "--csv", str(out)]) == 0
+    assert _header(out)[:4] == ["t [s]", "u [m/s]", "v [m/s]", "r [rad/s]"]
+    cols, units = csvio.read_columns(out)
+    traj = M.turning(jaxship.load_ship("sr108-mss"), 20.0, duration=60.0, side=1.0, x0=M.straight_state(8.0, 80.0),
+                     n=80.0, dt=0.5, execute_time=0.0, method="rk4")
+    api = traj.columns()
+    for k in csvio.TRAJECTORY_COLUMNS:
+        assert units[k] == UNITS[k]
+        np.testing.assert_allclose(cols[k], api[k], rtol=1e-9, atol=1e-300, err_msg=k)
+
+
+def test_montecarlo_csv_matches_the_api(tmp_path, capsys):
+    from jaxship import montecarlo as mc
+
+    out = tmp_path / "mc.csv"
+    assert main(["montecarlo", "sr108", "--n", "6", "--perturb", "N_r=gauss:0.1", "--u0-sd", "0.2",
+                 "--duration", "2", "--dt", "0.5", "--chunk", "6", "--seed", "3", "--out", str(out)]) == 0
+    cols, units = csvio.read_columns(out)
+    assert units["param:N_r"] == "-" and units["state:u"] == "m/s"
+    assert all(units[f"final_{k}"] == STATE_UNITS[k] for k in jaxship.STATE_FIELDS)
+    ship = jaxship.load_ship("sr108")
+    sampler = mc.Sampler(ship, ship.initial_state(u=8.0, n=80.0), params={"N_r": mc.Gaussian(0.1)},
+                         state={"u": mc.Gaussian(0.2, relative=False)}, seed=3)
+    fn = mc.final_state_metric(jaxship.Control(math.radians(10.0), 80.0), dt=0.5, steps=4)
+    res = mc.run(fn, sampler, n=6, chunk_size=6)
+    for k, v in res.samples.items():
+        np.testing.assert_allclose(cols[k], np.asarray(v), rtol=1e-9, err_msg=k)
+    for k, v in zip(jaxship.STATE_FIELDS, res.outputs):
+        np.testing.assert_allclose(cols[f"final_{k}"], np.asarray(v), rtol=1e-9, atol=1e-300, err_msg=k)
+
+
+# --- help ------------------------------------------------------------------------------------
+
+def _help(name):
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    return re.sub(r"\s+", " ", sub.choices[name].format_help())
+
+
+@pytest.mark.parametrize("command", ["manoeuvre", "simulate", "linearize", "montecarlo", "ships"])
+def test_help_lists_every_builtin_ship(command):
+    text = _help(command)
+    ships = jaxship.builtin_ships()
+    assert ships, "no built-in ships"
+    listed = f"({', '.join(ships)})"
+    # argparse may wrap a line anywhere, even after a hyphen: compare without whitespace
+    assert listed.replace(" ", "") in text.replace(" ", ""), f"`jaxship {command} --help` does not list {listed}"
+
+
+def test_every_subcommand_is_there():
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert set(sub.choices) == {"simulate", "ships", "linearize", "manoeuvre", "montecarlo", "fit"}
