@@ -5,9 +5,15 @@ import json
 import numpy as np
 import pytest
 
-from jaxship import imo
+from jaxship.manoeuvres import imo
 
 QUICK = dict(dt=0.5, duration=400.0)
+
+
+def test_the_old_import_path_is_the_same_module_content():
+    import jaxship.imo
+
+    assert jaxship.imo.report is imo.report and jaxship.imo.format_text is imo.format_text
 
 
 @pytest.mark.parametrize("lv, first, second", [
@@ -55,7 +61,7 @@ def test_capped_rudder_is_flagged_and_stopping_not_evaluated(mss_report):
 
 def test_report_trials_equal_the_runners(mss_report, sr108_mss):
     import jax
-    from jaxship import manoeuvres as M
+    from jaxship.manoeuvres import runners as M
     runs = mss_report["_trajectories"]
     one = M.turning(sr108_mss, 35.0, side=-1, dt=0.5, duration=400.0)
     np.testing.assert_allclose(np.asarray(runs["turning"].psi[1]), np.asarray(one.psi), rtol=1e-12, atol=1e-12)

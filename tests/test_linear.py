@@ -10,6 +10,7 @@ import pytest
 
 import jaxship
 from jaxship import linear
+from jaxship.linear.linearize import _reduced
 from jaxship.models import son_nomoto
 from jaxship.state import Control
 
@@ -91,7 +92,7 @@ def _fd_reduced(ship, op, h=1e-6):
     """Central differences; at v = 0 a second-order backward difference in v,
     because the two-sided flow straightening gamma has a kink there and the
     model (and so its jacobian) takes the v <= 0 branch."""
-    f, x5, delta = linear._reduced(ship, op)
+    f, x5, delta = _reduced(ship, op)
     f = jax.jit(f)
     A = np.zeros((5, 5))
     for j in range(5):
@@ -268,6 +269,17 @@ def test_bad_requests_name_the_problem(sr108, op02):
         linear.straight_running(sr108, n=80.0, froude=0.2)
     with pytest.raises(ValueError, match="unknown output"):
         linear.transfer_function(linear.linearize(sr108, op02), "yaw")
+
+
+def test_the_package_keeps_every_name_of_the_old_module():
+    names = ("OperatingPoint", "Linearization", "STATES", "STATE_UNITS", "INPUT", "operating_point",
+             "straight_running", "equilibrium", "residual", "steady_turn", "linearize", "prime_to_si",
+             "analytic_prime", "son_nomoto_rudder_derivatives", "eigenvalues", "RollMode", "roll_mode",
+             "TransferFunction", "transfer_function", "frequency_response", "step_response", "Nomoto", "nomoto",
+             "linear_ship")
+    assert [n for n in names if not hasattr(linear, n)] == []
+    assert linear.son_nomoto_rudder_derivatives is son_nomoto.rudder_derivatives
+    assert jaxship.linearize is linear.linearize
 
 
 def test_cli_linearize_prints_the_control_quantities(capsys):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from jaxship import manoeuvres as M
-from jaxship import metrics
+from jaxship.manoeuvres import metrics
 from jaxship.state import Control
 
 
@@ -201,14 +201,30 @@ def test_pull_out_and_spirals_show_a_stable_ship(sr108_mss):
 
 
 def test_stopping_is_refused_for_son_nomoto(sr108):
-    with pytest.raises(M.ManoeuvreNotSupported, match="no astern thrust"):
+    with pytest.raises(M.ManoeuvreNotSupported, match="the son_nomoto model has no astern thrust"):
         M.stopping(sr108)
+
+
+def test_the_package_keeps_the_old_names():
+    import jaxship.metrics
+    from jaxship.manoeuvres import controllers, runners
+
+    assert M.turning is runners.turning and M.zigzag_controller is controllers.zigzag_controller
+    assert jaxship.metrics.turning_metrics is metrics.turning_metrics
+    # the approach state and the linearisation's operating point come from one solver
+    from jaxship.linear import trim
+    assert runners.speed_at_rpm is trim.speed_at_rpm
 
 
 def test_bad_initial_speed_names_the_argument(sr108):
     from jaxship.errors import StateError
-    with pytest.raises(StateError, match="u0"):
+    # the runner names the arguments; the model (validate_state) says why the state is singular
+    with pytest.raises(StateError, match=r"u0 = 0 m/s, n = 80 rpm: sr108: u, v: .*Son & Nomoto"):
         M.turning(sr108, 10.0, u0=0.0, **TURN)
+    with pytest.raises(StateError, match=r"u0 = 8 m/s, n = 0 rpm: .*n: shaft speed must be > 0"):
+        M.turning(sr108, 10.0, u0=jnp.array([8.0, 8.0]), n=jnp.array([80.0, 0.0]), **TURN)
+    with pytest.raises(StateError, match="u0 must be finite"):
+        M.turning(sr108, 10.0, u0=float("inf"), **TURN)
     with pytest.raises(ValueError, match="duration"):
         M.zigzag(sr108, 10.0, 10.0, duration=0.01)
 

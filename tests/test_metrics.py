@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxship import metrics
+from jaxship.manoeuvres import metrics
 from jaxship.state import Control, State, Trajectory
 
 
