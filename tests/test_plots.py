@@ -212,3 +212,37 @@ def test_fit_coefficients_and_convergence(tmp_path):
     hist = [{"iteration": i, "cost": 10.0 / (i + 1), "step": 0.1 / (i + 1) if i else None} for i in range(5)]
     p = ip.convergence(hist, tmp_path / "v.png")
     _png(p, style.SIZES["convergence"], 90)
+
+
+def test_figures_for_files_bypass_pyplot(monkeypatch):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    monkeypatch.setattr(style, "display_available", lambda: True)
+    fig = style.figure((2, 2), path="x.png")            # only for a file: a bare Agg figure
+    assert isinstance(fig.canvas, FigureCanvasAgg) and not hasattr(fig, "number")
+    monkeypatch.setattr(style, "display_available", lambda: False)
+    fig = style.figure((2, 2))                          # no display: the same
+    assert isinstance(fig.canvas, FigureCanvasAgg) and not hasattr(fig, "number")
+    monkeypatch.setattr(style, "display_available", lambda: True)
+    fig = style.figure((2, 2))                          # a notebook or GUI: pyplot's, so that it shows
+    plt = style.pyplot()
+    assert fig.number in plt.get_fignums()
+    plt.close(fig)
+
+
+@pytest.mark.parametrize("backend, shows", [("svg", False), ("agg", False), ("Agg", False),
+                                            ("module://matplotlib_inline.backend_inline", True),
+                                            ("qtagg", True)])
+def test_display_available_follows_the_chosen_backend(monkeypatch, backend, shows):
+    monkeypatch.setattr(style, "_chosen_backend", lambda: backend)
+    assert style.display_available() is shows
+
+
+def test_no_backend_chosen_and_no_display(monkeypatch):
+    monkeypatch.setattr(style, "_chosen_backend", lambda: None)
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert style.display_available() is False
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert style.display_available() is True
