@@ -6,7 +6,7 @@ the MARIN free-running zigzags (SIMMAN 2008) and predict the mirrored ones.
 Data: ../shared/datasets/kvlcc2_marin (or $JAXSHIP_KVLCC2_DIR, or --data);
 nothing of it is copied into the repository. Fitted on zz_10 and zz_20 (first
 rudder to +10 / +20 deg in the files' SNAME sign, which turns the ship to
-PORT; jaxship.trials.read_kvlcc2_dat negates the rudder into jaxship's
+PORT; identification.trials.read_kvlcc2_dat negates the rudder into jaxship's
 convention, positive delta = turn to starboard); predicted, not fitted:
 zz_-10 and zz_-20. Writes jaxship/ships/kvlcc2-bj.toml (coefficients only),
 docs/img/kvlcc2_fit.png, docs/img/kvlcc2_prediction.png and
@@ -41,6 +41,11 @@ Starting ship (STARTING ASSUMPTIONS, docs/kvlcc2.md):
     machine limits in the file (35 deg, the logged rudder rate) only matter
     when the ship is driven by commands.
 
+The method (the pipeline, the starting-value formulas, the log preparation,
+the prediction checks) is identification's: identification.workflow,
+identification.starting_values, identification.trials.prepare_log. This file
+is the configuration.
+
 Preprocessing of each log (in memory): the yaw-rate channel minus its offset
 against d(psi)/dt (mean of r - gradient(psi); ~0.005 deg/s, which over 500 s
 would be 2.5 deg of heading), the initial state the mean of the first 1 s,
@@ -59,22 +64,16 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-import identification as idf  # noqa: E402  (switches to float64)
-import jaxship  # noqa: E402
-from jaxship import ships  # noqa: E402
-from jaxship.metrics import zigzag_metrics  # noqa: E402
-from jaxship.ship import Ship  # noqa: E402
-from jaxship.state import Control, State, Trajectory  # noqa: E402
-from jaxship.trials import TrialLog, read_kvlcc2_dat  # noqa: E402
+import identification  # noqa: E402,F401  (switches to float64)
+from identification import starting_values as sv, workflow  # noqa: E402
+from identification.trials import prepare_log, read_kvlcc2_dat  # noqa: E402
+from jaxship.plots import trajectory  # noqa: E402
 
 DEG = math.pi / 180.0
-SCALE = 45.7
 OUT = ROOT / "jaxship" / "ships" / "kvlcc2-bj.toml"
 IMG = ROOT / "docs" / "img"
 COMMAND = ".venv/bin/python datasets/fit_kvlcc2.py"
@@ -128,36 +127,8 @@ def read_yml(path) -> dict:
     return out
 
 
-def prepare(log: TrialLog) -> TrialLog:
-    """Yaw-rate offset removed, fitted channels only, weights, averaged initial state."""
-    t = np.asarray(log.t)
-    cols = dict(log.columns)
-    offset = float(np.mean(cols["r"] - np.gradient(cols["psi"], t)))
-    cols["r"] = cols["r"] - offset
-    keep = {k: v for k, v in cols.items() if k in CHANNELS or k in ("delta", "n")}
-    first = t <= t[0] + 1.0
-    init = {f: float(np.mean(cols[f][first])) for f in ("u", "v", "r", "p", "phi")}
-    init.update(psi=float(cols["psi"][0]), x=float(cols["x"][0]), y=float(cols["y"][0]))
-    meta = dict(log.meta, sigmas=dict(FIT_SIGMAS), initial_state=init, r_offset_rad_s=offset)
-    return TrialLog(t, keep, meta, log.path)
-
-
-def clarke(L, B, T, CB):
-    """Clarke, Gedling & Hine (1983) linear derivatives, prime (1/2 rho L^2 U, 1/2 rho L^3 ...)."""
-    k = math.pi * (T / L) ** 2
-    return {
-        "Y_v": -k * (1 + 0.40 * CB * B / T),
-        "Y_r": -k * (-0.5 + 2.2 * B / L - 0.080 * B / T),
-        "N_v": -k * (0.5 + 2.4 * T / L),
-        "N_r": -k * (0.25 + 0.039 * B / T - 0.56 * B / L),
-        "Y_vdot": -k * (1 + 0.16 * CB * B / T - 5.1 * (B / L) ** 2),
-        "Y_rdot": -k * (0.67 * B / L - 0.0033 * (B / T) ** 2),
-        "N_vdot": -k * (1.1 * B / L - 0.041 * B / T),
-        "N_rdot": -k * (1.0 / 12 + 0.017 * CB * B / T - 0.33 * B / L),
-    }
-
-
 def starting_data(yml, logs, rudder_rate_deg_s):
+    """The starting ship as ship-file data (the assumptions of the header)."""
     s = yml["scale_factor"]
     L, B, T, CB = yml["L"] * s, yml["B"] * s, yml["T"] * s, yml["CB"]
     rho = yml["rho"]
@@ -166,23 +137,17 @@ def starting_data(yml, logs, rudder_rate_deg_s):
     norm_m, norm_I = 0.5 * rho * L**3, 0.5 * rho * L**5
     I_z = yml["I_z"] * s**5 * rho / yml["rho"]
     I_x = m * (0.4 * B) ** 2
-    U0 = float(np.mean([math.hypot(lg.meta["initial_state"]["u"], lg.meta["initial_state"]["v"]) for lg in logs]))
-    n0 = float(np.mean([np.mean(lg.columns["n"][lg.t <= lg.t[0] + 1.0]) for lg in logs]))
-    c = clarke(L, B, T, CB)
+    U0, n0 = sv.approach(logs)
+    c = sv.clarke(L, B, T, CB)
     # rudder (Fujii lift slope), jaxship sign: positive delta pushes the stern to port, bow to starboard
-    A_R = yml["A_R"] * s**2
-    lam = yml["H_R"] ** 2 / yml["A_R"]
-    lift = 6.13 * lam / (lam + 2.25) * A_R / L**2
+    lift = sv.rudder_lift(yml["H_R"] ** 2 / yml["A_R"], yml["A_R"] * s**2, L)
     a_H, x_H, x_R = 0.3, -0.45, yml["x_r"] / yml["L"]
     z_R = (KG_FULL - 0.5 * yml["H_R"] * s) / L        # rudder centre below G
     z_H = (0.5 * T - (T - KG_FULL)) / L                # hull lateral force at T/2 below the waterline
     Y_d, N_d = -(1 + a_H) * lift, -(x_R + a_H * x_H) * lift
-    # roll damping 5% of critical: K_p' = -2 zeta omega (I_x + J_x) / (1/2 rho L^4 U)
     J_x = 0.25 * I_x
-    omega = math.sqrt(rho * 9.81 * nabla * GM_FULL / (I_x + J_x))
-    K_p = -2 * 0.05 * omega * (I_x + J_x) / (0.5 * rho * L**4 * U0)
-    S = 1.7 * L * T + nabla / T
-    R = C_T * S / L**2
+    K_p = sv.roll_damping(0.05, rho, 9.81, nabla, GM_FULL, I_x + J_x, L, U0)   # 5% of critical
+    R = sv.resistance(C_T, L, T, nabla)
     lin = {"Y_v": c["Y_v"], "Y_r": c["Y_r"], "Y_delta": Y_d,
            "N_v": c["N_v"], "N_r": c["N_r"], "N_delta": N_d,
            "K_v": -z_H * c["Y_v"], "K_r": -z_H * c["Y_r"], "K_p": K_p, "K_delta": -z_R * Y_d}
@@ -207,125 +172,28 @@ def starting_data(yml, logs, rudder_rate_deg_s):
     return data
 
 
-def rudder_rate(logs):
-    """Median |d delta/dt| over the rudder's ramps (samples moving faster than 1 deg/s)."""
-    rates = []
-    for lg in logs:
-        d = np.asarray(lg.columns["delta"]) / DEG
-        # over 1 s windows: the printed rudder is quantised to 0.01-0.1 deg
-        k = max(1, int(round(1.0 / float(np.median(np.diff(lg.t))))))
-        r = np.abs(d[k:] - d[:-k]) / (lg.t[k:] - lg.t[:-k])
-        rates.append(r[r > 1.0])
-    return float(np.median(np.concatenate(rates)))
-
-
-def ship_from(data, origin="fit_kvlcc2"):
-    model, params, groups, meta = ships.parse(data, origin)
-    return Ship(model, params, groups, meta)
-
-
-def first_side(log):
-    """The side of the first heading excursion: the sign of the first rudder (jaxship convention)."""
-    d = np.asarray(log.columns["delta"])
-    k = int(np.argmax(np.abs(d - d[0]) > 2 * DEG))
-    return 1.0 if d[k] > d[0] else -1.0
-
-
-def execute_time(log):
-    d = np.asarray(log.columns["delta"])
-    k = int(np.argmax(np.abs(d - np.mean(d[:5])) > 0.5 * DEG))
-    return float(log.t[max(k - 1, 0)])
-
-
-def switch_deg(log):
-    return float(abs(round(np.max(np.abs(np.asarray(log.columns["delta"]))) / DEG / 10.0) * 10.0))
-
-
-def log_trajectory(log):
-    """A Trajectory built from the measured log (for the metric helpers)."""
-    c = log.columns
-    z = np.zeros_like(log.t)
-    st = State(u=c["u"], v=c["v"], r=c["r"], x=z, y=z, psi=c["psi"], p=c["p"], phi=c["phi"],
-               delta=c["delta"], n=c["n"])
-    return Trajectory(np.asarray(log.t), st, Control(c["delta"], c["n"]))
-
-
-def simulate_log(ship, log, dt=0.5):
-    """Simulate a log from its initial state with its rudder and rpm prescribed; (t, Trajectory)."""
-    p = idf.losses.PreparedLog(log, dt)
-    traj = p.simulate(ship)
-    t = p.grid
-    st = traj.state
-    return Trajectory(t, st, Control(st.delta, st.n))
-
-
-def compare(ship, log, dt=0.5):
-    """Heading / yaw-rate / roll RMS errors and zigzag overshoots, simulated vs measured."""
-    sim = simulate_log(ship, log, dt)
-    t = np.asarray(sim.t)
-    meas = log_trajectory(log)
-    err = {}
-    for name, unit in (("psi", 1 / DEG), ("r", 1 / DEG), ("phi", 1 / DEG), ("u", 1.0)):
-        y = np.interp(t, log.t, log.columns[name])
-        err[name] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
-    kw = dict(switch_deg=switch_deg(log), first_side=first_side(log), execute_time=execute_time(log))
-    ms = zigzag_metrics(sim, **kw)
-    mm = zigzag_metrics(meas, **kw)
-    out = {"log": Path(log.path).name, "duration_s": float(log.duration),
-           "rms_psi_deg": err["psi"], "rms_r_deg_s": err["r"], "rms_phi_deg": err["phi"], "rms_u_m_s": err["u"]}
-    for k in ("overshoot_1_deg", "overshoot_2_deg", "time_to_first_reversal_s", "period_s"):
-        out[k] = {"measured": float(mm[k]), "simulated": float(ms[k]), "error": float(ms[k] - mm[k])}
-    return out, sim
-
-
-def plot(pairs, path, title):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    rows = (("psi", "heading [deg]", 1 / DEG), ("delta", "rudder [deg]", 1 / DEG),
-            ("r", "yaw rate [deg/s]", 1 / DEG), ("phi", "roll [deg]", 1 / DEG))
-    fig, axes = plt.subplots(len(rows), len(pairs), figsize=(6.0 * len(pairs), 9.0), sharex="col", squeeze=False)
-    for j, (log, sim) in enumerate(pairs):
-        for i, (name, label, f) in enumerate(rows):
-            ax = axes[i, j]
-            ax.plot(log.t, np.asarray(log.columns[name]) * f, color="0.3", lw=1.0, label="measured (MARIN)")
-            ax.plot(sim.t, np.asarray(getattr(sim.state, name)) * f, color="C3", lw=1.0, ls="--",
-                    label="simulated (kvlcc2-bj)")
-            ax.set_ylabel(label)
-            ax.grid(alpha=0.3)
-        axes[0, j].set_title(f"{Path(log.path).stem.replace('MARIN_FREE_KVLCC2_', '')}: {log.meta['manoeuvre']}")
-        axes[-1, j].set_xlabel("t [s]")
-    axes[0, 0].legend(loc="best", fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-
-
-def write_ship(fitted, result, ident, path, start_rms, end_rms, priors, rate):
-    keep = {n for n in fitted.params if fitted.groups[n] in fitted.model.PARAMETERS}
-    keep |= {n for n in fitted.params if float(fitted.params[n]) != 0.0} | set(TERMS) | {"GZ_phi3"}
-    order = [n for names in (*fitted.model.PARAMETERS.values(), *fitted.model.OPTIONAL.values()) for n in names]
-    params = {n: fitted.params[n] for n in order if n in keep}
-    comments = [
+def comments(res, rate):
+    return [
         "KVLCC2 tanker, full scale (Lpp 319.9 m = 7.0 m x 45.7), Blanke & Jensen structure",
         "(jaxship/models/blanke_jensen.py). Identified from the MARIN SIMMAN 2008 free-running zigzag model tests",
         "(Froude-scaled to full scale) by jaxship's identification tools (OutputError, Levenberg-Marquardt):",
         f"    {COMMAND}   (regenerates this file; needs ../shared/datasets/kvlcc2_marin)",
         f"Fitted on: {', '.join(TRAIN)}. Not used (predicted): {', '.join(PREDICT)}.",
-        f"Fit: {len(result.names)} free terms, {result.status} after {result.iterations} LM iterations; "
-        f"weighted residual RMS {start_rms:.3g} at the start -> {end_rms:.3g}.",
-        "Priors (MAP; 30% relative sd on the start) on: " + (", ".join(priors) or "none") + ".",
-        "Poorly identified (relative se > 10%): " + (", ".join(ident.poorly) or "none") + ".",
+        f"Fit: {len(res.free)} free terms, {res.status} after {res.result.iterations} LM iterations; "
+        f"weighted residual RMS {res.rms_start:.3g} at the start -> {res.rms_end:.3g}.",
+        "Priors (MAP; 30% relative sd on the start) on: " + (", ".join(res.priors) or "none") + ".",
+        "Poorly identified (relative se > 10%): " + (", ".join(res.ident.poorly) or "none") + ".",
         "Not fitted (estimates): mass and inertias (I_x = m (0.4 B)^2, k_zz = 0.25 L), GM 5.71 m, added mass",
         "(Clarke et al. 1983; K_pdot = -0.25 I_x), the n'_a terms (rpm ~constant in the tests; X_n a guess).",
         f"Steering limits: 35 deg, rate {rate:.3g} deg/s (median rudder rate in the logs). rho = 1000 as in the",
         "basin (all prime quantities, hence the motions, are independent of rho). docs/kvlcc2.md.",
     ]
-    text = ships.dump(fitted.model, params, fitted.groups, fitted.meta, comments)
-    Path(path).write_text(text)
-    return text
+
+
+def plot(pairs, path, title):
+    titles = [f"{Path(lg.path).stem.replace('MARIN_FREE_KVLCC2_', '')}: {lg.meta['manoeuvre']}" for lg, _ in pairs]
+    trajectory.measured_vs_simulated(pairs, path, title=title, titles=titles, dpi=80,
+                                     labels=("measured (MARIN)", "simulated (kvlcc2-bj)"))
 
 
 def main(argv=None):
@@ -343,50 +211,34 @@ def main(argv=None):
     t0 = time.perf_counter()
     d = data_dir(args.data)
     yml = read_yml(d / "model_scale_ship_data.yml")
-    train = [prepare(read_kvlcc2_dat(d / f)) for f in TRAIN]
-    test = [prepare(read_kvlcc2_dat(d / f)) for f in PREDICT]
-    rate = rudder_rate(train + test)
-    start = ship_from(starting_data(yml, train, rate))
-    problem = idf.OutputError(start, train, free=list(TERMS), dt=args.dt)
-    weak = idf.minimal_priors(problem, problem.z0(), args.prior_sd, 0.1)
-    if weak:
-        problem = problem.with_priors(idf.losses.relative_prior(problem.params, weak, args.prior_sd))
-    n = problem.n_data
-    start_rms = math.sqrt(2 * float(problem.cost(problem.z0())) / n)
-    res = idf.fit(problem, method="lm", max_iter=args.max_iter, tol=args.tol, progress=not args.no_progress)
-    ident = idf.analyse(problem, res.z)
-    end_rms = math.sqrt(2 * res.cost / n)
-    fitted = res.ship()
-    fitted.meta.update({k: v for k, v in start.meta.items() if k in ("name", "description", "source")})
-    write_ship(fitted, res, ident, args.out, start_rms, end_rms, weak, rate)
-    ship = jaxship.load_ship(args.out)
-    results = {"command": COMMAND, "dt": args.dt, "status": res.status, "iterations": res.iterations,
-               "free": list(res.names), "priors": weak, "poorly_identified": list(ident.poorly),
-               "weighted_rms_start": start_rms, "weighted_rms_end": end_rms, "rudder_rate_deg_s": rate,
+    train, test = ([prepare_log(read_kvlcc2_dat(d / f), channels=CHANNELS, sigmas=FIT_SIGMAS, remove_offsets=("r",),
+                                average_initial_s=1.0) for f in files] for files in (TRAIN, PREDICT))
+    rate = sv.rudder_rate(train + test)
+    start = sv.ship_from_data(starting_data(yml, train, rate), "fit_kvlcc2")
+    res = workflow.run(start, train, test, workflow.Options(
+        free=list(TERMS), priors="minimal", prior_sd=args.prior_sd, threshold=0.1, dt=args.dt,
+        max_iter=args.max_iter, tol=args.tol, progress=not args.no_progress, predict_fitted=True,
+        predict_start=True,
+        out=args.out, out_comments=lambda r: comments(r, rate), out_keep=tuple(TERMS) + ("GZ_phi3",),
+        meta={k: v for k, v in start.meta.items() if k in ("name", "description", "source")}))
+    results = {"command": COMMAND, "dt": args.dt, "status": res.status, "iterations": res.result.iterations,
+               "free": list(res.free), "priors": list(res.priors), "poorly_identified": list(res.ident.poorly),
+               "weighted_rms_start": res.rms_start, "weighted_rms_end": res.rms_end, "rudder_rate_deg_s": rate,
                "r_offsets_deg_s": {Path(lg.path).name: lg.meta["r_offset_rad_s"] / DEG for lg in train + test},
-               "fitted": [], "predicted": [], "start_predicted": []}
-    pairs = {"fitted": [], "predicted": []}
-    for key, logs in (("fitted", train), ("predicted", test)):
-        for lg in logs:
-            row, sim = compare(ship, lg, args.dt)
-            results[key].append(row)
-            pairs[key].append((lg, sim))
-    for lg in test:
-        results["start_predicted"].append(compare(start, lg, args.dt)[0])
+               "fitted": res.fitted, "predicted": res.validation, "start_predicted": res.start_validation}
     img = Path(args.img)
-    plot(pairs["fitted"], img / "kvlcc2_fit.png", "KVLCC2: fitted zigzags (measured vs kvlcc2-bj)")
-    plot(pairs["predicted"], img / "kvlcc2_prediction.png",
+    img.mkdir(parents=True, exist_ok=True)
+    plot(res.simulations["fitted"], img / "kvlcc2_fit.png", "KVLCC2: fitted zigzags (measured vs kvlcc2-bj)")
+    plot(res.simulations["validation"], img / "kvlcc2_prediction.png",
          "KVLCC2: predicted zigzags, NOT used in the fit (measured vs kvlcc2-bj)")
     results["elapsed_s"] = time.perf_counter() - t0
     (img / "kvlcc2_results.json").write_text(json.dumps(results, indent=1) + "\n")
-    print(f"{res.status} after {res.iterations} iterations, weighted RMS {start_rms:.3g} -> {end_rms:.3g}; "
-          f"priors on {weak}; poorly identified: {ident.poorly}; {results['elapsed_s']:.0f} s; wrote {args.out}")
+    print(f"{res.status} after {res.result.iterations} iterations, weighted RMS {res.rms_start:.3g} -> "
+          f"{res.rms_end:.3g}; priors on {list(res.priors)}; poorly identified: {res.ident.poorly}; "
+          f"{results['elapsed_s']:.0f} s; wrote {args.out}")
     for key in ("fitted", "predicted", "start_predicted"):
         for r in results[key]:
-            print(f"  {key:16s} {r['log']}: psi RMS {r['rms_psi_deg']:.2f} deg, r RMS {r['rms_r_deg_s']:.4f} deg/s, "
-                  f"phi RMS {r['rms_phi_deg']:.3f} deg; overshoot 1 {r['overshoot_1_deg']['simulated']:.2f} vs "
-                  f"{r['overshoot_1_deg']['measured']:.2f}, 2 {r['overshoot_2_deg']['simulated']:.2f} vs "
-                  f"{r['overshoot_2_deg']['measured']:.2f} deg")
+            print(f"  {key:16s} " + workflow.prediction_text(r))
     return 0 if res.status == "converged" else 1
 
 

@@ -35,18 +35,15 @@ import sys
 import time
 from pathlib import Path
 
-import jax
-
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-import identification as idf  # noqa: E402  (switches to float64)
+import identification  # noqa: E402,F401  (switches to float64)
 import jaxship  # noqa: E402
 from datasets import generate  # noqa: E402
-from jaxship import linear, ships  # noqa: E402
-from jaxship.models import son_nomoto  # noqa: E402
-from jaxship.ship import Ship  # noqa: E402
+from identification import starting_values, workflow  # noqa: E402
+from jaxship import linear  # noqa: E402
 
 DEG = math.pi / 180.0
 RPM = 80.0
@@ -67,92 +64,31 @@ TERMS = (
                                           "delta", "deltadeltadelta", "deltau", "deltav")]
     + [f"K_{t}" for t in ("v", "r", "p", "phi", "vabsv", "rabsv", "vabsr", "rrr", "delta", "deltadeltadelta")]
 )
+HEADER = {
+    "name": "sr108-bj",
+    "description": "Blanke & Jensen-STRUCTURE coefficients identified by jaxship from Son & Nomoto SR108 "
+                   "simulations (NOT Blanke & Jensen's ship)",
+    "source": f"identified by `{COMMAND}` (identification.OutputError + LM) from sr108 simulations",
+}
 
 
-def surge_slopes(sn, U0, n0):
-    """dX'/du'_a and dX'/dn'_a of the Son & Nomoto surge force (straight running)."""
-    P = sn.params
-
-    def X(ua, na):
-        U = U0 / (1.0 - ua)
-        z = 0.0 * ua
-        s = jaxship.State(u=U, v=z, r=z, x=z, y=z, psi=z, p=z, phi=z, delta=z, n=n0 * (1.0 + na))
-        return son_nomoto.forces(P, s)[0][0]
-
-    return float(jax.grad(X, 0)(0.0, 0.0)), float(jax.grad(X, 1)(0.0, 0.0))
-
-
-def starting_data(sn, op):
-    """The rough guess as ship-file data (sections -> {key: value})."""
-    P = {k: float(v) for k, v in sn.params.items()}
-    U, n = float(op.state.u), float(op.state.n)
-    dFd, dFv, dFr = (float(a) for a in linear.son_nomoto_rudder_derivatives(sn.params, U, 1.0, 0.0, n))
-    arm = {"Y": 1 + P["a_H"], "K": -(1 + P["a_H"]) * P["z_R"], "N": P["x_R"] + P["a_H"] * P["x_H"]}
-    coriolis = {"Y": -P["m_x"], "K": P["m_x"] * P["l_x"], "N": 0.0}
-    X_u, X_n = surge_slopes(sn, U, n)
-    my = P["m_y"]
-    data = {
-        "name": "sr108-bj",
-        "model": "blanke_jensen",
-        "description": "Blanke & Jensen-STRUCTURE coefficients identified by jaxship from Son & Nomoto SR108 "
-                       "simulations (NOT Blanke & Jensen's ship)",
-        "source": f"identified by `{COMMAND}` (identification.OutputError + LM) from sr108 simulations",
-        "particulars": {"L": P["L"], "rho": P["rho"], "g": P["g"], "nabla": P["nabla"], "GM": P["GM"],
-                        "U_norm": U, "n_norm": n},
-        "mass": {"m": P["m"], "I_x": P["I_x"], "I_z": P["I_z"], "x_G": P["x_G"], "z_G": 0.0},
-        "added_mass": {"X_udot": -P["m_x"], "Y_vdot": -my, "Y_pdot": my * P["l_y"], "Y_rdot": -my * P["alpha_y"],
-                       "K_vdot": my * P["l_y"], "K_pdot": -P["J_x"], "N_vdot": -my * P["alpha_y"],
-                       "N_rdot": -P["J_z"]},
-        "surge": {"X_u": X_u, "X_n": X_n, **{t: 0.0 for t in TERMS if t.startswith("X_") and t != "X_u"}},
-        "restoring": {"GZ_phi3": 0.0},
-        "steering": {"delta_max_deg": P["delta_max"] / DEG, "delta_dot_max_deg": P["delta_dot_max"] / DEG,
-                     "T_rudder": P["T_rudder"]},
-        "shaft": {k: P[k] for k in ("n_max", "T_m_coeff", "T_m_low", "n_low")},
-    }
-    for c, section in (("Y", "sway"), ("K", "roll"), ("N", "yaw")):
-        lin = {f"{c}_v": P[f"{c}_v"] + arm[c] * dFv, f"{c}_p": P[f"{c}_p"],
-               f"{c}_r": P[f"{c}_r"] + arm[c] * dFr + coriolis[c], f"{c}_phi": P[f"{c}_phi"],
-               f"{c}_delta": arm[c] * dFd}
-        data[section] = {t: lin.get(t, 0.0) for t in TERMS if t.startswith(c + "_")}
-    return data
-
-
-def ship_from(data, origin="fit_sr108_bj"):
-    model, params, groups, meta = ships.parse(data, origin)
-    return Ship(model, params, groups, meta)
-
-
-def training_logs(sn):
-    return [generate.make_log(sn, name, seed=None, trial=trial) for name, trial in TRAINING.items()]
-
-
-def write_ship(fitted, result, ident, path, start_rms, end_rms):
-    """Only the structure's required parameters and the non-zero terms."""
-    keep = {n for n in fitted.params if fitted.groups[n] in fitted.model.PARAMETERS}
-    keep |= {n for n in fitted.params if float(fitted.params[n]) != 0.0} | set(TERMS) | {"GZ_phi3"}
-    # the model's own order (the loader's dict order is not stable between runs)
-    order = [n for names in (*fitted.model.PARAMETERS.values(), *fitted.model.OPTIONAL.values()) for n in names]
-    params = {n: fitted.params[n] for n in order if n in keep}
-    poorly = [n for n in ident.poorly]
-    comments = [
+def comments(res):
+    return [
         "NOT Blanke & Jensen's ship. No public numeric coefficient set of Blanke & Jensen's ship exists.",
         "This is a Blanke & Jensen-STRUCTURE coefficient set (jaxship/models/blanke_jensen.py, seed eq. 32-38)",
         "identified by jaxship's own identification tools (identification.OutputError, Levenberg-Marquardt)",
         "from simulations of the Son & Nomoto SR108 model (jaxship/ships/sr108.toml).",
         f"Produced by: {COMMAND}   (regenerates this file)",
         f"Training trials (sr108, 80 rpm approach, noise-free 1 Hz): {', '.join(TRAINING)}.",
-        f"Fit: {len(result.names)} free terms, {result.status} after {result.iterations} LM iterations; "
-        f"residual RMS/sigma {start_rms:.3g} at the start -> {end_rms:.3g}.",
+        f"Fit: {len(res.free)} free terms, {res.status} after {res.result.iterations} LM iterations; "
+        f"residual RMS/sigma {res.rms_start:.3g} at the start -> {res.rms_end:.3g}.",
         "Poorly identified (relative se > 10%, values kept but not known from the trials): "
-        + (", ".join(poorly) or "none") + ".",
+        + (", ".join(res.ident.poorly) or "none") + ".",
         "Valid near 80 rpm: the shaft speed never changed in the trials, so the n'_a terms are not identified",
         "(X_n is the Son & Nomoto surge-force slope). Added mass is Son & Nomoto's m_x, m_y, J_x, J_z.",
         "Its predictions against Son & Nomoto on manoeuvres not used here: tests/test_sr108_bj.py and",
         "docs/identification.md (\"Blanke & Jensen structure for SR108\").",
     ]
-    text = ships.dump(fitted.model, params, fitted.groups, fitted.meta, comments)
-    Path(path).write_text(text)
-    return text
 
 
 def main(argv=None):
@@ -166,21 +102,17 @@ def main(argv=None):
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     sn = jaxship.load_ship("sr108")
-    op = linear.straight_running(sn, n=RPM)
-    start = ship_from(starting_data(sn, op))
-    logs = training_logs(sn)
-    problem = idf.OutputError(start, logs, free=list(TERMS), dt=args.dt)
-    n = problem.n_data
-    start_rms = math.sqrt(2 * float(problem.cost(problem.z0())) / n)
-    res = idf.fit(problem, method="lm", max_iter=args.max_iter, tol=args.tol, progress=not args.no_progress)
-    ident = idf.analyse(problem, res.z)
-    end_rms = math.sqrt(2 * res.cost / n)
-    fitted = res.ship()
-    fitted.meta.update({k: v for k, v in start.meta.items() if k in ("name", "description", "source")})
-    write_ship(fitted, res, ident, args.out, start_rms, end_rms)
-    jaxship.load_ship(args.out)
-    print(f"{res.status} after {res.iterations} iterations, RMS/sigma {start_rms:.3g} -> {end_rms:.3g}; "
-          f"poorly identified: {ident.poorly}; {time.perf_counter() - t0:.0f} s; wrote {args.out}")
+    start = starting_values.ship_from_data(
+        starting_values.blanke_jensen_from_son_nomoto(sn, linear.straight_running(sn, n=RPM), TERMS, HEADER),
+        "fit_sr108_bj")
+    logs = [generate.make_log(sn, name, seed=None, trial=trial) for name, trial in TRAINING.items()]
+    res = workflow.run(start, logs, options=workflow.Options(
+        free=list(TERMS), dt=args.dt, max_iter=args.max_iter, tol=args.tol, progress=not args.no_progress,
+        out=args.out, out_comments=comments, out_keep=tuple(TERMS) + ("GZ_phi3",),
+        meta={k: v for k, v in start.meta.items() if k in ("name", "description", "source")}))
+    print(f"{res.status} after {res.result.iterations} iterations, RMS/sigma {res.rms_start:.3g} -> "
+          f"{res.rms_end:.3g}; poorly identified: {res.ident.poorly}; {time.perf_counter() - t0:.0f} s; "
+          f"wrote {args.out}")
     return 0 if res.status == "converged" else 1
 
 

@@ -1,0 +1,378 @@
+"""The one fit-and-validate pipeline: fit a ship's coefficients to some trial
+logs, report the fit and its identifiability, write the results, and predict
+other logs that the fit did not see.
+
+    from identification import workflow
+    res = workflow.run(ship, train_logs, validation_logs, workflow.Options(free="hull", out="fitted.toml"))
+    print(res.text); res.validation   # prediction errors per validation log
+
+`jaxship fit` (jaxship/cli/fit.py) and the dataset scripts (datasets/fit_*.py)
+are configurations of this pipeline; they hold no method of their own.
+
+Steps of run():
+  1. the free set: the spec (default jaxship.models.default_free), less
+     --fix, less the terms the model declares redundant (exact products);
+  2. the start: the ship's values, optionally perturbed by a seeded factor
+     in [1-a, 1+a] (synthetic logs made by the ship itself: the file is then
+     the truth);
+  3. priors: none, a relative sd on every free coefficient, or the fewest
+     that make every other identified at the start (minimal_priors);
+  4. the loss (output error or multiple shooting), optionally started from an
+     equation-error regression; the fit;
+  5. the output-error view of the result (FitResult.as_output_error), its
+     identifiability (uncertainty.analyse) and report (report.build_report);
+  6. files when asked: fitted ship (loaded back), report JSON + txt, plots;
+  7. predictions with the fitted ship (as written, when written) of the
+     validation logs (and the training logs when asked): RMS errors per channel and, for a
+     zigzag, overshoots measured against simulated (jaxship.metrics).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import jaxship
+from identification.fit import fit as fit_problem
+from identification import losses, report as report_mod, uncertainty
+from identification.trials.prepare import PreparedLog
+from jaxship import ships
+from jaxship.metrics import zigzag_metrics
+from jaxship.state import STATE_FIELDS, Control, State, Trajectory
+
+DEG = math.pi / 180.0
+PRIORS = ("none", "relative", "minimal")
+LOSSES = ("output-error", "multiple-shooting")
+# channels compared in a prediction, and the unit each error is reported in
+PREDICTED = (("psi", "rms_psi_deg", 1 / DEG), ("r", "rms_r_deg_s", 1 / DEG), ("phi", "rms_phi_deg", 1 / DEG),
+             ("u", "rms_u_m_s", 1.0))
+ZIGZAG_METRICS = ("overshoot_1_deg", "overshoot_2_deg", "time_to_first_reversal_s", "period_s")
+
+
+@dataclass
+class Options:
+    """What to fit and how (every field has the `jaxship fit` option's meaning)."""
+
+    free: object = None               # spec: groups and/or names; None = the model's default free set
+    fix: tuple = ()                   # names removed from the free set
+    keep_redundant: bool = False      # also free the terms the model declares exact products
+    start_offset: float = 0.0         # start = values x U(1-a, 1+a), seeded
+    seed: int = 0
+    priors: str = "none"              # "none" | "relative" (every free term) | "minimal" (minimal_priors)
+    prior_sd: float = 0.3             # relative sd of those priors
+    initial_guess: bool = False       # start from an equation-error regression
+    loss: str = "output-error"        # or "multiple-shooting"
+    segments: int = 4
+    method: str = "lm"
+    max_iter: int = 100
+    tol: float = 1e-10
+    dt: float = 0.5
+    duration: float | None = None     # use only the first DURATION s of each training log
+    threshold: float = 0.1            # relative se above which a coefficient is poorly identified
+    truth: object = None              # Ship or ship file with the true values (synthetic logs)
+    checkpoint: str | None = None
+    resume: bool = False
+    progress: bool = True
+    out: str | None = None            # fitted ship file
+    out_comments: object = None       # list of header lines, or callable(WorkflowResult) -> list
+    out_keep: tuple | None = None     # compact file: required + non-zero params + these (None: every param)
+    meta: dict | None = None          # fitted ship metadata to set (name, description, source)
+    report: str | None = None         # JSON report (a .txt beside it)
+    plot: str | None = None           # PNG of the fit (and STEM_validation.png with validation logs)
+    command: str | None = None        # the command line, recorded in the report and the ship file
+    predict_fitted: bool = False      # also simulate the training logs (prediction rows, plots)
+    predict_start: bool = False       # also predict the validation logs with the starting ship
+    echo: object = None               # print-like callable for progress lines; None = quiet
+
+
+@dataclass
+class WorkflowResult:
+    """Everything the pipeline produced."""
+
+    start: object                     # the starting Ship (after any start offset)
+    truth: object                     # the true Ship or None
+    free: list
+    notes: list
+    priors: dict
+    raw: object                       # FitResult of the loss that was optimised
+    result: object                    # the same in the output-error view
+    ident: object                     # uncertainty.Identifiability
+    report: dict
+    text: str
+    ship: object                      # fitted Ship (as written and loaded back, when written)
+    rms_start: float                  # weighted residual RMS (sqrt(2 cost / n_data)) at the start
+    rms_end: float
+    fitted: list = field(default_factory=list)          # prediction rows of the training logs
+    validation: list = field(default_factory=list)      # prediction rows of the validation logs
+    start_validation: list = field(default_factory=list)
+    simulations: dict = field(default_factory=dict)     # {"fitted"|"validation": [(log, Trajectory)]}
+    files: list = field(default_factory=list)
+
+    @property
+    def problem(self):
+        return self.result.problem
+
+    @property
+    def status(self):
+        return self.result.status
+
+
+def _say(opts, *args, **kw):
+    if opts.echo is not None:
+        opts.echo(*args, **kw)
+
+
+def free_set(ship, opts):
+    """(free names, {redundant name: reason}) after --fix and the redundant terms."""
+    free = losses.free_names(ship, opts.free)
+    fix = [s.strip() for s in (opts.fix.split(",") if isinstance(opts.fix, str) else opts.fix) if s.strip()]
+    for n in fix:
+        if n not in ship.params:
+            raise KeyError(f"--fix {n!r} is not a parameter of {ship.name}")
+    free = [n for n in free if n not in fix]
+    redundant = {} if opts.keep_redundant else losses.redundant_terms(ship, free)
+    return [n for n in free if n not in redundant], redundant
+
+
+def perturbed_start(ship, names, offset, seed):
+    """The ship with `names` multiplied by seeded factors U(1 - offset, 1 + offset)."""
+    rng = np.random.default_rng(seed)
+    factors = rng.uniform(1 - offset, 1 + offset, len(names))
+    return ship.replace(**{n: np.float64(float(ship.params[n]) * f) for n, f in zip(names, factors)})
+
+
+def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
+    """Fit `ship` to `logs`, report, write what `options` asks for, and predict
+    `validation` (logs not used in the fit). options: Options; keyword
+    overrides replace its fields."""
+    opts = options or Options()
+    if overrides:
+        opts = Options(**{**opts.__dict__, **overrides})
+    if opts.priors not in PRIORS:
+        raise ValueError(f"priors {opts.priors!r}: choose one of {PRIORS}")
+    if opts.loss not in LOSSES:
+        raise ValueError(f"loss {opts.loss!r}: choose one of {LOSSES}")
+    if isinstance(ship, (str, Path)):
+        ship = jaxship.load_ship(ship)
+    for target in (opts.out, opts.report, opts.plot, opts.checkpoint):
+        if target:
+            Path(target).parent.mkdir(parents=True, exist_ok=True)
+    logs = list(logs)
+    if opts.duration:
+        logs = [lg.subset(t_max=lg.t[0] + opts.duration) for lg in logs]
+    free, redundant = free_set(ship, opts)
+    notes = []
+    if redundant:
+        notes.append("fixed at the ship file's values, because the trials cannot separate them from the free "
+                     "terms (exact products; --keep-redundant frees them): "
+                     + "; ".join(f"{n}: {why}" for n, why in redundant.items()))
+    truth = opts.truth
+    if isinstance(truth, (str, Path)):
+        truth = jaxship.load_ship(truth)
+    if opts.start_offset:
+        truth = truth or ship
+        ship = perturbed_start(ship, free, opts.start_offset, opts.seed)
+        notes.append(f"starting coefficients = {truth.name} file values x U(1-{opts.start_offset:g}, "
+                     f"1+{opts.start_offset:g}) (seed {opts.seed}); the shipped synthetic logs were generated by "
+                     f"the {truth.name} file's values, so those are the 'true' column")
+
+    oe = losses.OutputError(ship, logs, free=free, dt=opts.dt)
+    priors = {}
+    if opts.priors == "relative":
+        priors = losses.relative_prior(oe.params, free, opts.prior_sd)
+    elif opts.priors == "minimal":
+        weak = uncertainty.minimal_priors(oe, oe.z0(), opts.prior_sd, opts.threshold)
+        priors = losses.relative_prior(oe.params, weak, opts.prior_sd)
+        if weak:
+            notes.append(f"priors (relative sd {opts.prior_sd:g}, centred on the start) on the "
+                         f"{len(weak)} coefficients that need one for every other to be identified at the start "
+                         f"(identification.minimal_priors): {', '.join(weak)}")
+    if priors:
+        oe = oe.with_priors(priors)
+    z0 = oe.z0()
+    if opts.initial_guess:
+        ee = losses.EquationError(ship, logs, free=free, priors=priors)
+        guess = fit_problem(ee, method="lm", max_iter=10, progress=False)
+        z0 = guess.z
+        notes.append(f"initial guess from equation-error regression ({guess.iterations} iterations)")
+    if opts.loss == "multiple-shooting":
+        problem = losses.MultipleShooting(ship, logs, free=free, segments=opts.segments, dt=opts.dt, priors=priors)
+        z0 = problem.z0(z0)
+    else:
+        problem = oe
+    _say(opts, f"jaxship fit: {ship.name}, {len(free)} free coefficients, {len(logs)} log(s), {problem.n_data} "
+               f"samples, {opts.loss} with {opts.method}", file=sys.stderr)
+    view = problem.output_error_view()
+    rms_start = math.sqrt(2 * float(view.cost(np.asarray(z0)[: view.params.size])) / view.n_data)
+    raw = fit_problem(problem, method=opts.method, z0=z0, max_iter=opts.max_iter, tol=opts.tol,
+                      checkpoint=opts.checkpoint, resume=opts.resume, progress=opts.progress)
+    result = raw.as_output_error()
+    ident = uncertainty.analyse(result.problem, result.z, threshold=opts.threshold)
+    rep = report_mod.build_report(result, ident, truth=truth, notes=notes, command=opts.command)
+    text = report_mod.report_text(rep)
+    _say(opts, text)
+    fitted = result.ship()
+    if opts.meta:
+        fitted.meta.update(opts.meta)
+    out = WorkflowResult(ship, truth, free, notes, priors, raw, result, ident, rep, text, fitted, rms_start,
+                         math.sqrt(2 * result.cost / view.n_data))
+    if opts.out:
+        comments = opts.out_comments
+        comments = comments(out) if callable(comments) else comments
+        if comments is None:
+            comments = default_comments(out, logs, opts.command)
+        write_ship(fitted, opts.out, comments, keep=opts.out_keep)
+        out.ship = jaxship.load_ship(opts.out)   # it must load back; predictions use the ship as written
+        out.files.append(str(opts.out))
+        _say(opts, f"wrote {opts.out}")
+    for key, group in (("fitted", logs if opts.predict_fitted else []), ("validation", list(validation))):
+        pairs = []
+        for lg in group:
+            row, sim = predict(out.ship, lg, opts.dt)
+            getattr(out, key).append(row)
+            pairs.append((lg, sim))
+        out.simulations[key] = pairs
+    if opts.predict_start:
+        out.start_validation = [predict(ship, lg, opts.dt)[0] for lg in validation]
+    rep["prediction"] = {"fitted": out.fitted, "validation": out.validation,
+                         "start_validation": out.start_validation}
+    lines = ["validation (not fitted) " + prediction_text(row) for row in out.validation]
+    for line in lines:
+        _say(opts, line)
+    out.text = "\n".join([text, *lines])
+    if opts.report:
+        report_mod.write_report(rep, opts.report)
+        Path(opts.report).with_suffix(".txt").write_text(out.text + "\n")
+        out.files.append(str(opts.report))
+        _say(opts, f"wrote {opts.report}")
+    if opts.plot:
+        from identification import plots
+        written = list(plots.all_plots(result.problem, result, rep, opts.plot))
+        if out.validation:
+            written += _validation_plot(out.simulations["validation"], opts.plot)
+        for p in written:
+            out.files.append(str(p))
+            _say(opts, f"wrote {p}")
+    if result.status != "converged":
+        _say(opts, f"jaxship fit: NOT converged ({result.status}: {result.message})", file=sys.stderr)
+    return out
+
+
+def default_comments(res, logs, command):
+    """The ship-file header `jaxship fit` writes."""
+    return [f"Identified by `jaxship fit` ({res.report['estimate_kind']}) from: " + ", ".join(lg.name for lg in logs),
+            f"free: {', '.join(res.free)}",
+            f"command: {command}" if command else "command: (API)",
+            f"status {res.result.status}, {res.result.iterations} iterations; poorly identified: "
+            + (", ".join(res.ident.poorly) or "none")]
+
+
+def write_ship(ship, path, comments=None, keep=None):
+    """Write a fitted ship file. keep=None: every parameter (Ship.to_toml).
+    Otherwise a compact file in the model's parameter order: the required
+    sections, the non-zero optional terms and the names in `keep` (the
+    structure's terms, zero or not)."""
+    if keep is None:
+        return ship.to_toml(path, comments=comments)
+    model = ship.model
+    wanted = {n for n in ship.params if ship.groups[n] in model.PARAMETERS}
+    wanted |= {n for n in ship.params if float(ship.params[n]) != 0.0} | set(keep)
+    # the model's own order (the loader's dict order is not stable between runs)
+    order = [n for names in (*model.PARAMETERS.values(), *getattr(model, "OPTIONAL", {}).values()) for n in names]
+    params = {n: ship.params[n] for n in order if n in wanted}
+    text = ships.dump(model, params, ship.groups, ship.meta, comments)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(text)
+    return text
+
+
+# --- predictions of logs -----------------------------------------------------
+
+def simulate_log(ship, log, dt=0.5):
+    """Simulate a log from its approach state with its logged inputs (commands
+    through the actuators, or the actual rudder / rpm prescribed)."""
+    p = PreparedLog(log, dt)
+    st = p.simulate(ship).state
+    return Trajectory(p.grid, st, Control(st.delta, st.n))
+
+
+def rudder(log):
+    return np.asarray(log.columns[log.rudder_input])
+
+
+def is_zigzag(log):
+    return str(log.meta.get("manoeuvre", "")).lower().startswith("zigzag")
+
+
+def first_side(log):
+    """The side of the first heading excursion: the sign of the first rudder (jaxship convention)."""
+    d = rudder(log)
+    k = int(np.argmax(np.abs(d - d[0]) > 2 * DEG))
+    return 1.0 if d[k] > d[0] else -1.0
+
+
+def execute_time(log):
+    """The last sample before the rudder first leaves its approach angle by 0.5 deg."""
+    d = rudder(log)
+    k = int(np.argmax(np.abs(d - np.mean(d[:5])) > 0.5 * DEG))
+    return float(log.t[max(k - 1, 0)])
+
+
+def switch_deg(log):
+    """The zigzag's switching angle: its largest rudder, to the nearest 10 deg."""
+    return float(abs(round(np.max(np.abs(rudder(log))) / DEG / 10.0) * 10.0))
+
+
+def log_trajectory(log):
+    """A Trajectory of the measured log (missing channels 0), for the metric helpers."""
+    z = np.zeros_like(log.t)
+    c = dict(log.columns)
+    c.setdefault("delta", rudder(log))
+    st = State(**{f: c.get(f, z) for f in STATE_FIELDS})
+    return Trajectory(np.asarray(log.t), st, Control(st.delta, st.n))
+
+
+def predict(ship, log, dt=0.5):
+    """(row, simulated Trajectory): RMS errors of the simulated heading, yaw
+    rate, roll (deg, deg/s) and surge speed (m/s) against the measured ones,
+    and for a zigzag its overshoots, time to the first reversal and period,
+    measured and simulated."""
+    sim = simulate_log(ship, log, dt)
+    t = np.asarray(sim.t)
+    row = {"log": Path(log.path).name if log.path else log.name, "duration_s": float(log.duration)}
+    for name, key, unit in PREDICTED:
+        if name not in log.columns:
+            continue
+        col = np.asarray(log.columns[name], dtype=float)
+        ok = np.isfinite(col)
+        y = np.interp(t, log.t[ok], col[ok])
+        row[key] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
+    if is_zigzag(log) and "psi" in log.columns:
+        kw = dict(switch_deg=switch_deg(log), first_side=first_side(log), execute_time=execute_time(log))
+        ms, mm = zigzag_metrics(sim, **kw), zigzag_metrics(log_trajectory(log), **kw)
+        for k in ZIGZAG_METRICS:
+            row[k] = {"measured": float(mm[k]), "simulated": float(ms[k]), "error": float(ms[k] - mm[k])}
+    return row, sim
+
+
+def prediction_text(row):
+    parts = [f"{row['log']}:"]
+    for _, key, _ in PREDICTED:
+        if key in row:
+            parts.append(f"{key.replace('rms_', '').split('_')[0]} RMS {row[key]:.4g}")
+    for k in ("overshoot_1_deg", "overshoot_2_deg"):
+        if k in row:
+            parts.append(f"{k[:11].replace('_', ' ')} {row[k]['simulated']:.2f} vs {row[k]['measured']:.2f} deg")
+    return " ".join(parts)
+
+
+def _validation_plot(pairs, plot_path):
+    from jaxship.plots import trajectory
+    path = Path(plot_path)
+    return trajectory.measured_vs_simulated(pairs, path.with_name(path.stem + "_validation" + path.suffix),
+                                            title="validation logs (not used in the fit)",
+                                            labels=("measured", "predicted"))
