@@ -106,7 +106,7 @@ def test_suggest_manoeuvre_any_model(name):
 @pytest.mark.slow
 def test_workflow_fits_validates_and_writes(tmp_path, sr108):
     """Two coefficients from one 80 s turn; a second turn the other way is validated, not fitted."""
-    sig = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "phi": 0.02 * DEG}
+    sig = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "phi": 0.02 * DEG, "u": 0.02}   # u: the approach speed
     train = from_trajectory(turn(sr108, 80.0, 0.5, 20.0), tuple(sig), every=2, sigmas=sig, meta={"name": "stbd"})
     check = from_trajectory(turn(sr108, 80.0, 0.5, -15.0), tuple(sig), every=2, sigmas=sig, meta={"name": "port"})
     out, rep = tmp_path / "fitted.toml", tmp_path / "report.json"
