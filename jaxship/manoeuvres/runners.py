@@ -127,11 +127,14 @@ def _concrete(value):
         return None
 
 
+_MAX_CHECKED = 256
+
+
 def _x0(ship, x0, u0, n):
     """The initial state: x0 if given, else straight running at u0 (m/s) and n
     (rpm). u0 and n must be finite; whether a value is singular (U = 0, n = 0
     for a propeller model...) is the model's to say (validate_state), for each
-    distinct (u0, n) of a batch."""
+    distinct (u0, n) of a batch (for more than 256, the batch's corners)."""
     if x0 is not None:
         return x0
     u, rpm = _concrete(u0), _concrete(n)
@@ -140,9 +143,12 @@ def _x0(ship, x0, u0, n):
             raise StateError(f"{name} must be finite; got {value}")
     if u is not None and rpm is not None:
         pairs = np.unique(np.stack(np.broadcast_arrays(u, rpm), axis=-1).reshape(-1, 2), axis=0)
-        for a, b in pairs:
+        if len(pairs) > _MAX_CHECKED:  # a large batch: its corners (the built-in singularities are at u, n <= 0)
+            pairs = np.array([(a, b) for a in (u.min(), u.max()) for b in (rpm.min(), rpm.max())])
+        zero = {k: np.float64(0.0) for k in State._fields}
+        for a, b in pairs:  # NumPy scalars: no dispatch per batch member
             try:
-                ship.check_state(straight_state(a, b))
+                ship.check_state(State(**{**zero, "u": np.float64(a), "n": np.float64(b)}))
             except StateError as e:
                 raise StateError(f"initial state u0 = {a:g} m/s, n = {b:g} rpm: {e}") from None
     return straight_state(u0, n)
