@@ -13,6 +13,8 @@ first-order lag with Tm = T_m_coeff / n (n in rps) above n_low rps, else T_m_low
     n_dot (rpm/s) = (clip(n_c, +-n_max) - n) / Tm
 
 All saturations are jnp.clip / jnp.where, so they trace under jit, vmap, grad.
+The time constants enter as reciprocals of the (scalar) parameters, so a
+batched step multiplies instead of dividing elementwise (same values, to rounding).
 """
 
 from __future__ import annotations
@@ -22,14 +24,12 @@ import jax.numpy as jnp
 
 def steering_rate(delta, delta_c, delta_max, delta_dot_max, T_rudder):
     commanded = jnp.clip(delta_c, -delta_max, delta_max)
-    return jnp.clip((commanded - delta) / T_rudder, -delta_dot_max, delta_dot_max)
+    return jnp.clip((commanded - delta) * (1.0 / T_rudder), -delta_dot_max, delta_dot_max)
 
 
 def shaft_rate(n, n_c, n_max, T_m_coeff, T_m_low, n_low):
     """n, n_c in rpm; returns rpm/s."""
     commanded = jnp.clip(n_c, -n_max, n_max)
-    n_rps = n / 60.0
-    fast = n_rps > n_low
-    # Keep the untaken branch finite so gradients through where() stay finite.
-    Tm = jnp.where(fast, T_m_coeff / jnp.where(fast, n_rps, 1.0), T_m_low)
-    return (commanded - n) / Tm
+    # 1/Tm = n_rps / T_m_coeff above n_low rps, 1/T_m_low below
+    inv_Tm = jnp.where(n > 60.0 * n_low, n * (1.0 / (60.0 * T_m_coeff)), 1.0 / T_m_low)
+    return (commanded - n) * inv_Tm

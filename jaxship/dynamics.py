@@ -2,6 +2,9 @@
 kinematics (jaxship.kinematics) and actuators (jaxship.actuators).
 
     d/dt [u v r x y psi p phi delta n] = f(params, state, control)
+
+`assemble` is the one place where the pieces are joined; both backends of
+jaxship.simulate call it (the fast one with its own accelerations and trigonometry).
 """
 
 from __future__ import annotations
@@ -10,10 +13,16 @@ from jaxship import actuators, kinematics
 from jaxship.state import Control, State
 
 
-def derivatives(model, P, s: State, c: Control) -> State:
-    u_dot, v_dot, p_dot, r_dot = model.body_accelerations(P, s)
-    x_dot, y_dot, phi_dot, psi_dot = kinematics.rates_4dof(s.u, s.v, s.p, s.r, s.phi, s.psi)
+def assemble(accelerations, P, s: State, c: Control, sincos=None) -> State:
+    """State derivative from body accelerations (u_dot, v_dot, p_dot, r_dot) (SI)."""
+    u_dot, v_dot, p_dot, r_dot = accelerations
+    x_dot, y_dot, phi_dot, psi_dot = kinematics.rates_4dof(s.u, s.v, s.p, s.r, s.phi, s.psi, sincos)
     delta_dot = actuators.steering_rate(s.delta, c.delta_c, P["delta_max"], P["delta_dot_max"], P["T_rudder"])
     n_dot = actuators.shaft_rate(s.n, c.n_c, P["n_max"], P["T_m_coeff"], P["T_m_low"], P["n_low"])
     return State(u=u_dot, v=v_dot, r=r_dot, x=x_dot, y=y_dot, psi=psi_dot,
                  p=p_dot, phi=phi_dot, delta=delta_dot, n=n_dot)
+
+
+def derivatives(model, P, s: State, c: Control) -> State:
+    """The readable state derivative: the model's own body_accelerations."""
+    return assemble(model.body_accelerations(P, s), P, s, c)

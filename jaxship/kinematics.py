@@ -50,10 +50,15 @@ def J(eta):
     return jnp.concatenate([top, bottom], axis=0)
 
 
-def rates_4dof(u, v, p, r, phi, psi):
-    """(x_dot, y_dot, phi_dot, psi_dot) of the 4-DOF reduction."""
-    cphi = jnp.cos(phi)
-    cpsi, spsi = jnp.cos(psi), jnp.sin(psi)
+def rates_4dof(u, v, p, r, phi, psi, sincos=None):
+    """(x_dot, y_dot, phi_dot, psi_dot) of the 4-DOF reduction. sincos(x) ->
+    (sin x, cos x) is the caller's trigonometry (default jnp.sin, jnp.cos)."""
+    if sincos is None:
+        cphi = jnp.cos(phi)
+        cpsi, spsi = jnp.cos(psi), jnp.sin(psi)
+    else:
+        cphi = sincos(phi)[1]
+        spsi, cpsi = sincos(psi)
     x_dot = u * cpsi - v * spsi * cphi
     y_dot = u * spsi + v * cpsi * cphi
     return x_dot, y_dot, p, r * cphi

@@ -2,7 +2,7 @@
 function of a trajectory for each sample in chunks (optionally sharded over
 devices), and keep results on disk per chunk so an interrupted run resumes.
 
-    from jaxship import fast, montecarlo as mc
+    from jaxship import montecarlo as mc
 
     sampler = mc.Sampler(ship, x0,
                          params={"N_r": mc.Gaussian(0.1), "Y_v": mc.Uniform(0.2)},   # relative
@@ -10,14 +10,17 @@ devices), and keep results on disk per chunk so an interrupted run resumes.
                          seed=0)
 
     def final(ship, x0):            # one sample: scalar params, scalar State
-        return fast.final_state(ship, x0, jaxship.Control(0.35, 80.0), dt=0.1, steps=600)
+        return jaxship.simulate(ship, x0, jaxship.Control(0.35, 80.0), dt=0.1, steps=600,
+                                save="final", check=False)
 
     result = mc.run(final, sampler, n=1_000_000, chunk_size=20_000, out_dir="mc_run")
     result.outputs.psi   # (n,) NumPy;  result.samples["N_r"]  (n,)
 
 Perturbations: Gaussian(s) draws theta0 (1 + s z), z ~ N(0, 1); Uniform(w)
 draws theta0 (1 + w e), e ~ U(-1, 1); with relative=False the scale is in
-the quantity's own units (theta0 + s z). Sample i is drawn from
+the quantity's own units (theta0 + s z). Every model and every backend works: a
+sample is evaluated through jaxship.simulate (backend "auto": the fast
+backend, batched over the chunk by vmap). Sample i is drawn from
 fold_in(PRNGKey(seed), i), so the samples do not depend on the chunk size,
 on the devices, or on which chunks an earlier run finished.
 
@@ -197,8 +200,9 @@ def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=
     """Evaluate fn(ship, x0) for samples 0 .. n-1 of sampler, chunk by chunk.
 
     fn sees ONE sample (scalar parameters, a State of scalars) and returns a
-    pytree of arrays; it is vmapped over the chunk, so write it with jaxship.fast
-    (elementwise, batch-last once vmapped) for speed. out_dir: keep per-chunk
+    pytree of arrays; it is vmapped over the chunk (write it with
+    jaxship.simulate(..., save="final") or save=observe for speed: nothing
+    stored per step). out_dir: keep per-chunk
     results there and resume from them. on_chunk(index, outputs) runs after
     each chunk is stored (raising in it interrupts the run, keeping what is
     written). max_chunks: compute at most this many new chunks in this call.
@@ -278,13 +282,14 @@ def _load_chunk(path, names, n_leaves):
     return drawn, leaves
 
 
-def final_state_metric(controls, dt=0.1, steps=600):
-    """A ready-made fn for run(): the final State after `steps` RK4 steps under
-    constant `controls` (a Control of scalars), via jaxship.fast."""
-    from jaxship import fast
+def final_state_metric(controls, dt=0.1, steps=600, method="rk4", backend="auto"):
+    """A ready-made fn for run(): the final State after `steps` steps under
+    constant `controls` (a Control of scalars), via jaxship.simulate(save="final")."""
+    from jaxship.simulate import simulate
 
     def fn(ship, x0):
-        return fast.final_state(ship, x0, controls, dt=dt, steps=steps)
+        return simulate(ship, x0, controls, dt=dt, steps=steps, method=method, save="final", check=False,
+                        backend=backend)
 
     return fn
 

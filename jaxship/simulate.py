@@ -1,18 +1,43 @@
-"""The one rollout path: simulate(ship, x0, controls, dt, steps, method).
+"""THE rollout: one entry point with options, for every model and backend.
 
-`controls` is either
-  * a Control of arrays over time (shape (steps,) or (steps + 1,)) or of
-    scalars (held constant), or an array of shape (steps, 2) / (2,); or
-  * a controller: a pure function (t, state, controller_state) ->
-    (Control, controller_state), so a closed-loop manoeuvre runs inside one
-    lax.scan. Pass its initial state as `controller_state` (default ()).
+    simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4",
+             controller_state=(), checkpoint=False, check=True,
+             *, save="trajectory", adjoint=None, backend="auto")
 
-The result is a Trajectory of steps + 1 samples, t = 0, dt, ..., steps*dt;
-control[k] is what was applied over [t_k, t_k+1) (the last sample repeats the
-controller's output at the final state). Everything traces under jit, vmap and
-grad; `steps` and `method` are static. When the result is concrete (not under
-a transform), a rollout that went non-finite raises NonFiniteRolloutError
-naming the first bad step and field.
+ship      a jaxship.Ship (any model), or any object with .derivatives(state,
+          control) and .check_state(state) (readable backend only).
+x0        a State (or vector [u v r x y psi p phi delta n]); its fields may
+          carry a batch shape, e.g. (B,) for B ships at once.
+controls  either
+          * given controls: a Control (or an array whose last axis is
+            [delta_c, n_c]). A field with no more axes than the batch is held
+            constant (a scalar for all ships, or one value per ship); a field
+            with one axis more is a series over time, time LAST (after the
+            batch axes, as in Trajectory), of steps or steps + 1 samples;
+            control[k] is applied over [t_k, t_k+1) (zero-order hold);
+          * a controller: a pure function (t, state, controller_state) ->
+            (Control, controller_state), so a closed-loop manoeuvre runs inside
+            one lax.scan. Pass its initial state as controller_state.
+method    "rk4" or "euler" (fixed step dt, s).
+save      "trajectory": a Trajectory of steps + 1 samples t = 0, dt, ...,
+          steps*dt (batch axes first, time last; the last control sample
+          repeats the final one); "final": the final State only (nothing is
+          stored per step: Monte-Carlo, throughput); a function
+          observe(state, control) -> pytree, recorded at the steps + 1 samples
+          (time axis after the batch axes).
+adjoint   how reverse mode (jax.grad) differentiates the rollout: "scan"
+          (JAX through the scan; every mode: jvp, jacfwd, grad), "checkpoint"
+          (jax.checkpoint on the step: stores one state per step, recomputes
+          the step backwards; `checkpoint=True` is the same), "parallel"
+          (jaxship.adjoint: all steps linearised as one batch, about 2x the
+          forward run; given controls only, reverse mode only).
+backend   "auto" (fast for a Ship), "readable" or "fast" (jaxship.backends).
+
+Everything traces under jit, vmap and grad; steps, method, save, adjoint,
+backend and the controller are static (one compilation each). With check=True
+and concrete values, an unusable initial state raises StateError naming the
+field, and a rollout that went non-finite raises NonFiniteRolloutError naming
+the first bad step and field.
 """
 
 from __future__ import annotations
@@ -21,82 +46,198 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxship import backends
+from jaxship.adjoint import parallel_rows
 from jaxship.errors import NonFiniteRolloutError
 from jaxship.integrate import get_stepper
 from jaxship.state import STATE_FIELDS, Control, State, Trajectory, as_state
 
-
-def _control_series(controls, steps):
-    c = controls if isinstance(controls, Control) else Control.from_vector(jnp.asarray(controls))
-
-    def series(a):
-        a = jnp.asarray(a, dtype=float)
-        if a.ndim == 0:
-            return jnp.full((steps + 1,), a)
-        if a.shape[0] == steps:
-            return jnp.concatenate([a, a[-1:]])
-        if a.shape[0] == steps + 1:
-            return a
-        raise ValueError(f"control arrays must have {steps} or {steps + 1} samples, got {a.shape[0]}")
-
-    return Control(series(c.delta_c), series(c.n_c))
+SAVES = ("trajectory", "final")
+ADJOINTS = ("scan", "checkpoint", "parallel")
 
 
-def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_state=(), checkpoint=False, check=True):
+def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_state=(), checkpoint=False,
+             check=True, *, save="trajectory", adjoint=None, backend="auto"):
     """Roll the ship forward from x0. See the module docstring."""
     x0 = as_state(x0)
-    x0 = State(*(jnp.asarray(f, dtype=jnp.result_type(float)) for f in x0))
+    dtype = jnp.result_type(float)
+    x0 = State(*(jnp.asarray(f, dtype=dtype) for f in x0))
     if check:
         ship.check_state(x0)
     get_stepper(method)  # fail early, with the valid names
     steps = int(steps)
-    dt = jnp.asarray(dt, dtype=x0.u.dtype)
-    if callable(controls):
-        controller, series = controls, None
-    else:
-        controller, series = None, _control_series(controls, steps)
+    if steps < 1:
+        raise ValueError(f"steps must be >= 1, got {steps}")
+    adjoint = ("checkpoint" if checkpoint else "scan") if adjoint is None else adjoint
+    if adjoint not in ADJOINTS:
+        raise ValueError(f"unknown adjoint {adjoint!r}; choose one of {ADJOINTS}")
+    if not (callable(save) or save in SAVES):
+        raise ValueError(f"save must be one of {SAVES} or a function observe(state, control), got {save!r}")
+    be = backends.get(backend, ship)
+    controller, given = (controls, None) if callable(controls) else (None, _given(controls, dtype))
+    if adjoint == "parallel" and controller is not None:
+        raise ValueError("adjoint='parallel' needs given controls (held or series), not a controller; "
+                         "use adjoint='scan' or 'checkpoint'")
+    dt = jnp.asarray(dt, dtype=dtype)
+    statics = dict(steps=steps, method=method, controller=controller, save=save, adjoint=adjoint, backend=be.name)
     try:
-        hash(controller)
+        hash(controller), hash(save)
         run = _rollout_jit
     except TypeError:  # an unhashable controller object cannot be a static argument
         run = _rollout
-    traj = run(ship, x0, series, dt, controller_state, steps=steps, method=method,
-               controller=controller, checkpoint=bool(checkpoint))
-    if check:
-        check_finite(traj, dt)
-    return traj
+    out = run(ship, x0, given, dt, controller_state, **statics)
+    if check and save == "trajectory":
+        check_finite(out, dt)
+    elif check and save == "final":
+        _check_final(out)
+    return out
 
 
-def _rollout(ship, x0, series, dt, controller_state, *, steps, method, controller, checkpoint):
-    step = get_stepper(method)
-    f = ship.derivatives
+def _given(controls, dtype):
+    c = controls if isinstance(controls, Control) else Control.from_vector(jnp.asarray(controls))
+    return Control(*(jnp.asarray(a, dtype=dtype) for a in c))
+
+
+def _batch_shape(x0, given):
+    shapes = [jnp.shape(f) for f in x0]
+    nb = max(len(s) for s in shapes)
+    if given is not None:
+        # a control field with one axis more than the state's batch is a series (time last)
+        shapes += [a.shape[:-1] if a.ndim > nb else a.shape for a in given]
+    try:
+        return tuple(np.broadcast_shapes(*shapes))
+    except ValueError:
+        raise ValueError(f"the batch shapes of x0 and the controls do not broadcast: {sorted(set(shapes))}") from None
+
+
+def _params_batched(ship):
+    params = getattr(ship, "params", None)
+    return isinstance(params, dict) and any(jnp.ndim(a) > 0 for a in params.values())
+
+
+def _rollout(ship, x0, given, dt, cs0, *, steps, method, controller, save, adjoint, backend):
+    be = backends.BACKENDS[backend]
+    nb_x = max(jnp.ndim(f) for f in x0)
+    batch = _batch_shape(x0, given)
+    if not batch or (be.native_batch and not _params_batched(ship)):
+        return _single(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, be)
+    # vmap over the flattened batch: the readable backend, or a batch of parameter sets
+    size = int(np.prod(batch))
+
+    def flat(a, extra=0):
+        a = jnp.asarray(a)
+        return jnp.broadcast_to(a, batch + a.shape[a.ndim - extra:]).reshape((size,) + a.shape[a.ndim - extra:])
+
+    fx0 = State(*(flat(f) for f in x0))
+    fgiven = None if given is None else Control(*(flat(a, 1 if a.ndim > nb_x else 0) for a in given))
+    fship = jax.tree.map(flat, ship)
+
+    def one(s, x, g):
+        return _single(s, x, g, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=False)
+
+    out = jax.vmap(one)(fship, fx0, fgiven)
+    out = jax.tree.map(lambda a: a.reshape(batch + a.shape[1:]), out)
+    if save == "trajectory":
+        return Trajectory(t=jnp.arange(steps + 1) * dt, state=out[0], control=out[1])
+    return out
+
+
+def _single(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=True):
+    """A natively batched (or unbatched) rollout; batch axes first in the result."""
+    dtype = x0.u.dtype
+    batch = _batch_shape(x0, given)
+    nb = len(batch)
+    ship = backends.cast_params(ship, dtype)
+    stepper = get_stepper(method)
+    f = be.derivative(ship)
+    v0 = jnp.stack([jnp.broadcast_to(a, batch) for a in x0])
+    remat = (lambda g: jax.checkpoint(g, prevent_cse=False)) if adjoint == "checkpoint" else (lambda g: g)
+    record = save == "trajectory"
+
+    def observe(v, c):
+        if save == "trajectory":
+            return v
+        if save == "final":
+            return None
+        return save(State(*v), c)
+
+    def as_control(c):
+        return Control(*(jnp.broadcast_to(jnp.asarray(a, dtype=dtype), batch) for a in c))
+
     if controller is not None:
         def body(carry, k):
-            x, cs = carry
-            c, cs = controller(k * dt, x, cs)
-            c = Control(*(jnp.asarray(v, dtype=x.u.dtype) for v in c))
-            return (step(f, x, c, dt), cs), (x, c)
+            v, cs = carry
+            c, cs = controller(k * dt, State(*v), cs)
+            c = as_control(c)
+            y = observe(v, c)
+            return (stepper(f, v, c, dt), cs), ((y, c) if record else y)
 
-        body = jax.checkpoint(body) if checkpoint else body
-        (x_end, cs_end), (xs, cs_hist) = jax.lax.scan(body, (x0, controller_state), jnp.arange(steps))
-        c_end, _ = controller(steps * dt, x_end, cs_end)
-        c_end = Control(*(jnp.asarray(v, dtype=x0.u.dtype) for v in c_end))
-        control = jax.tree.map(lambda h, e: jnp.concatenate([h, e[None]]), cs_hist, c_end)
+        (v_end, cs_end), ys = jax.lax.scan(remat(body), (v0, cs0), jnp.arange(steps))
+        c_end = as_control(controller(steps * dt, State(*v_end), cs_end)[0])
+        if record:
+            ys, c_hist = ys
+            c_hist = Control(*(jnp.concatenate([h, e[None]]) for h, e in zip(c_hist, c_end)))
     else:
-        control = series
+        series = [a.ndim > nb for a in given]
+        xs = tuple(jnp.moveaxis(a, -1, 0)[:steps] for a, s in zip(given, series) if s)
+        for name, a, s in zip(Control._fields, given, series):
+            if s and a.shape[-1] not in (steps, steps + 1):
+                raise ValueError(f"control {name}: a series needs {steps} or {steps + 1} samples on its last "
+                                 f"(time) axis, got shape {a.shape}")
 
-        def body(x, c):
-            return step(f, x, c, dt), x
+        def control_at(xk):
+            it = iter(xk)
+            return Control(*(next(it) if s else a for a, s in zip(given, series)))
 
-        body = jax.checkpoint(body) if checkpoint else body
-        x_end, xs = jax.lax.scan(body, x0, jax.tree.map(lambda a: a[:-1], control))
+        c_end = as_control(Control(*(a[..., -1] if s else a for a, s in zip(given, series))))
+        if adjoint == "parallel":
+            full = Control(*(jnp.broadcast_to(a, (steps,) + batch) for a in control_at(xs)))
 
-    states = jax.tree.map(lambda h, e: jnp.concatenate([h, e[None]]), xs, x_end)
-    return Trajectory(t=jnp.arange(steps + 1) * dt, state=states, control=control)
+            def one_step(ship_dt, v, c):   # dt rides with the ship: a custom_vjp must not close over tracers
+                shp, h = ship_dt
+                return stepper(be.derivative(shp), v, c, h)
+
+            rows = parallel_rows(one_step, (ship, dt), v0, full)
+            v_end = rows[-1]
+            ys = None if save == "final" else (rows[:-1] if record else jax.vmap(observe)(rows[:-1], full))
+        else:
+            def body(v, xk):
+                c = control_at(xk)
+                return stepper(f, v, c, dt), observe(v, c)
+
+            v_end, ys = jax.lax.scan(remat(body), v0, xs, length=steps)
+        if record:
+            c_hist = Control(*(jnp.broadcast_to(
+                jnp.concatenate([jnp.moveaxis(a, -1, 0), jnp.moveaxis(a, -1, 0)[-1:]])[: steps + 1] if s
+                else a, (steps + 1,) + batch) for a, s in zip(given, series)))
+
+    if save == "final":
+        return State(*v_end)
+    if record:
+        rows = jnp.concatenate([ys, v_end[None]])                       # (steps + 1, 10, *batch)
+        states = State(*(jnp.moveaxis(rows[:, i], 0, -1) for i in range(len(STATE_FIELDS))))
+        control = Control(*(jnp.moveaxis(a, 0, -1) for a in c_hist))
+        if not t_axis:
+            return states, control
+        return Trajectory(t=jnp.arange(steps + 1) * dt, state=states, control=control)
+    last = observe(v_end, c_end)
+    return jax.tree.map(lambda h, e: jnp.moveaxis(jnp.concatenate([h, e[None]]), 0, nb), ys, last)
 
 
-# Compiled once per (ship structure, steps, method, controller); inlined when called under an outer transform.
-_rollout_jit = jax.jit(_rollout, static_argnames=("steps", "method", "controller", "checkpoint"))
+# Compiled once per (ship structure, shapes, steps, method, controller, save, adjoint, backend);
+# inlined when called under an outer transform.
+_rollout_jit = jax.jit(_rollout, static_argnames=("steps", "method", "controller", "save", "adjoint", "backend"))
+
+
+def _check_final(state: State):
+    if any(isinstance(a, jax.core.Tracer) for a in state):
+        return
+    bad = [name for name, a in zip(STATE_FIELDS, state) if not np.all(np.isfinite(np.asarray(a)))]
+    if bad:
+        raise NonFiniteRolloutError(
+            f"rollout ended non-finite in field(s) {bad} (save='final' keeps no history to name the step; "
+            f"rerun with save='trajectory' to find it). Reduce dt, check the parameters, or keep speed U and "
+            f"shaft speed n away from 0.", fields=bad)
 
 
 def check_finite(traj: Trajectory, dt=None):
