@@ -8,7 +8,7 @@ import pytest
 
 import jaxship
 from identification import sensitivity as se
-from jaxship import fast
+from jaxship.simulate import simulate
 
 STEPS = 150
 CTRL = jaxship.Control(0.35, 80.0)
@@ -21,7 +21,7 @@ def x0(sr108):
 
 
 def final_heading(x0):
-    return jax.jit(lambda ship: fast.final_state(ship, x0, CTRL, 0.1, STEPS).psi)
+    return jax.jit(lambda ship: simulate(ship, x0, CTRL, 0.1, STEPS, save="final", check=False).psi)
 
 
 def test_elasticities_match_central_differences(sr108, x0):
@@ -40,7 +40,7 @@ def test_elasticities_match_central_differences(sr108, x0):
 
 
 def test_normalised_histories_match_differences(sr108, x0):
-    fn = jax.jit(lambda ship: fast.simulate(ship, x0, CTRL, 0.1, STEPS).psi)
+    fn = jax.jit(lambda ship: simulate(ship, x0, CTRL, 0.1, STEPS, check=False).psi)
     hist = se.normalised_histories(fn, sr108, ["N_r", "c_pv"])
     y = np.asarray(fn(sr108))
     assert hist["N_r"].shape == y.shape
@@ -70,7 +70,7 @@ def test_sobol_additive_function():
 
 
 def test_sobol_ship_on_montecarlo(sr108, x0, tmp_path):
-    fn = lambda ship, x: fast.final_state(ship, x, CTRL, 0.1, 100).psi
+    fn = lambda ship, x: simulate(ship, x, CTRL, 0.1, 100, save="final", check=False).psi
     ranges = {"A_R": 0.2, "Y_p": 0.2, "N_r": 0.2}   # Y_p = 0 for SR108: varying it does nothing
     res = se.sobol_ship(fn, sr108, x0, ranges, n=500, chunk_size=1000, out_dir=tmp_path)
     assert res.names == list(ranges)
