@@ -174,7 +174,7 @@ def run(args):
         head += f" from {rudder:g} deg {args.side}"
         if fig_path:
             plots.histories_plot(traj, fig_path, title=head)
-    elif args.kind == "spiral":
+    elif args.kind == "spiral":   # the two spiral branches differ only in runner, metric and hold (deliberate)
         hold = args.hold or 500.0
         traj, angles = M.spiral(ship, hold_time=hold, **common)
         m = metrics.spiral_metrics(traj, angles, hold, args.execute)

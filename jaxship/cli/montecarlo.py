@@ -7,7 +7,7 @@ import argparse
 import math
 
 from jaxship import csvio
-from jaxship.cli.common import add_ship_argument
+from jaxship.cli.common import add_open_loop_options, add_ship_argument
 from jaxship.state import STATE_UNITS
 
 HELP = """\
@@ -30,12 +30,8 @@ def add_parser(sub):
     p.add_argument("--n", type=int, default=10_000, help="number of samples (default 10000)")
     p.add_argument("--perturb", action="append", default=[], metavar="NAME=KIND:SCALE",
                    help="a coefficient to perturb, relative; KIND gauss or uniform (repeatable)")
-    p.add_argument("--u0", type=float, default=8.0, help="initial surge speed, m/s (default 8)")
+    add_open_loop_options(p, duration=60.0)
     p.add_argument("--u0-sd", type=float, default=0.0, help="standard deviation of the initial speed, m/s (default 0)")
-    p.add_argument("--rpm", type=float, default=80.0, help="initial and commanded shaft speed, rpm (default 80)")
-    p.add_argument("--rudder", type=float, default=10.0, help="commanded rudder angle, degrees (default 10)")
-    p.add_argument("--duration", type=float, default=60.0, help="simulated time, s (default 60)")
-    p.add_argument("--dt", type=float, default=0.1, help="time step, s (default 0.1)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--chunk", type=int, default=10_000, help="samples per chunk (default 10000)")
     p.add_argument("--out-dir", help="keep per-chunk results here and resume from them")

@@ -6,7 +6,7 @@ import argparse
 import math
 
 from jaxship import csvio
-from jaxship.cli.common import add_ship_argument
+from jaxship.cli.common import add_open_loop_options, add_ship_argument
 
 HELP = """\
 Simulate a ship from straight running with a constant commanded rudder angle
@@ -23,12 +23,8 @@ def add_parser(sub):
     p = sub.add_parser("simulate", help="simulate a ship and write a CSV / PNG", description=HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     add_ship_argument(p)
-    p.add_argument("--u0", type=float, default=8.0, help="initial surge speed, m/s (default 8)")
-    p.add_argument("--rpm", type=float, default=80.0, help="initial and commanded shaft speed, rpm (default 80)")
-    p.add_argument("--rudder", type=float, default=10.0, help="commanded rudder angle, degrees (+ = starboard, default 10)")
+    add_open_loop_options(p, duration=600.0)
     p.add_argument("--execute", type=float, default=0.0, help="time the rudder command is given, s (default 0)")
-    p.add_argument("--duration", type=float, default=600.0, help="simulated time, s (default 600)")
-    p.add_argument("--dt", type=float, default=0.1, help="time step, s (default 0.1)")
     p.add_argument("--method", choices=("rk4", "euler"), default="rk4", help="integrator (default rk4)")
     p.add_argument("--out", default="simulation.csv", help="CSV file to write (default simulation.csv)")
     p.add_argument("--plot", metavar="FILE.png", help="also draw track and time histories to this PNG")

@@ -441,6 +441,8 @@ def reverse_spiral_metrics(traj, rates_deg_s, hold_time, execute_time=0.0, windo
     return _reverse_spiral(traj, {}, rates, float(hold_time), float(execute_time), float(window))
 
 
+# Same shape as _spiral above, deliberately: the two spirals average different
+# signals (r per rudder angle; delta per commanded rate) over the same holds.
 @_batched
 def _reverse_spiral(traj, dyn, rates, hold_time, execute_time, window):
     rates = np.asarray(rates, dtype=float)
