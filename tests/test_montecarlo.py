@@ -13,6 +13,7 @@ import pytest
 
 import jaxship
 from jaxship import montecarlo as mc
+from tests.helpers import SHIPS
 
 STEPS = 50
 CTRL = jaxship.Control(0.3, 80.0)
@@ -146,3 +147,32 @@ def test_cli_writes_samples_and_final_states(tmp_path, capsys):
     assert "3 of 3 chunks" in capsys.readouterr().out
     rc = cli.main(["montecarlo", "sr108", "--n", "12", "--perturb", "N_r=normal:0.1", "--out", str(out)])
     assert rc == 2 and "KIND must be gauss or uniform" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ship_name", SHIPS)
+def test_every_ship_runs_through_montecarlo_and_the_cli(ship_name, tmp_path, capsys):
+    """For every built-in ship (and a linear ship): each Monte-Carlo output is that sample's own rollout,
+    and for the built-in ships `jaxship montecarlo SHIP --n 256` runs and writes 256 rows."""
+    from jaxship import cli, csvio
+    from tests.helpers import approach, ship_by_name
+
+    ship = ship_by_name(ship_name)
+    u0, rpm = approach(ship)
+    x0 = ship.initial_state(u=u0, n=rpm)
+    key = next(k for k in ("N_r", "A_r_r") if k in ship.params)
+    sampler = mc.Sampler(ship, x0, params={key: mc.Gaussian(0.1)}, seed=3)
+    fn = mc.final_state_metric(jaxship.Control(0.2, rpm), dt=0.5, steps=40)
+    res = mc.run(fn, sampler, n=6, chunk_size=4)
+    for i in (0, 5):
+        one = jaxship.simulate(ship.replace(**{key: res.samples[f"param:{key}"][i]}), x0,
+                               jaxship.Control(0.2, rpm), 0.5, 40, backend="readable", save="final")
+        np.testing.assert_allclose(res.outputs.psi[i], one.psi, rtol=1e-10)
+    assert np.std(res.outputs.psi) > 0   # the perturbation does move the heading
+    if ship_name not in jaxship.builtin_ships():
+        return
+    out = tmp_path / "mc.csv"
+    assert cli.main(["montecarlo", ship_name, "--n", "256", "--chunk", "128", "--perturb", f"{key}=gauss:0.05",
+                     "--u0", str(u0), "--rpm", str(rpm), "--duration", "30", "--dt", "0.5", "--out", str(out)]) == 0
+    cols, _units = csvio.read_columns(out)
+    assert len(cols["final_psi"]) == 256 and np.all(np.isfinite(cols["final_psi"]))
