@@ -1,12 +1,15 @@
 """jaxship benchmarks, one process, one run:  python -m benchmarks [--quick]
 
 Measures (see docs/benchmarks.md for the table this writes):
-  * ship-steps/s of jaxship.fast for batch sizes 1 .. 10^5, float32 and float64,
-    on 1 and on all local CPU devices (--devices, default 2, forced with
-    XLA_FLAGS=--xla_force_host_platform_device_count before jax starts);
-  * the readable model (jax.vmap of jaxship.simulate) at B = 10^4;
+  * ship-steps/s of the one rollout, jaxship.simulate(..., save="final", backend="fast"),
+    for batch sizes 1 .. 10^5, float32 and float64, on 1 and on all local CPU devices
+    (--devices, default 2, forced with XLA_FLAGS=--xla_force_host_platform_device_count
+    before jax starts), for Son & Nomoto (sr108-mss) and, beside it at the same B, dtype
+    and devices, Blanke & Jensen (kvlcc2-bj), with their ratio;
+  * the readable backend (simulate(..., backend="readable"), a jax.vmap of one ship) at B = 10^4;
   * single-trial latency (600 s, 6000 RK4 steps) after compilation, and compile times;
-  * gradient of a trajectory loss and residual jacobian (~60 coefficients), relative to the forward rollout;
+  * gradient of a trajectory loss (adjoint='checkpoint' and 'parallel') and residual jacobian (64
+    coefficients), relative to the forward rollout;
   * Monte-Carlo samples/s, and peak resident memory of a 10^6-sample run of final states (child process);
   * XLA cost analysis of one step, and a float64 matmul for the machine's flop rate;
   * the standard SR108 fit time (benchmarks/fit_timing.py: read from its JSON, rerun with --with-fit);

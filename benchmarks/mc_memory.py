@@ -1,4 +1,5 @@
-"""Peak resident memory of a Monte-Carlo run of final states, in its own process
+"""Peak resident memory of a Monte-Carlo run of final states (jaxship.montecarlo on
+jaxship.simulate(save="final"), the one rollout), in its own process
 (so the figure is this run's, not the benchmark's):
 
     python -m benchmarks.mc_memory --n 1000000 --steps 100 --chunk 50000 --devices 2

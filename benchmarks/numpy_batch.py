@@ -2,7 +2,11 @@
 written as a NumPy user would, vectorised over a batch (every state component
 an array of shape (B,)), stepped with RK4 in a Python loop; and a scipy
 solve_ivp trial on the same derivative. Same equations, same params dict as
-jaxship (so the benchmark compares like with like), no JAX.
+jaxship (so the benchmark compares like with like), no JAX arithmetic: the
+NumPy code below is an independent implementation of the equations. The list
+of polynomial hull terms (which coefficients Y_*, K_*, N_* exist) is not
+repeated here: it is read from the model module (son_nomoto._LATERAL_TERMS),
+and the monomials are formed below from each term's name.
 """
 
 from __future__ import annotations
@@ -11,7 +15,39 @@ import math
 
 import numpy as np
 
-_LAT = ("v", "r", "p", "phi", "vvv", "rrr", "vvr", "vrr", "vvphi", "vphiphi", "rrphi", "rphiphi")
+from jaxship.models.son_nomoto import _LATERAL_TERMS
+
+# suffixes of the lateral hull terms, in the model's order (the source of the term list)
+LATERAL_NAMES = tuple(name for name, _ in _LATERAL_TERMS)
+_VARIABLES = ("phi", "v", "r", "p")   # how a term's name spells its monomial: e.g. "vvphi" = v^2 phi
+
+
+def _powers(name):
+    """{variable: power} of a hull term's monomial from its name ("vrr" -> {v: 1, r: 2})."""
+    powers, rest = {}, name
+    while rest:
+        var = next((x for x in _VARIABLES if rest.startswith(x)), None)
+        if var is None:
+            raise ValueError(f"cannot read the monomial of hull term {name!r}")
+        powers[var] = powers.get(var, 0) + 1
+        rest = rest[len(var):]
+    return powers
+
+
+_LAT_POWERS = tuple(_powers(n) for n in LATERAL_NAMES)
+
+
+def _monomials(var):
+    """The lateral monomials (in LATERAL_NAMES order) from {v, r, p, phi} arrays: as many multiplies as
+    writing them out by hand (v**3, v**2 * r, ...)."""
+    out = []
+    for pw in _LAT_POWERS:
+        term = None
+        for k, e in pw.items():
+            f = var[k] if e == 1 else var[k] ** e
+            term = f if term is None else term * f
+        out.append(term)
+    return out
 
 
 class NumpyShip:
@@ -22,7 +58,7 @@ class NumpyShip:
         M = np.array([[m + P["m_x"], 0, 0, 0], [0, m + m_y, b, a], [0, b, P["I_x"] + P["J_x"], 0],
                       [0, a, 0, P["I_z"] + P["J_z"]]])
         self.Minv = np.linalg.inv(M)  # once, as a NumPy user would
-        self.C = {s: np.array([P[f"{s}_{n}"] for n in _LAT]) for s in "YKN"}
+        self.C = {s: np.array([P[f"{s}_{n}"] for n in LATERAL_NAMES]) for s in "YKN"}
 
     def derivatives(self, x, c):
         """x: (10, B) [u v r x y psi p phi delta n]; c: (2, B) [delta_c, n_c] -> (10, B)."""
@@ -43,7 +79,7 @@ class NumpyShip:
         F_N = -(6.13 * lam / (lam + 2.25)) * (P["A_R"] / L**2) * (u_R**2 + v_R**2) * np.sin(alpha_R)
         T = 2 * P["D"] ** 4 / (U**2 * L**2) * K_T * n_rps * np.abs(n_rps)
         cd, sd = np.cos(delta), np.sin(delta)
-        mono = np.stack([v, r, p, phi, v**3, r**3, v**2 * r, v * r**2, v**2 * phi, v * phi**2, r**2 * phi, r * phi**2])
+        mono = np.stack(_monomials({"v": v, "r": r, "p": p, "phi": phi}))
         X = (P["X_uu"] * u**2 + (1 - P["t"]) * T + P["X_vr"] * v * r + P["X_vv"] * v**2 + P["X_rr"] * r**2
              + P["X_phiphi"] * phi**2 + P["c_RX"] * F_N * sd)
         Y = self.C["Y"] @ mono + (1 + P["a_H"]) * F_N * cd

@@ -10,6 +10,11 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+FAST = "jaxship.simulate backend=fast"        # impl labels written by benchmarks/suite.py
+READABLE = "jaxship.simulate backend=readable"
+SN, BJ = "sr108-mss", "kvlcc2-bj"
+LAT_TRAJ = "simulate backend=fast (trajectory)"
+LAT_FINAL = "simulate backend=fast save=final"
 
 TARGETS = """
 ## Where the numbers come from
@@ -19,8 +24,10 @@ range (fastest to slowest run) or the quartiles where said. Rates divide the
 work by the median time. The model is the Son & Nomoto SR108 with MSS
 conventions (`sr108-mss`), RK4, dt = 0.1 s, start at 8 m/s and 80 rpm,
 rudder commands spread over +-10 deg across a batch. All baselines use the
-same model and inputs; their final states are checked against jaxship.fast
-(column "agrees to").
+same model and inputs; their final states are checked against the one rollout,
+`jaxship.simulate(..., backend="fast")` (column "agrees to"). A Blanke & Jensen
+ship (`kvlcc2-bj`, KVLCC2, start at U_norm = 8.04 m/s and n_norm = 91.6 rpm,
+the same rudder spread) runs beside it in the throughput table.
 
 The machine was shared with other work while this ran (see the load
 average); absolute rates are depressed by that, ratios against the
@@ -43,6 +50,77 @@ def find(rows, **kw):
     return None
 
 
+def load_compare(path=None):
+    """benchmarks/results/compare_revisions.json (written by python -m benchmarks.compare_revisions), or None."""
+    path = Path(path) if path else ROOT / "benchmarks" / "results" / "compare_revisions.json"
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def bj_ratio_rows(rows):
+    """[(dtype, devices, B, sn_row, bj_row, bj/sn)] for every size measured for both ships."""
+    out = []
+    for r in rows:
+        if r["impl"] != FAST or r.get("ship") != BJ:
+            continue
+        sn = find(rows, impl=FAST, ship=SN, dtype=r["dtype"], devices=r["devices"], B=r["B"])
+        if sn:
+            out.append((r["dtype"], r["devices"], r["B"], sn, r,
+                        r["ship_steps_per_s"]["median"] / sn["ship_steps_per_s"]["median"]))
+    return out
+
+
+def bj_table(rows):
+    pairs = bj_ratio_rows(rows)
+    if not pairs:
+        return []
+    L = ["## Blanke & Jensen beside Son & Nomoto (million ship-steps per second)", "",
+         f"The same rollout, B, steps, dtype and devices; {BJ} (Blanke & Jensen, 41 coefficient terms, GZ table, "
+         f"heeled mass matrix solved per ship) against {SN} (Son & Nomoto). Target: B&J within 1.5x of S&N, "
+         "i.e. a ratio >= 0.67.", "",
+         "| dtype | devices | B | steps | S&N | B&J | B&J / S&N |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for d, n, B, sn, bj, ratio in pairs:
+        L.append(f"| {d} | {n} | {B:,} | {bj['steps']} | {fmt_rate(sn['ship_steps_per_s'], digits=3)} | "
+                 f"{fmt_rate(bj['ship_steps_per_s'], digits=3)} | {ratio:.2f} |")
+    L.append("")
+    return L
+
+
+def one_rollout_targets(res, rows, per_step):
+    """The targets of the one-rollout issue (fast.py removed): latency against the old fast.final_state
+    (from compare_revisions.json), gradient/forward with the parallel adjoint, x NumPy per-step, B&J/S&N."""
+    L = ["## Targets (one rollout, fast.py removed)", "", "| target | measured | |", "| --- | --- | --- |"]
+    cmp_ = load_compare()
+    if cmp_ and "latency" in cmp_:
+        lat = cmp_["latency"]
+        r = lat.get("final_state", {}).get("ratio_new_to_old")
+        if r is not None:
+            L.append(f"| one 600 s trial no more than 10% above the old `fast.final_state` ({cmp_['revision']}) | "
+                     f"{r:.3f}x ({lat['final_state']['new']['median'] * 1e3:.2f} ms against "
+                     f"{lat['final_state']['old']['median'] * 1e3:.2f} ms; compare_revisions.json, {cmp_['date']}) | "
+                     f"{'met' if r <= 1.10 else 'missed'} |")
+    g = res.get("gradients", {})
+    rp = g.get("grad reverse (parallel linearisation)", {}).get("ratio_to_forward")
+    if rp is not None:
+        L.append(f"| gradient with `adjoint=\"parallel\"` at most 2x a forward run ({g['n_coefficients']} "
+                 f"coefficients, trajectory loss) | {rp:.2f}x | {'met' if rp <= 2 else 'missed'} |")
+    ndev = max((r["devices"] for r in rows), default=1)
+    r = find(rows, impl=FAST, ship=SN, dtype="float64", devices=ndev, B=10_000)
+    if r and per_step:
+        x = r["ship_steps_per_s"]["median"] / per_step
+        L.append(f"| float64, B = 10^4, {ndev} devices at least 800x the NumPy per-step loop | {x:,.0f}x "
+                 f"({r['ship_steps_per_s']['median'] / 1e6:.2f} M ship-steps/s against {per_step:,.0f} steps/s) | "
+                 f"{'met' if x >= 800 else 'missed'} |")
+    pairs = [p for p in bj_ratio_rows(rows) if p[2] == 10_000]
+    for d, n, B, sn, bj, ratio in pairs:
+        L.append(f"| {BJ} within 1.5x of {SN} ({d}, {n} device(s), B = 10^4) | B&J / S&N = {ratio:.2f} | "
+                 f"{'met' if ratio >= 1 / 1.5 else 'missed'} |")
+    L.append("")
+    return L
+
+
 def render(res: dict) -> str:
     env = res["environment"]
     L = ["# Benchmarks", "",
@@ -58,11 +136,13 @@ def render(res: dict) -> str:
     rows = res.get("throughput", [])
     per_step = base.get("numpy_per_step", {}).get("steps_per_s", {}).get("median")
 
+    L += one_rollout_targets(res, rows, per_step)
+
     # targets
-    L += ["## Targets (issue 6)", "", "| target | reached | |", "| --- | --- | --- |"]
+    L += ["## Earlier targets (issue 6)", "", "| target | reached | |", "| --- | --- | --- |"]
     ndev = max((r["devices"] for r in rows), default=1)
     for dtype, goal in (("float64", 20e6), ("float32", 40e6)):
-        r = find(rows, impl="jaxship.fast", dtype=dtype, devices=ndev, B=10_000)
+        r = find(rows, impl=FAST, ship=SN, dtype=dtype, devices=ndev, B=10_000)
         if r:
             v = r["ship_steps_per_s"]["median"]
             extra = f", {v / per_step:,.0f}x the NumPy per-step loop" if per_step and dtype == "float64" else ""
@@ -71,9 +151,9 @@ def render(res: dict) -> str:
     if per_step:
         L.append(f"| ... that is >= 2,500x the NumPy per-step loop ({per_step:,.0f} steps/s) | see above | |")
     lat = res.get("latency", {})
-    one = lat.get("fast.simulate (trajectory)")
+    one = lat.get(LAT_TRAJ)
     if one:
-        best = min((v for k, v in lat.items() if isinstance(v, dict) and "time" in v and k.startswith("fast")),
+        best = min((v for k, v in lat.items() if isinstance(v, dict) and "time" in v and "backend=fast" in k),
                    key=lambda v: v["time"]["median"])
         L.append(f"| one 600 s trial (6000 steps) <= 3 ms after compilation | {one['time']['median'] * 1e3:.1f} ms with "
                  f"the trajectory, best variant {best['time']['median'] * 1e3:.1f} ms | "
@@ -101,31 +181,34 @@ def render(res: dict) -> str:
     # throughput
     if rows:
         L += ["## Throughput (million ship-steps per second)", "",
-              "jaxship.fast, final state only (nothing stored per step), inputs donated. "
+              "`jaxship.simulate(..., save=\"final\", backend=\"fast\")` on sr108-mss (Son & Nomoto), final state only "
+              "(nothing stored per step), inputs donated. "
               "Steps per run shrink as B grows so each run is about the same work.", "",
-              "| B | steps | " + " | ".join(f"{d} {n} dev" for d in ("float64", "float32") for n in sorted({r['devices'] for r in rows if r['impl'] == 'jaxship.fast'})) + " |",
-              "| --- | --- |" + " --- |" * (2 * len({r['devices'] for r in rows if r['impl'] == 'jaxship.fast'}))]
-        devs = sorted({r["devices"] for r in rows if r["impl"] == "jaxship.fast"})
-        for B in sorted({r["B"] for r in rows if r["impl"] == "jaxship.fast"}):
+              "| B | steps | " + " | ".join(f"{d} {n} dev" for d in ("float64", "float32") for n in sorted({r['devices'] for r in rows if r['impl'] == FAST and r.get('ship', SN) == SN})) + " |",
+              "| --- | --- |" + " --- |" * (2 * len({r['devices'] for r in rows if r['impl'] == FAST and r.get('ship', SN) == SN}))]
+        devs = sorted({r["devices"] for r in rows if r["impl"] == FAST and r.get("ship", SN) == SN})
+        for B in sorted({r["B"] for r in rows if r["impl"] == FAST and r.get("ship", SN) == SN}):
             cells = []
             steps = None
             for d in ("float64", "float32"):
                 for n in devs:
-                    r = find(rows, impl="jaxship.fast", dtype=d, devices=n, B=B)
+                    r = find(rows, impl=FAST, ship=SN, dtype=d, devices=n, B=B)
                     cells.append(fmt_rate(r["ship_steps_per_s"], digits=3) if r else "-")
                     steps = steps or (r["steps"] if r else None)
             L.append(f"| {B:,} | {steps} | " + " | ".join(cells) + " |")
         L.append("")
         L += ["| implementation | B | steps | M ship-steps/s | compile s |", "| --- | --- | --- | --- | --- |"]
-        r = find(rows, impl="vmap(jaxship.simulate)")
+        r = find(rows, impl=READABLE)
         if r:
-            L.append(f"| jax.vmap(jaxship.simulate), readable model, float64, 1 device | {r['B']:,} | {r['steps']} | "
+            L.append(f"| jaxship.simulate backend=\"readable\" (jax.vmap of one ship), float64, 1 device | {r['B']:,} | {r['steps']} | "
                      f"{fmt_rate(r['ship_steps_per_s'], digits=3)} | {r['compile']['total_s']:.2f} |")
-        r = find(rows, impl="jaxship.fast", dtype="float64", devices=1, B=10_000)
+        r = find(rows, impl=FAST, ship=SN, dtype="float64", devices=1, B=10_000)
         if r:
-            L.append(f"| jaxship.fast, float64, 1 device | {r['B']:,} | {r['steps']} | {fmt_rate(r['ship_steps_per_s'], digits=3)} | "
+            L.append(f"| jaxship.simulate backend=\"fast\", float64, 1 device | {r['B']:,} | {r['steps']} | {fmt_rate(r['ship_steps_per_s'], digits=3)} | "
                      f"{r['compile']['total_s']:.2f} |")
         L.append("")
+
+    L += bj_table(rows)
 
     if base:
         L += ["## Baselines (same model, same inputs, same run)", "", "| baseline | measured | agrees to |", "| --- | --- | --- |"]
@@ -141,19 +224,19 @@ def render(res: dict) -> str:
         if rows and per_step:
             L += ["Ratios in this run (medians):", ""]
             for d, n in (("float64", 1), ("float64", ndev), ("float32", ndev)):
-                r = find(rows, impl="jaxship.fast", dtype=d, devices=n, B=10_000)
+                r = find(rows, impl=FAST, ship=SN, dtype=d, devices=n, B=10_000)
                 if r:
                     v = r["ship_steps_per_s"]["median"]
-                    L.append(f"- jaxship.fast B = 10^4 {d} {n} device(s): {v / per_step:,.0f}x the NumPy per-step loop, "
+                    L.append(f"- simulate backend=fast B = 10^4 {d} {n} device(s): {v / per_step:,.0f}x the NumPy per-step loop, "
                              f"{v / base['numpy_batch']['ship_steps_per_s']['median']:.1f}x vectorised NumPy.")
-            r = find(rows, impl="vmap(jaxship.simulate)")
-            f1 = find(rows, impl="jaxship.fast", dtype="float64", devices=1, B=10_000)
+            r = find(rows, impl=READABLE)
+            f1 = find(rows, impl=FAST, ship=SN, dtype="float64", devices=1, B=10_000)
             if r and f1:
-                L.append(f"- jaxship.fast vs jax.vmap of the readable model (float64, 1 device, B = 10^4): "
+                L.append(f"- backend=fast vs backend=readable (float64, 1 device, B = 10^4): "
                          f"{f1['ship_steps_per_s']['median'] / r['ship_steps_per_s']['median']:.1f}x.")
             if one:
                 L.append(f"- One 600 s trial: scipy solve_ivp {base['scipy_solve_ivp']['time']['median'] * 1e3:.0f} ms, "
-                         f"NumPy per-step {6000 / per_step * 1e3:.0f} ms, jaxship.fast {one['time']['median'] * 1e3:.1f} ms.")
+                         f"NumPy per-step {6000 / per_step * 1e3:.0f} ms, jaxship.simulate {one['time']['median'] * 1e3:.1f} ms.")
             L.append("")
 
     if lat:
@@ -165,9 +248,9 @@ def render(res: dict) -> str:
         kp = lat.get("kernels_per_step", {})
         if kp and one:
             L.append("")
-            L.append(f"Kernels (fusions, loops) per iteration of the compiled while bodies of fast.final_state: "
+            L.append(f"Kernels (fusions, loops) per iteration of the compiled while bodies of simulate(save='final', backend='fast'): "
                      f"{', '.join(f'{v}' for v in kp.values())}. At B = 1 each step is a chain of small kernels, "
-                     f"so the per-step time ({lat['fast.final_state']['time']['median'] / 6000 * 1e6:.1f} us) is kernel "
+                     f"so the per-step time ({lat[LAT_FINAL]['time']['median'] / 6000 * 1e6:.1f} us) is kernel "
                      f"dispatch, not arithmetic (one step is about 1,400 elementwise operations).")
         L.append("")
 
@@ -206,14 +289,14 @@ def render(res: dict) -> str:
         L += ["## What bounds the batched rollout", "",
               "| model | jaxpr ops / derivative | transcendentals / derivative | compiled flops / ship-step | "
               "compiled transcendentals / ship-step | compiled bytes / ship-step |", "| --- | --- | --- | --- | --- | --- |"]
-        for name in ("readable", "fast"):
+        for name in [k for k in ("readable", "fast", "fast " + BJ) if k in cost]:
             c = cost[name]
             j = c["jaxpr_per_derivative"]
             L.append(f"| {name} | {j['elementwise_ops']} | {j['transcendentals']} (+{j['divides']} div) | "
                      f"{c['compiled_flops_per_ship_step']:.0f} | {c['compiled_transcendentals_per_ship_step']:.0f} | "
                      f"{c['compiled_bytes_per_ship_step']:.0f} |")
         mm = cost.get("matmul_f64_gflops")
-        f64 = find(rows, impl="jaxship.fast", dtype="float64", devices=ndev, B=10_000)
+        f64 = find(rows, impl=FAST, ship=SN, dtype="float64", devices=ndev, B=10_000)
         if mm and f64:
             c = cost["fast"]
             per_step = c["compiled_flops_per_ship_step"]
@@ -221,7 +304,7 @@ def render(res: dict) -> str:
             v = f64["ship_steps_per_s"]["median"]
             L += ["", f"A float64 {mm['n']}x{mm['n']} matmul ran at {mm['gflops']:.0f} GFLOP/s in this run. "
                   f"The fast rollout at B = 10^4 ({ndev} devices) executed about {per_step * v / 1e9:.1f} GFLOP/s of compiled "
-                  f"flops (about {per_step:.0f} per ship-step, the compiled RK4 step fast.rollout runs, from "
+                  f"flops (about {per_step:.0f} per ship-step, the compiled RK4 step simulate's scan runs, from "
                   f"XLA's cost analysis, which counts the work its fusion duplicates) and {useful * v / 1e9:.1f} GFLOP/s of "
                   f"the model's own arithmetic (about {useful} operations per step in the jaxpr), "
                   f"{useful * v / 1e9 / mm['gflops'] * 100:.1f}% of the matmul rate."]
@@ -249,6 +332,14 @@ def render(res: dict) -> str:
 
 
 ROUND_2 = """## Optimisation round 2 (issue 6): what was tried
+
+(History. `jaxship/fast.py` has since been removed: its physics is the Son &
+Nomoto fast form in `jaxship/models/son_nomoto.py`, its rollout is
+`jaxship.simulate(..., backend="fast")`. The names below are the old ones. The
+options `unroll=`, `stage_loop=` and `block=` went with it and are no longer
+benchmarked: as recorded below, each measured slower than or equal to the
+default. `python -m benchmarks.compare_revisions` now compares the last
+fast.py, at 066a18a, with the one rollout.)
 
 Before/after in one process on the same (quiet, load average 0.9-1.3) machine,
 `python -m benchmarks.compare_revisions 9f75d6c` (9f75d6c: the fast.py measured
@@ -326,7 +417,7 @@ What now bounds the missed targets (measured above and in this run):
 def reading(res, rows, lat, g, cost, ndev):
     """Derived figures: what each measurement says about its bound (all from this JSON)."""
     L = ["## Reading the numbers", ""]
-    ff = lat.get("fast.final_state") if lat else None
+    ff = lat.get(LAT_FINAL) if lat else None
     kp = (lat or {}).get("kernels_per_step", {})
     if ff and kp:
         per_step = ff["time"]["median"] / 6000
@@ -339,14 +430,14 @@ def reading(res, rows, lat, g, cost, ndev):
                  f"emits one kernel per output of a fusion (it does not fuse siblings with several outputs) and "
                  f"cuts fusions at each sqrt, rsqrt and division with several users, about 15 kernels per stage.")
     for d in ("float64", "float32"):
-        one = find(rows, impl="jaxship.fast", dtype=d, devices=1, B=10_000)
-        two = find(rows, impl="jaxship.fast", dtype=d, devices=ndev, B=10_000)
+        one = find(rows, impl=FAST, ship=SN, dtype=d, devices=1, B=10_000)
+        two = find(rows, impl=FAST, ship=SN, dtype=d, devices=ndev, B=10_000)
         if one and two and ndev > 1:
             L.append(f"- {d}, B = 10^4: {ndev} devices give {two['ship_steps_per_s']['median'] / one['ship_steps_per_s']['median']:.2f}x "
                      f"one device in this run ({ndev} devices use {ndev} cores; the load average says how much of them "
                      f"was free to this run).")
     for d in ("float64", "float32"):
-        one = find(rows, impl="jaxship.fast", dtype=d, devices=1, B=10_000)
+        one = find(rows, impl=FAST, ship=SN, dtype=d, devices=1, B=10_000)
         if one and one["time"].get("cpu_median"):
             cpu_rate = one["B"] * one["steps"] / one["time"]["cpu_median"]
             wall_rate = one["ship_steps_per_s"]["median"]
@@ -356,8 +447,8 @@ def reading(res, rows, lat, g, cost, ndev):
                    f"threads even on one device" if wall_rate > cpu_rate * 1.05 else "one core, fully used")
             L.append(f"- CPU time: {d}, B = 10^4, 1 device ran at {wall_rate / 1e6:.2f} M ship-steps/s "
                      f"of wall time and {cpu_rate / 1e6:.2f} M per second of this process's CPU time: {why}.")
-    a = find(rows, impl="jaxship.fast", dtype="float32", devices=1, B=10_000)
-    b = find(rows, impl="jaxship.fast", dtype="float64", devices=1, B=10_000)
+    a = find(rows, impl=FAST, ship=SN, dtype="float32", devices=1, B=10_000)
+    b = find(rows, impl=FAST, ship=SN, dtype="float64", devices=1, B=10_000)
     if a and b:
         L.append(f"- float32 is {a['ship_steps_per_s']['median'] / b['ship_steps_per_s']['median']:.2f}x float64 "
                  f"(B = 10^4, 1 device): twice the SIMD lanes.")

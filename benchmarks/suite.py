@@ -21,7 +21,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 import jaxship  # noqa: E402
-from jaxship import fast, integrate, montecarlo  # noqa: E402
+from jaxship import backends, integrate, montecarlo  # noqa: E402
 from jaxship.state import State  # noqa: E402
 
 from benchmarks.numpy_batch import NumpyShip, per_step_final, solve_ivp_trial  # noqa: E402
@@ -34,6 +34,21 @@ RUDDER = math.radians(10.0)
 RPM = 80.0
 U0 = 8.0
 COEFF_GROUPS = ("hull", "roll", "rudder", "propeller")
+TRIAL_STEPS = 6000          # one 600 s trial at DT
+# Blanke & Jensen beside Son & Nomoto in the throughput table: KVLCC2 at its own approach point
+BJ_SHIP = "kvlcc2-bj"
+BJ_U0 = 8.036910965296892   # U_norm of kvlcc2-bj (m/s)
+BJ_RPM = 91.6               # n_norm of kvlcc2-bj (rpm)
+# start (u, n) and rudder spread of each benchmarked ship
+OPERATING = {SHIP: (U0, RPM, RUDDER), BJ_SHIP: (BJ_U0, BJ_RPM, RUDDER)}
+IMPL_FAST = "jaxship.simulate backend=fast"
+IMPL_READABLE = "jaxship.simulate backend=readable"
+
+
+def rollout_final(ship, x0, ctrl, steps):
+    """The final-state rollout every throughput figure times: the one rollout with nothing stored per step
+    (what the removed fast.final_state did: fast backend, checkpointed scan body, no checks)."""
+    return jaxship.simulate(ship, x0, ctrl, DT, steps, save="final", check=False, backend="fast", adjoint="checkpoint")
 
 
 # ---- timing ----------------------------------------------------------------------------------------------
@@ -74,10 +89,12 @@ def rate(count, st):
 
 # ---- inputs ----------------------------------------------------------------------------------------------
 
-def batch_inputs(B, dtype):
-    x0 = State(*(jnp.full((B,), v, dtype=dtype) for v in (U0, 0, 0, 0, 0, 0, 0, 0, 0, RPM)))
-    ctrl = jaxship.Control(jnp.linspace(-RUDDER, RUDDER, B, dtype=dtype) if B > 1 else jnp.full((1,), RUDDER, dtype),
-                           jnp.full((B,), RPM, dtype=dtype))
+def batch_inputs(B, dtype, ship_name=SHIP):
+    """B ships at the ship's start (u, n), rudder commands spread over +-10 deg, held (fields of shape (B,))."""
+    u0, rpm, rudder = OPERATING[ship_name]
+    x0 = State(*(jnp.full((B,), v, dtype=dtype) for v in (u0, 0, 0, 0, 0, 0, 0, 0, 0, rpm)))
+    ctrl = jaxship.Control(jnp.linspace(-rudder, rudder, B, dtype=dtype) if B > 1 else jnp.full((1,), rudder, dtype),
+                           jnp.full((B,), rpm, dtype=dtype))
     return x0, ctrl
 
 
@@ -85,14 +102,16 @@ def steps_for(B, budget):
     return int(min(6000, max(20, budget // B)))
 
 
-def fast_final_fn(steps, ndev):
+def fast_final_fn(steps, ndev, donate=True):
+    """jit(ship, x0, ctrl) -> final State of rollout_final; over ndev devices the batch is sharded (shard_map)."""
+    kw = {"donate_argnums": 1} if donate else {}
     if ndev == 1:
-        return jax.jit(lambda s, x, c: fast.final_state(s, x, c, DT, steps), donate_argnums=1)
+        return jax.jit(lambda s, x, c: rollout_final(s, x, c, steps), **kw)
     mesh = jax.sharding.Mesh(np.array(jax.local_devices()[:ndev]), ("batch",))
     P = jax.sharding.PartitionSpec
-    f = jax.shard_map(lambda s, x, c: fast.final_state(s, x, c, DT, steps), mesh=mesh,
+    f = jax.shard_map(lambda s, x, c: rollout_final(s, x, c, steps), mesh=mesh,
                       in_specs=(P(), P("batch"), P("batch")), out_specs=P("batch"), check_vma=False)
-    return jax.jit(f, donate_argnums=1)
+    return jax.jit(f, **kw)
 
 
 def place(tree, ndev):
@@ -105,20 +124,36 @@ def place(tree, ndev):
 
 # ---- sections --------------------------------------------------------------------------------------------
 
-def section_baselines(cfg, ship):
+def load_mss_container():
+    """tests/mss_container.py (the MSS container.m transcription) as (container(x, ui), source), or None."""
     import importlib.util
 
+    path = ROOT / "tests" / "mss_container.py"
+    if not path.exists():
+        return None
+    spec = importlib.util.spec_from_file_location("mss_container", path)
+    mss = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mss)
+    return mss.container, "tests/mss_container.py (MSS container.m transcription)"
+
+
+def numpy_batch_inputs(B):
+    """The inputs of batch_inputs(B, float64) for the NumPy baselines: x (10, B), c (2, B)."""
+    x0, ctrl = batch_inputs(B, jnp.float64)
+    return np.stack([np.asarray(a) for a in x0]), np.stack([np.asarray(a) for a in ctrl])
+
+
+def section_baselines(cfg, ship):
     out = {}
     ns = NumpyShip(ship.params)
     x0 = np.array([U0, 0, 0, 0, 0, 0, 0, 0, 0, RPM])
     ui = np.array([RUDDER, RPM])
     steps = cfg["numpy_steps"]
-    ref = np.asarray(fast.final_state(ship, State(*x0), jaxship.Control(*ui), DT, steps))
-    spec = importlib.util.spec_from_file_location("mss_container", ROOT / "tests" / "mss_container.py")
-    if spec is not None and (ROOT / "tests" / "mss_container.py").exists():
-        mss = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mss)
-        container, source = mss.container, "tests/mss_container.py (MSS container.m transcription)"
+    final = fast_final_fn(steps, 1, donate=False)
+    ref = np.asarray(list(final(ship, State(*(jnp.asarray(v) for v in x0)), jaxship.Control(*(jnp.asarray(v) for v in ui)))))
+    found = load_mss_container()
+    if found is not None:
+        container, source = found
     else:
         container = lambda x, u: ns.derivatives(x.reshape(10, 1), u.reshape(2, 1))[:, 0]  # noqa: E731
         source = "benchmarks/numpy_batch.py with B = 1"
@@ -126,70 +161,87 @@ def section_baselines(cfg, ship):
     st = measure(lambda: per_step_final(container, x0, ui, DT, steps), cfg["reps_slow"])
     out["numpy_per_step"] = {"source": source, "steps": steps, "time": st, "steps_per_s": rate(steps, st),
                              "max_rel_diff_vs_fast": float(np.max(np.abs(end - ref) / (np.abs(ref) + 1e-9)))}
-    B = 10_000
+    B = cfg.get("numpy_batch_B", 10_000)
     bsteps = cfg["numpy_batch_steps"]
-    xb = np.tile(x0[:, None], (1, B))
-    cb = np.stack([np.linspace(-RUDDER, RUDDER, B), np.full(B, RPM)])
+    xb, cb = numpy_batch_inputs(B)
+    endb = ns.final_state(xb, cb, DT, bsteps)
+    refb = np.asarray(list(fast_final_fn(bsteps, 1, donate=False)(ship, *batch_inputs(B, jnp.float64))))
     st = measure(lambda: ns.final_state(xb, cb, DT, bsteps), cfg["reps_slow"])
     out["numpy_batch"] = {"source": "benchmarks/numpy_batch.py", "B": B, "steps": bsteps, "time": st,
-                          "ship_steps_per_s": rate(B * bsteps, st)}
-    duration = 600.0
+                          "ship_steps_per_s": rate(B * bsteps, st),
+                          "max_rel_diff_vs_fast": float(np.max(np.abs(endb - refb) / (np.abs(refb) + 1e-9)))}
+    duration = cfg.get("ivp_duration_s", 600.0)
     y, nfev = solve_ivp_trial(ns, x0, ui, duration)
     st = measure(lambda: solve_ivp_trial(ns, x0, ui, duration), cfg["reps_slow"])
-    ref600 = np.asarray(fast.final_state(ship, State(*x0), jaxship.Control(*ui), DT, 6000))
+    n_rk4 = int(round(duration / DT))
+    ref600 = np.asarray(list(fast_final_fn(n_rk4, 1, donate=False)(
+        ship, State(*(jnp.asarray(v) for v in x0)), jaxship.Control(*(jnp.asarray(v) for v in ui)))))
     out["scipy_solve_ivp"] = {"method": "RK45 rtol 1e-6 atol 1e-9", "duration_s": duration, "rhs_evaluations": int(nfev),
                               "time": st, "heading_diff_vs_rk4_deg": float(np.degrees(abs(y[5] - ref600[5])))}
     return out
 
 
-def section_throughput(cfg, ship):
+def throughput_row(ship, ship_name, dtype_name, ndev, B, steps, reps):
+    """One throughput measurement: rollout_final of B ships (batch_inputs) for `steps` steps."""
+    dtype = jnp.dtype(dtype_name)
+    x0, ctrl = batch_inputs(B, dtype, ship_name)
+    f = fast_final_fn(steps, ndev)
+    ctrl_p = place(ctrl, ndev)
+    fresh = lambda: (ship, place(jax.tree.map(jnp.copy, x0), ndev), ctrl_p)  # noqa: E731  (x0 is donated)
+    compiled, ct = compile_time(f, *fresh())
+    end = jax.block_until_ready(compiled(*fresh()))
+    st = measure(compiled, reps, setup=fresh)
+    return {"impl": IMPL_FAST, "ship": ship_name, "model": ship.model.NAME, "dtype": dtype_name, "devices": ndev,
+            "B": B, "steps": steps, "time": st, "compile": ct, "ship_steps_per_s": rate(B * steps, st),
+            "finite": bool(all(np.isfinite(np.asarray(a)).all() for a in end))}
+
+
+def section_throughput(cfg, ship, bj_ship=None):
+    """ship-steps/s of the one rollout (fast backend, final state) for Son & Nomoto (`ship`) and, beside it at
+    the same B, dtype and devices, Blanke & Jensen (`bj_ship`); then the readable backend at one size."""
     rows = []
     ndevs = sorted({1, len(jax.local_devices())})
+    ships = [(SHIP, ship)] + ([(BJ_SHIP, bj_ship)] if bj_ship is not None else [])
     for dtype_name in ("float64", "float32"):
         with jax.enable_x64(dtype_name == "float64"):
-            dtype = jnp.dtype(dtype_name)
             for ndev in ndevs:
                 for B in cfg["batch_sizes"]:
                     if B % ndev:
                         continue
                     steps = steps_for(B, cfg["ship_step_budget"])
-                    x0, ctrl = batch_inputs(B, dtype)
-                    f = fast_final_fn(steps, ndev)
-                    ctrl_p = place(ctrl, ndev)
-                    fresh = lambda: (ship, place(jax.tree.map(jnp.copy, x0), ndev), ctrl_p)  # noqa: E731  donated
-                    compiled, ct = compile_time(f, *fresh())
-                    jax.block_until_ready(compiled(*fresh()))
-                    st = measure(compiled, cfg["reps"], setup=fresh)
-                    rows.append({"impl": "jaxship.fast", "dtype": dtype_name, "devices": ndev, "B": B, "steps": steps,
-                                 "time": st, "compile": ct, "ship_steps_per_s": rate(B * steps, st)})
-                    print(f"  fast {dtype_name} dev={ndev} B={B:>6} steps={steps:>5}: "
-                          f"{rows[-1]['ship_steps_per_s']['median'] / 1e6:8.3f} M ship-steps/s", flush=True)
-    # the readable model, the straightforward way: jax.vmap of jaxship.simulate
-    B, steps = 10_000, cfg["readable_steps"]
+                    for name, s in ships:
+                        rows.append(throughput_row(s, name, dtype_name, ndev, B, steps, cfg["reps"]))
+                        print(f"  {name:>10} {dtype_name} dev={ndev} B={B:>6} steps={steps:>5}: "
+                              f"{rows[-1]['ship_steps_per_s']['median'] / 1e6:8.3f} M ship-steps/s", flush=True)
+    # the readable backend: the equations as written, a batch by jax.vmap of the single-ship rollout
+    B, steps = cfg.get("readable_B", 10_000), cfg["readable_steps"]
     x0, ctrl = batch_inputs(B, jnp.float64)
-    f = jax.jit(jax.vmap(lambda x, c: jax.tree.map(lambda a: a[-1], jaxship.simulate(ship, x, c, DT, steps, check=False).state)))
-    compiled, ct = compile_time(f, x0, ctrl)
-    jax.block_until_ready(compiled(x0, ctrl))
-    st = measure(compiled, cfg["reps"], setup=lambda: (x0, ctrl))
-    rows.append({"impl": "vmap(jaxship.simulate)", "dtype": "float64", "devices": 1, "B": B, "steps": steps,
-                 "time": st, "compile": ct, "ship_steps_per_s": rate(B * steps, st)})
-    print(f"  readable vmap f64 B={B}: {rows[-1]['ship_steps_per_s']['median'] / 1e6:.3f} M ship-steps/s", flush=True)
+    f = jax.jit(lambda s, x, c: jaxship.simulate(s, x, c, DT, steps, save="final", check=False, backend="readable"))
+    compiled, ct = compile_time(f, ship, x0, ctrl)
+    jax.block_until_ready(compiled(ship, x0, ctrl))
+    st = measure(compiled, cfg["reps"], setup=lambda: (ship, x0, ctrl))
+    rows.append({"impl": IMPL_READABLE, "ship": SHIP, "model": ship.model.NAME, "dtype": "float64", "devices": 1,
+                 "B": B, "steps": steps, "time": st, "compile": ct, "ship_steps_per_s": rate(B * steps, st)})
+    print(f"  readable f64 B={B}: {rows[-1]['ship_steps_per_s']['median'] / 1e6:.3f} M ship-steps/s", flush=True)
     return rows
+
+
+LATENCY_CASES = {   # name -> simulate keyword arguments (one 600 s trial, B = 1, float64)
+    "simulate backend=fast (trajectory)": dict(backend="fast"),
+    "simulate backend=fast save=final": dict(backend="fast", save="final", adjoint="checkpoint"),
+    "simulate backend=readable (trajectory)": dict(backend="readable"),
+}
+LATENCY_TRAJECTORY = "simulate backend=fast (trajectory)"
+LATENCY_FINAL = "simulate backend=fast save=final"
 
 
 def section_latency(cfg, ship):
     out = {}
     x0 = ship.initial_state(u=U0, n=RPM)
     ctrl = jaxship.Control(jnp.asarray(RUDDER), jnp.asarray(RPM))
-    steps = 6000
-    cases = {
-        "fast.simulate (trajectory)": jax.jit(lambda s, x, c: fast.simulate(s, x, c, DT, steps)),
-        "fast.final_state": jax.jit(lambda s, x, c: fast.final_state(s, x, c, DT, steps)),
-        "fast.final_state unroll=3": jax.jit(lambda s, x, c: fast.final_state(s, x, c, DT, steps, unroll=3)),
-        "fast.final_state, RK4 stages as a 4-iteration loop": jax.jit(
-            lambda s, x, c: fast.final_state(s, x, c, DT, steps, stage_loop=True)),
-        "jaxship.simulate (readable, trajectory)": jax.jit(lambda s, x, c: jaxship.simulate(s, x, c, DT, steps, check=False)),
-    }
+    steps = cfg.get("trial_steps", TRIAL_STEPS)
+    cases = {name: jax.jit(lambda s, x, c, kw=kw: jaxship.simulate(s, x, c, DT, steps, check=False, **kw))
+             for name, kw in LATENCY_CASES.items()}
     for name, f in cases.items():
         compiled, ct = compile_time(f, ship, x0, ctrl)
         jax.block_until_ready(compiled(ship, x0, ctrl))
@@ -197,7 +249,7 @@ def section_latency(cfg, ship):
         out[name] = {"steps": steps, "time": st, "compile": ct}
         print(f"  latency {name}: {st['median'] * 1e3:.2f} ms (compile {ct['total_s']:.2f} s)", flush=True)
     # what bounds one ship: kernels launched per step in the compiled loop body
-    compiled = cases["fast.final_state"].lower(ship, x0, ctrl).compile()
+    compiled = cases[LATENCY_FINAL].lower(ship, x0, ctrl).compile()
     out["kernels_per_step"] = count_loop_kernels(compiled.as_text())
     return out
 
@@ -221,32 +273,34 @@ def trial_controls(steps):
     return jaxship.Control(jnp.asarray(delta_c), jnp.full((steps,), RPM))
 
 
-def section_gradients(cfg, ship):
-    steps = 6000
+def gradient_problem(ship, steps):
+    """The 64-coefficient trajectory-loss problem: (names, z, residuals(z, adjoint), loss(z, adjoint)).
+    The 'measurement' is the trajectory at the true coefficients; z starts 5% off."""
     names = ship.names(*COEFF_GROUPS)
     ctrl = trial_controls(steps)
     x0 = ship.initial_state(u=U0, n=RPM)
-    meas = fast.simulate(ship, x0, ctrl, DT, steps)
-    z_true = jnp.array([ship.params[n] for n in names])
-    z = z_true * 1.05
+    meas = jaxship.simulate(ship, x0, ctrl, DT, steps, check=False, backend="fast").state
+    z = jnp.array([ship.params[n] for n in names]) * 1.05
 
-    def residuals(zz):
-        tr = fast.simulate(ship.replace(**dict(zip(names, zz))), x0, ctrl, DT, steps)
+    def residuals(zz, adjoint="scan"):
+        tr = jaxship.simulate(ship.replace(**dict(zip(names, zz))), x0, ctrl, DT, steps, check=False,
+                              backend="fast", adjoint=adjoint).state
         return jnp.concatenate([tr.psi - meas.psi, tr.r * 100 - meas.r * 100, tr.phi - meas.phi, tr.u - meas.u])
 
-    def loss(zz):
-        return 0.5 * jnp.sum(residuals(zz) ** 2)
+    def loss(zz, adjoint="scan"):
+        return 0.5 * jnp.sum(residuals(zz, adjoint) ** 2)
 
-    def loss_parallel(zz):   # the same loss; reverse mode by fast.simulate(adjoint="parallel")
-        tr = fast.simulate(ship.replace(**dict(zip(names, zz))), x0, ctrl, DT, steps, adjoint="parallel")
-        r = jnp.concatenate([tr.psi - meas.psi, tr.r * 100 - meas.r * 100, tr.phi - meas.phi, tr.u - meas.u])
-        return 0.5 * jnp.sum(r ** 2)
+    return names, z, residuals, loss
 
+
+def section_gradients(cfg, ship):
+    steps = cfg.get("grad_steps", TRIAL_STEPS)
+    names, z, residuals, loss = gradient_problem(ship, steps)
     cases = {
         "forward loss": jax.jit(loss),
         "forward residuals": jax.jit(residuals),
-        "grad reverse (checkpointed scan)": jax.jit(jax.grad(loss)),
-        "grad reverse (parallel linearisation)": jax.jit(jax.grad(loss_parallel)),
+        "grad reverse (checkpointed scan)": jax.jit(jax.grad(lambda zz: loss(zz, "checkpoint"))),
+        "grad reverse (parallel linearisation)": jax.jit(jax.grad(lambda zz: loss(zz, "parallel"))),
         "grad forward (jacfwd of loss)": jax.jit(jax.jacfwd(loss)),
         "jacobian jacfwd (batched JVPs)": jax.jit(jax.jacfwd(residuals)),
     }
@@ -325,28 +379,53 @@ def jaxpr_counts(fn, *args):
     return {"elementwise_ops": int(arith), "transcendentals": int(trans), "divides": int(eqns["div"])}
 
 
-def section_cost(cfg, ship):
-    out = {}
-    B = 10_000
+def stacked_step(ship, backend="fast", dtype=jnp.float64):
+    """(f, step): the backend's derivative and the RK4 step simulate runs, on the stacked state v (10, B)."""
+    f = backends.get(backend, ship).derivative(backends.cast_params(ship, dtype))
+    return f, (lambda v, c: integrate.rk4_step(f, v, c, DT))
+
+
+def cost_entry(ship, ship_name, backend, B):
+    x0, ctrl = batch_inputs(B, jnp.float64, ship_name)
+    v = jnp.stack(list(x0))
+    f, step = stacked_step(ship, backend)
+    ca = jax.jit(step).lower(v, ctrl).compile().cost_analysis()
+    cd = jax.jit(f).lower(v, ctrl).compile().cost_analysis()
+    small = jnp.stack([a[:4] for a in x0]), jaxship.Control(*(a[:4] for a in ctrl))
+    return {"ship": ship_name, "backend": backend,
+            "compiled_flops_per_derivative": cd.get("flops", 0) / B,
+            "compiled_transcendentals_per_derivative": cd.get("transcendentals", 0) / B,
+            "compiled_flops_per_ship_step": ca.get("flops", 0) / B,
+            "compiled_transcendentals_per_ship_step": ca.get("transcendentals", 0) / B,
+            "compiled_bytes_per_ship_step": ca.get("bytes accessed", 0) / B,
+            "jaxpr_per_derivative": jaxpr_counts(f, *small)}
+
+
+def section_cost(cfg, ship, bj_ship=None):
+    """XLA's cost analysis of one stacked RK4 step (the step simulate's scan runs) and of one derivative.
+    The readable backend's step is the same function vmapped over the batch (how simulate runs it)."""
+    B = cfg.get("cost_B", 10_000)
+    out = {"fast": cost_entry(ship, SHIP, "fast", B)}
+    # readable: simulate vmaps the single-ship step; here the vmapped derivative on the stacked state
     x0, ctrl = batch_inputs(B, jnp.float64)
-    F = fast.fold(ship.params)
-    f_fast = lambda x, c: fast.derivatives(F, x, c)  # noqa: E731
-    f_read = lambda x, c: jax.vmap(ship.derivatives)(x, c)  # noqa: E731
-    fast_step = fast._stacked_step(ship, DT, "rk4", jnp.float64)   # the step fast.rollout runs (stacked state)
-    for name, f in (("fast", f_fast), ("readable", f_read)):
-        if name == "fast":
-            ca = jax.jit(lambda v, c: fast_step(ship.params, v, c)).lower(jnp.stack(list(x0)), ctrl).compile().cost_analysis()
-        else:
-            ca = jax.jit(lambda x, c, f=f: integrate.rk4_step(f, x, c, DT)).lower(x0, ctrl).compile().cost_analysis()
-        cd = jax.jit(f).lower(x0, ctrl).compile().cost_analysis()
-        out[name] = {"compiled_flops_per_derivative": cd.get("flops", 0) / B,
-                     "compiled_transcendentals_per_derivative": cd.get("transcendentals", 0) / B,
-                     "compiled_flops_per_ship_step": ca.get("flops", 0) / B,
-                     "compiled_transcendentals_per_ship_step": ca.get("transcendentals", 0) / B,
-                     "compiled_bytes_per_ship_step": ca.get("bytes accessed", 0) / B,
-                     "jaxpr_per_derivative": jaxpr_counts(f, State(*(a[:4] for a in x0)), jaxship.Control(*(a[:4] for a in ctrl)))}
+    f_read = backends.get("readable", ship).derivative(ship)
+    f_vm = jax.vmap(f_read, in_axes=(1, 0), out_axes=1)
+    step_vm = lambda v, c: integrate.rk4_step(f_vm, v, c, DT)  # noqa: E731
+    v = jnp.stack(list(x0))
+    ca = jax.jit(step_vm).lower(v, ctrl).compile().cost_analysis()
+    cd = jax.jit(f_vm).lower(v, ctrl).compile().cost_analysis()
+    out["readable"] = {"ship": SHIP, "backend": "readable",
+                       "compiled_flops_per_derivative": cd.get("flops", 0) / B,
+                       "compiled_transcendentals_per_derivative": cd.get("transcendentals", 0) / B,
+                       "compiled_flops_per_ship_step": ca.get("flops", 0) / B,
+                       "compiled_transcendentals_per_ship_step": ca.get("transcendentals", 0) / B,
+                       "compiled_bytes_per_ship_step": ca.get("bytes accessed", 0) / B,
+                       "jaxpr_per_derivative": jaxpr_counts(f_read, jnp.stack([a[0] for a in x0]),
+                                                            jaxship.Control(*(a[0] for a in ctrl)))}
+    if bj_ship is not None:
+        out["fast " + BJ_SHIP] = cost_entry(bj_ship, BJ_SHIP, "fast", B)
     # the machine: a float64 matmul on one device
-    n = 1024
+    n = cfg.get("matmul_n", 1024)
     a = jnp.asarray(np.random.default_rng(0).standard_normal((n, n)))
     mm = jax.jit(lambda a: a @ a)
     jax.block_until_ready(mm(a))
@@ -414,15 +493,16 @@ def main(args):
     out_path = Path(args.out) if args.out else RESULTS / "benchmarks.json"
     out_path.parent.mkdir(parents=True, exist_ok=True)
     ship = jaxship.load_ship(SHIP)
+    bj_ship = jaxship.load_ship(BJ_SHIP)
     results = {"command": "python -m benchmarks" + (" --quick" if args.quick else "") + (" --with-fit" if args.with_fit else ""),
-               "config": cfg, "ship": SHIP, "dt": DT, "environment": environment()}
+               "config": cfg, "ship": SHIP, "bj_ship": BJ_SHIP, "dt": DT, "environment": environment()}
     sections = [("baselines", lambda: section_baselines(cfg, ship)),
-                ("throughput", lambda: section_throughput(cfg, ship)),
+                ("throughput", lambda: section_throughput(cfg, ship, bj_ship)),
                 ("latency", lambda: section_latency(cfg, ship)),
                 ("gradients", lambda: section_gradients(cfg, ship)),
                 ("montecarlo", lambda: section_montecarlo(cfg, ship)),
                 ("mc_memory", lambda: section_mc_memory(cfg)),
-                ("cost", lambda: section_cost(cfg, ship)),
+                ("cost", lambda: section_cost(cfg, ship, bj_ship)),
                 ("fit", lambda: section_fit(cfg))]
     only = set(args.only.split(",")) if args.only else None
     t_start = time.perf_counter()
