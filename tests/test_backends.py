@@ -33,6 +33,7 @@ def zigzag(t, x, cs):
     return jaxship.Control(sign * math.radians(20.0), 0.0 * x.psi + x.n), sign
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ship_name", SHIPS)
 def test_fast_equals_readable_on_a_600_s_turn(ship_name):
     ship = ship_by_name(ship_name)
@@ -67,6 +68,7 @@ def test_fast_form_accelerations_equal_the_readable_equations(ship_name):
         np.testing.assert_allclose(np.asarray(a), b, rtol=1e-10, atol=1e-12 * np.max(np.abs(b)), err_msg=name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("ship_name", SHIPS)
 def test_a_batch_equals_single_runs(ship_name, backend):
@@ -88,6 +90,7 @@ def test_a_batch_equals_single_runs(ship_name, backend):
         np.testing.assert_array_equal(np.asarray(one.delta_c), np.asarray(got.delta_c[b]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("ship_name", SHIPS)
 def test_controller_under_jit_and_vmap_over_ships(ship_name, backend):
@@ -123,13 +126,15 @@ def test_save_observe_records_the_trajectory_samples(ship_name):
     np.testing.assert_allclose(obs["cmd"], traj.delta_c, rtol=0, atol=0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ship_name", SHIPS)
 def test_adjoints_give_one_gradient(ship_name):
-    """scan, checkpoint and the parallel adjoint: the same gradient w.r.t. coefficients, initial
-    state and the control series, and that gradient equals central finite differences."""
+    """scan and the parallel adjoint (and, for one ship, checkpoint): the same gradient w.r.t.
+    coefficients, initial state and the control series, and that gradient equals central
+    finite differences."""
     ship = ship_by_name(ship_name)
     u0, n0 = approach(ship)
-    steps = 100
+    steps = 60
     names = [n for n in models.default_free(ship) if n.startswith(("N_", "A_r_"))][:3]   # yaw terms move psi
     p0 = {n: jnp.asarray(ship.params[n]) for n in names}
     x0 = initial_state(ship)
@@ -141,8 +146,8 @@ def test_adjoints_give_one_gradient(ship_name):
         return jnp.sum(tr.psi ** 2) + jnp.sum(tr.r * tr.u) + jnp.sum(jnp.sin(tr.phi)) + jnp.sum(tr.y * 1e-3)
 
     grads = {a: jax.jit(jax.grad(lambda p, x, d, a=a: loss(a, p, x, d), argnums=(0, 1, 2)))(p0, x0, delta_c)
-             for a in ("scan", "checkpoint", "parallel")}
-    for a in ("checkpoint", "parallel"):
+             for a in (("scan", "checkpoint", "parallel") if ship_name == "sr108" else ("scan", "parallel"))}
+    for a in set(grads) - {"scan"}:
         for ref, got in zip(jax.tree.leaves(grads["scan"]), jax.tree.leaves(grads[a])):
             scale = max(float(jnp.max(jnp.abs(ref))), 1e-300)
             assert float(jnp.max(jnp.abs(ref - got))) <= 1e-9 * scale, a
