@@ -19,7 +19,9 @@ def loss_fn(ship, steps=300, checkpoint=False):
     ctrl = jaxship.Control(math.radians(10.0), 80.0)
 
     def loss(params):
-        traj = jaxship.simulate(ship.replace(params=params), x0, ctrl, dt=0.2, steps=steps, checkpoint=checkpoint)
+        # the readable backend (the fast one's gradients answer to it in test_backends.py)
+        traj = jaxship.simulate(ship.replace(params=params), x0, ctrl, dt=0.2, steps=steps, checkpoint=checkpoint,
+                                backend="readable")
         return jnp.mean(traj.psi**2) + jnp.mean(traj.phi**2) * 10 + jnp.mean(traj.u) * 1e-3
 
     return loss
