@@ -1,7 +1,9 @@
 """The shipped trial logs and the scripts that make or use them.
 
-sr108/*.csv + .json are package data (installed with jaxship; `jaxship fit
---default` finds them through importlib.resources). generate.py regenerates
+sr108/*.csv + .json are package data: they install as jaxship.shipped_logs
+(pyproject.toml maps that package to datasets/sr108), and `jaxship fit
+--default` finds them through importlib.resources. This folder itself is not
+installed. generate.py regenerates
 them; fit_sr108_bj.py and fit_kvlcc2.py refit the sr108-bj and kvlcc2-bj ship
 files through identification.workflow.
 """

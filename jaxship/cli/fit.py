@@ -13,7 +13,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-# The shipped logs when jaxship runs from its source tree without `datasets` installed.
+# The shipped logs in the source tree (an editable install has no jaxship.shipped_logs package).
 SOURCE_LOGS = Path(__file__).resolve().parents[2] / "datasets" / "sr108"
 
 HELP = """\
@@ -91,17 +91,17 @@ def add_parser(sub):
 
 
 def default_logs() -> list:
-    """The shipped synthetic SR108 logs: package data of `datasets` (installed
-    with jaxship), else the source tree's datasets/sr108."""
+    """The shipped synthetic SR108 logs: the package data jaxship.shipped_logs
+    (datasets/sr108, installed with jaxship), else the source tree's datasets/sr108."""
     try:
-        folder = resources.files("datasets") / "sr108"
+        folder = resources.files("jaxship.shipped_logs")
         paths = sorted(str(p) for p in folder.iterdir() if p.name.endswith(".csv"))
     except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError):
         paths = []
     if not paths:
         paths = sorted(str(p) for p in SOURCE_LOGS.glob("*.csv"))
     if not paths:
-        raise ValueError(f"no shipped logs found (package data datasets/sr108, or {SOURCE_LOGS}); "
+        raise ValueError(f"no shipped logs found (package data jaxship.shipped_logs, or {SOURCE_LOGS}); "
                          "run datasets/generate.py")
     return paths
 
