@@ -88,6 +88,40 @@ def bj_table(rows):
     return L
 
 
+def compare_section():
+    """The old fast.py against the one rollout, from compare_revisions.json (same process, interleaved)."""
+    c = load_compare()
+    if not c:
+        return []
+    L = [f"## The removed fast.py ({c['revision']}) against the one rollout", "",
+         f"`{c['command'].strip()}` on {c['date']}: one process, old and new interleaved (shuffled each repetition), "
+         f"medians of {c['reps']['latency']} (B = 1), {c['reps']['throughput']} (throughput) and "
+         f"{c['reps']['gradient']} (gradient) runs; load average {c['load_average_start'][0]:.1f} -> "
+         f"{c['load_average_end'][0]:.1f}. The old fast.py imported against {c['old_dependencies']}.", "",
+         "| measurement | old fast.py | simulate | new / old |", "| --- | --- | --- | --- |"]
+    lat = c["latency"]
+    for what, label in (("final_state", "600 s trial, final state: `fast.final_state` / `simulate(save=\"final\", backend=\"fast\")`"),
+                        ("simulate", "600 s trial with the trajectory: `fast.simulate` / `simulate(backend=\"fast\")`")):
+        r = lat[what]
+        L.append(f"| {label} | {fmt_time(r['old'])} | {fmt_time(r['new'])} | {r['ratio_new_to_old']:.3f} |")
+    for r in c["throughput"]:
+        L.append(f"| B = 10^4 x {r['steps']} steps, {r['dtype']}, {r['devices']} device(s), M ship-steps/s | "
+                 f"{r['old']['ship_steps_per_s'] / 1e6:.2f} | {r['new']['ship_steps_per_s'] / 1e6:.2f} | "
+                 f"{r['ratio_new_to_old']:.3f} |")
+    g = c["gradient"]
+    L.append(f"| forward loss ({g['n_coefficients']} coefficients, trajectory) | {fmt_time(g['old']['forward'])} | "
+             f"{fmt_time(g['new']['forward'])} | {g['new']['forward']['median'] / g['old']['forward']['median']:.3f} |")
+    L.append(f"| gradient, `adjoint=\"parallel\"` | {fmt_time(g['old']['grad_parallel'])} | "
+             f"{fmt_time(g['new']['grad_parallel'])} | "
+             f"{g['new']['grad_parallel']['median'] / g['old']['grad_parallel']['median']:.3f} |")
+    L.append(f"| gradient / forward (medians; fastest runs) | {g['old']['ratio_grad_to_forward']:.2f}; "
+             f"{g['old']['ratio_grad_to_forward_min']:.2f} | {g['new']['ratio_grad_to_forward']:.2f}; "
+             f"{g['new']['ratio_grad_to_forward_min']:.2f} | |")
+    L += ["", f"Old and new agree: final states to {lat['final_state']['max_abs_diff']:.1e} (absolute), gradients to "
+          f"{g['grad_max_rel_diff_old_new']:.1e} (relative).", ""]
+    return L
+
+
 def one_rollout_targets(res, rows, per_step):
     """The targets of the one-rollout issue (fast.py removed): latency against the old fast.final_state
     (from compare_revisions.json), gradient/forward with the parallel adjoint, x NumPy per-step, B&J/S&N."""
@@ -209,6 +243,7 @@ def render(res: dict) -> str:
         L.append("")
 
     L += bj_table(rows)
+    L += compare_section()
 
     if base:
         L += ["## Baselines (same model, same inputs, same run)", "", "| baseline | measured | agrees to |", "| --- | --- | --- |"]
