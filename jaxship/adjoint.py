@@ -6,7 +6,8 @@ cs (a pytree of (steps, ...) series), with a custom reverse rule that
 linearises all steps at once:
 
 1. the forward pass stores the states v_k (the trajectory needs them anyway);
-2. the step jacobians J_k = d v_(k+1) / d v_k of all steps come from n JVPs of
+2. the step jacobians J_k = d v_(k+1) / d v_k of all steps come from n JVPs (less
+   the passive components') of
    ONE step evaluated on all `steps` states as a batch (time and ships as one
    wide, vectorised batch, not `steps` tiny sequential ones);
 3. the adjoint recursion lambda_k = g_k + J_k^T lambda_(k+1) is the only
@@ -27,8 +28,12 @@ import jax
 import jax.numpy as jnp
 
 
-def parallel_rows(step, params, v0, cs):
+def parallel_rows(step, params, v0, cs, passive=()):
+    """passive: state components that no step reads except to carry them on (v_(k+1)[j] depends
+    on v_k[j] alone, with slope 1: the positions x, y of a ship). Their jacobian rows are unit
+    vectors, so their JVP directions are skipped; the gradient tests hold the claim to account."""
     n = v0.shape[0]
+    active = [j for j in range(n) if j not in set(passive)]
     batch = v0.shape[1:]
     steps = jax.tree.leaves(cs)[0].shape[0]
     dtype = v0.dtype
@@ -54,13 +59,15 @@ def parallel_rows(step, params, v0, cs):
         def jvp_dir(e):
             t = jnp.broadcast_to(e[:, None], V.shape)
             return jax.jvp(lambda w: step(params, w, C), (V,), (t,))[1]
-        # Jt[k, j, i] = d v_(k+1)[i] / d v_k[j]  (rows j of J_k^T)
-        Jt = jax.vmap(jvp_dir)(jnp.eye(n, dtype=dtype)).reshape((n, n, steps) + batch)
+        # Jt[k, a, i] = d v_(k+1)[i] / d v_k[j] for the active j = active[a]  (rows of J_k^T)
+        na = len(active)
+        Jt = jax.vmap(jvp_dir)(jnp.eye(n, dtype=dtype)[jnp.array(active)]).reshape((na, n, steps) + batch)
         Jt = jnp.moveaxis(Jt, 2, 0)
 
         def back(lam, xs):
             Jk_t, gk = xs
-            return gk + jnp.sum(Jk_t * lam[None], axis=1), lam
+            jtl = lam.at[jnp.array(active)].set(jnp.sum(Jk_t * lam[None], axis=1))   # passive rows: lam itself
+            return gk + jtl, lam
         lam0, lam_next = jax.lax.scan(back, g[-1], (Jt, g[:-1]), reverse=True)
         _, vjp = jax.vjp(lambda P, c: step(P, V, c), params, C)
         g_params, g_c = vjp(flat(lam_next))

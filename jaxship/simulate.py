@@ -197,7 +197,9 @@ def _single(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, 
                 shp, h = ship_dt
                 return stepper(be.derivative(shp), v, c, h)
 
-            rows = parallel_rows(one_step, (ship, dt), v0, full)
+            # no model reads the position: x, y are passive (test_backends checks the gradient)
+            passive = (STATE_FIELDS.index("x"), STATE_FIELDS.index("y"))
+            rows = parallel_rows(one_step, (ship, dt), v0, full, passive=passive)
             v_end = rows[-1]
             ys = None if save == "final" else (rows[:-1] if record else jax.vmap(observe)(rows[:-1], full))
         else:

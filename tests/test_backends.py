@@ -205,3 +205,22 @@ def test_option_errors_name_the_option():
         jaxship.simulate(ship, x0, jaxship.Control(jnp.zeros(7), 80.0), DT, 10)
     with pytest.raises(jaxship.NonFiniteRolloutError, match="save='final'"):
         jaxship.simulate(ship.replace(m=jnp.nan), x0, c, DT, 10, save="final")
+
+
+def test_a_zero_coefficient_left_out_of_the_fast_step_still_has_its_gradient():
+    """The B&J fast form drops terms whose coefficient is a known 0 at trace time; a traced
+    (differentiated) coefficient keeps its term, so d/d(coefficient) is right even at 0."""
+    ship = ship_by_name("kvlcc2-bj")
+    absent = [k for k in ("N_vrr", "N_rrr", "Y_vrr") if float(ship.params[k]) == 0.0]
+    assert absent, "kvlcc2-bj has these cubic terms; choose other absent ones"
+    name = absent[0]
+    x0 = initial_state(ship)
+    c = jaxship.Control(0.3, approach(ship)[1])
+
+    def heading(value, backend):
+        return jaxship.simulate(ship.replace(**{name: value}), x0, c, 0.5, 120, backend=backend,
+                                save="final", check=False).psi
+
+    g = {b: float(jax.grad(heading)(0.0, b)) for b in BACKENDS}
+    assert g["fast"] != 0.0
+    assert abs(g["fast"] - g["readable"]) <= 1e-9 * abs(g["readable"])

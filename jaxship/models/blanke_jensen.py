@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from jaxship import prime, rigid_body
 from jaxship.models import FastForm, IdentificationHints
@@ -279,19 +280,39 @@ def linear_prime(P, s, include_rudder_inflow=True):
 
 
 # --------------------------------------------------------------------------
-# Fast form: coefficient matrices and GZ knots once per rollout, the heeled
-# mass matrix solved elementwise (no batched LAPACK call in the step)
+# Fast form: coefficient lists and GZ knots once per rollout, the heeled mass
+# matrix solved elementwise (no batched LAPACK call in the step). A term whose
+# coefficient is known to be 0 when the rollout is traced (a concrete value,
+# not a tracer: e.g. a term the ship file leaves out, in a Monte-Carlo that
+# does not perturb it) is left out of the step; a traced coefficient always
+# keeps its term, so gradients and vmapped parameters are unaffected.
 # --------------------------------------------------------------------------
 
+def _known_zero(c):
+    return not isinstance(c, jax.core.Tracer) and not np.any(np.asarray(c))
+
+
+def _terms(P, prefix, table):
+    return [(P[f"{prefix}_{k}"], k) for k in table if not _known_zero(P[f"{prefix}_{k}"])]
+
+
 def fast_prepare(P):
-    """Constants of the fast form: the params plus stacked coefficients and knots."""
+    """Constants of the fast form: the params, the non-zero terms of each force, the GZ knots."""
+    poly_only = not isinstance(P["table_phi_1"], jax.core.Tracer) and float(P["table_phi_1"]) <= 0.0
     return {
         "P": P,
-        "cx": [P[f"X_{k}"] for k in SURGE_TERMS],
-        "c": [[P[f"{a}_{k}"] for k in LATERAL_TERMS] for a in "YKN"],
-        "knots": _table_knots(P),
+        "X": _terms(P, "X", SURGE_TERMS),
+        "YKN": [_terms(P, a, LATERAL_TERMS) for a in "YKN"],
+        "ext": [None if _known_zero(P[f"{a}_ext"]) else P[f"{a}_ext"] for a in "XYKN"],
+        "knots": None if poly_only else _table_knots(P),
         "W0": 2.0 * P["g"] * P["nabla"] / P["L"] ** 2,   # W' U^2
+        "inv_n_norm": 1.0 / P["n_norm"],
     }
+
+
+def _force(terms, monomials, ext, like):
+    total = sum((c * monomials[k] for c, k in terms), 0.0 * like)
+    return total if ext is None else total + ext
 
 
 def fast_body_accelerations(F, s, sincos):
@@ -302,12 +323,16 @@ def fast_body_accelerations(F, s, sincos):
     inv_U = jax.lax.rsqrt(U2)
     U = U2 * inv_U
     q = {"u1": s.u * inv_U, "v": s.v * inv_U, "p": s.p * (L * inv_U), "r": s.r * (L * inv_U), "phi": s.phi,
-         "d": s.delta, "ua": 1.0 - P["U_norm"] * inv_U, "na": (s.n - P["n_norm"]) / P["n_norm"]}
-    sur = [f(q) for f in SURGE_TERMS.values()]
-    lat = [f(q) for f in LATERAL_TERMS.values()]
-    X = sum(c * m for c, m in zip(F["cx"], sur)) + P["X_ext"]
-    Y, K, N = (sum(c * m for c, m in zip(row, lat)) + P[f"{a}_ext"] for row, a in zip(F["c"], "YKN"))
-    K = K - F["W0"] * inv_U * inv_U * _gz(P, F["knots"], s.phi) / L
+         "d": s.delta, "ua": 1.0 - P["U_norm"] * inv_U, "na": (s.n - P["n_norm"]) * F["inv_n_norm"]}
+    sur = {k: SURGE_TERMS[k](q) for _, k in F["X"]}
+    lat = {k: LATERAL_TERMS[k](q) for row in F["YKN"] for _, k in row}
+    X = _force(F["X"], sur, F["ext"][0], s.u)
+    Y, K, N = (_force(row, lat, ext, s.u) for row, ext in zip(F["YKN"], F["ext"][1:]))
+    if F["knots"] is None:
+        gz_phi = P["GM"] * s.phi + P["GZ_phi3"] * s.phi**3 + P["GZ_phi5"] * s.phi**5
+    else:
+        gz_phi = _gz(P, F["knots"], s.phi)
+    K = K - F["W0"] * inv_U * inv_U * gz_phi / L
     cphi = sincos(s.phi)[1]
     nu = (q["u1"], q["v"], q["p"], q["r"])
     cor = rigid_body.coriolis_forces_4dof_heeled(P["m"], P["x_G"], P["z_G"], nu, s.phi, cos_phi=cphi)
