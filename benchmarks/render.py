@@ -59,13 +59,16 @@ def load_compare(path=None):
         return None
 
 
-def bj_ratio_rows(rows):
+FAST_ARG = "jaxship.simulate backend=fast, ship as a jit argument"
+
+
+def bj_ratio_rows(rows, impl=FAST):
     """[(dtype, devices, B, sn_row, bj_row, bj/sn)] for every size measured for both ships."""
     out = []
     for r in rows:
-        if r["impl"] != FAST or r.get("ship") != BJ:
+        if r["impl"] != impl or r.get("ship") != BJ:
             continue
-        sn = find(rows, impl=FAST, ship=SN, dtype=r["dtype"], devices=r["devices"], B=r["B"])
+        sn = find(rows, impl=impl, ship=SN, dtype=r["dtype"], devices=r["devices"], B=r["B"])
         if sn:
             out.append((r["dtype"], r["devices"], r["B"], sn, r,
                         r["ship_steps_per_s"]["median"] / sn["ship_steps_per_s"]["median"]))
@@ -73,16 +76,19 @@ def bj_ratio_rows(rows):
 
 
 def bj_table(rows):
-    pairs = bj_ratio_rows(rows)
+    pairs = [(p, "constant") for p in bj_ratio_rows(rows)] + [(p, "jit argument") for p in bj_ratio_rows(rows, FAST_ARG)]
     if not pairs:
         return []
     L = ["## Blanke & Jensen beside Son & Nomoto (million ship-steps per second)", "",
-         f"The same rollout, B, steps, dtype and devices; {BJ} (Blanke & Jensen, 41 coefficient terms, GZ table, "
+         f"The same rollout, B, steps, dtype and devices; {BJ} (Blanke & Jensen: 43 of its 135 terms non-zero, polynomial GZ, "
          f"heeled mass matrix solved per ship) against {SN} (Son & Nomoto). Target: B&J within 1.5x of S&N, "
-         "i.e. a ratio >= 0.67.", "",
-         "| dtype | devices | B | steps | S&N | B&J | B&J / S&N |", "| --- | --- | --- | --- | --- | --- | --- |"]
-    for d, n, B, sn, bj, ratio in pairs:
-        L.append(f"| {d} | {n} | {B:,} | {bj['steps']} | {fmt_rate(sn['ship_steps_per_s'], digits=3)} | "
+         "i.e. a ratio >= 0.67. \"ship\": a constant of the compiled function (as in a Monte-Carlo run, whose "
+         "unperturbed coefficients are known when it is traced, so the B&J fast form leaves out its zero terms), "
+         "or a jit argument (every coefficient traced: all of B&J's 135 terms are evaluated).", "",
+         "| ship | dtype | devices | B | steps | S&N | B&J | B&J / S&N |",
+         "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for (d, n, B, sn, bj, ratio), given in pairs:
+        L.append(f"| {given} | {d} | {n} | {B:,} | {bj['steps']} | {fmt_rate(sn['ship_steps_per_s'], digits=3)} | "
                  f"{fmt_rate(bj['ship_steps_per_s'], digits=3)} | {ratio:.2f} |")
     L.append("")
     return L

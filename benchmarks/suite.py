@@ -42,6 +42,7 @@ BJ_RPM = 91.6               # n_norm of kvlcc2-bj (rpm)
 # start (u, n) and rudder spread of each benchmarked ship
 OPERATING = {SHIP: (U0, RPM, RUDDER), BJ_SHIP: (BJ_U0, BJ_RPM, RUDDER)}
 IMPL_FAST = "jaxship.simulate backend=fast"
+IMPL_FAST_ARG = "jaxship.simulate backend=fast, ship as a jit argument"
 IMPL_READABLE = "jaxship.simulate backend=readable"
 
 
@@ -102,15 +103,21 @@ def steps_for(B, budget):
     return int(min(6000, max(20, budget // B)))
 
 
-def fast_final_fn(steps, ndev, donate=True):
-    """jit(ship, x0, ctrl) -> final State of rollout_final; over ndev devices the batch is sharded (shard_map)."""
-    kw = {"donate_argnums": 1} if donate else {}
+def fast_final_fn(steps, ndev, donate=True, ship=None):
+    """jit(ship, x0, ctrl) -> final State of rollout_final; over ndev devices the batch is sharded (shard_map).
+
+    With `ship` given, the ship is a constant of the compiled function instead (jit(x0, ctrl)), as in a
+    Monte-Carlo run whose unperturbed coefficients are known when it is traced: a model's fast form may then
+    leave out terms whose coefficient is 0 (Blanke & Jensen does)."""
+    kw = {"donate_argnums": 1 if ship is None else 0} if donate else {}
+    run = (lambda s, x, c: rollout_final(s, x, c, steps)) if ship is None else \
+        (lambda x, c: rollout_final(ship, x, c, steps))
     if ndev == 1:
-        return jax.jit(lambda s, x, c: rollout_final(s, x, c, steps), **kw)
+        return jax.jit(run, **kw)
     mesh = jax.sharding.Mesh(np.array(jax.local_devices()[:ndev]), ("batch",))
     P = jax.sharding.PartitionSpec
-    f = jax.shard_map(lambda s, x, c: rollout_final(s, x, c, steps), mesh=mesh,
-                      in_specs=(P(), P("batch"), P("batch")), out_specs=P("batch"), check_vma=False)
+    specs = (P("batch"), P("batch")) if ship is not None else (P(), P("batch"), P("batch"))
+    f = jax.shard_map(run, mesh=mesh, in_specs=specs, out_specs=P("batch"), check_vma=False)
     return jax.jit(f, **kw)
 
 
@@ -181,17 +188,20 @@ def section_baselines(cfg, ship):
     return out
 
 
-def throughput_row(ship, ship_name, dtype_name, ndev, B, steps, reps):
-    """One throughput measurement: rollout_final of B ships (batch_inputs) for `steps` steps."""
+def throughput_row(ship, ship_name, dtype_name, ndev, B, steps, reps, constant=True):
+    """One throughput measurement: rollout_final of B ships (batch_inputs) for `steps` steps, the ship a
+    constant of the compiled function (the Monte-Carlo case; see fast_final_fn), or with constant=False
+    a jit argument (every coefficient traced)."""
     dtype = jnp.dtype(dtype_name)
     x0, ctrl = batch_inputs(B, dtype, ship_name)
-    f = fast_final_fn(steps, ndev)
+    f = fast_final_fn(steps, ndev, ship=ship if constant else None)
     ctrl_p = place(ctrl, ndev)
-    fresh = lambda: (ship, place(jax.tree.map(jnp.copy, x0), ndev), ctrl_p)  # noqa: E731  (x0 is donated)
+    lead = () if constant else (ship,)
+    fresh = lambda: lead + (place(jax.tree.map(jnp.copy, x0), ndev), ctrl_p)  # noqa: E731  (x0 is donated)
     compiled, ct = compile_time(f, *fresh())
     end = jax.block_until_ready(compiled(*fresh()))
     st = measure(compiled, reps, setup=fresh)
-    return {"impl": IMPL_FAST, "ship": ship_name, "model": ship.model.NAME, "dtype": dtype_name, "devices": ndev,
+    return {"impl": IMPL_FAST if constant else IMPL_FAST_ARG, "ship": ship_name, "model": ship.model.NAME, "dtype": dtype_name, "devices": ndev,
             "B": B, "steps": steps, "time": st, "compile": ct, "ship_steps_per_s": rate(B * steps, st),
             "finite": bool(all(np.isfinite(np.asarray(a)).all() for a in end))}
 
@@ -209,10 +219,12 @@ def section_throughput(cfg, ship, bj_ship=None):
                     if B % ndev:
                         continue
                     steps = steps_for(B, cfg["ship_step_budget"])
-                    for name, s in ships:
-                        rows.append(throughput_row(s, name, dtype_name, ndev, B, steps, cfg["reps"]))
-                        print(f"  {name:>10} {dtype_name} dev={ndev} B={B:>6} steps={steps:>5}: "
-                              f"{rows[-1]['ship_steps_per_s']['median'] / 1e6:8.3f} M ship-steps/s", flush=True)
+                    for constant in ((True, False) if B == 10_000 else (True,)):
+                        for name, s in ships:
+                            rows.append(throughput_row(s, name, dtype_name, ndev, B, steps, cfg["reps"], constant))
+                            print(f"  {name:>10} {dtype_name} dev={ndev} B={B:>6} steps={steps:>5}"
+                                  f"{'' if constant else ' (ship as argument)'}: "
+                                  f"{rows[-1]['ship_steps_per_s']['median'] / 1e6:8.3f} M ship-steps/s", flush=True)
     # the readable backend: the equations as written, a batch by jax.vmap of the single-ship rollout
     B, steps = cfg.get("readable_B", 10_000), cfg["readable_steps"]
     x0, ctrl = batch_inputs(B, jnp.float64)
