@@ -270,7 +270,7 @@ class OutputError(_Loss):
     kind = "output-error"
 
     def __init__(self, ship, logs, free=None, dt=0.1, method="rk4", channels=None, priors=None, bounds=None,
-                 checkpoint=False):
+                 checkpoint=None):
         if not isinstance(logs, (list, tuple)):
             logs = [logs]
         self.logs = list(logs)

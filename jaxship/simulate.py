@@ -1,7 +1,7 @@
 """THE rollout: one entry point with options, for every model and backend.
 
     simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4",
-             controller_state=(), checkpoint=False, check=True,
+             controller_state=(), checkpoint=None, check=True,
              *, save="trajectory", adjoint=None, backend="auto")
 
 ship      a jaxship.Ship (any model), or any object with .derivatives(state,
@@ -25,12 +25,14 @@ save      "trajectory": a Trajectory of steps + 1 samples t = 0, dt, ...,
           stored per step: Monte-Carlo, throughput); a function
           observe(state, control) -> pytree, recorded at the steps + 1 samples
           (time axis after the batch axes).
-adjoint   how reverse mode (jax.grad) differentiates the rollout: "scan"
-          (JAX through the scan; every mode: jvp, jacfwd, grad), "checkpoint"
-          (jax.checkpoint on the step: stores one state per step, recomputes
-          the step backwards; `checkpoint=True` is the same), "parallel"
+adjoint   how reverse mode (jax.grad) differentiates the rollout:
+          "checkpoint" (the default: jax.checkpoint on the step, which stores
+          one state per step and recomputes the step backwards; about half the
+          memory, time and compile time of "scan" here), "scan" (JAX through
+          the plain scan; `checkpoint=False` asks for it), "parallel"
           (jaxship.adjoint: all steps linearised as one batch, about 2x the
-          forward run; given controls only, reverse mode only).
+          forward run; given controls only, reverse mode only). Forward mode
+          (jvp, jacfwd) works with "scan" and "checkpoint" alike.
 backend   "auto" (fast for a Ship), "readable" or "fast" (jaxship.backends).
 
 Everything traces under jit, vmap and grad; steps, method, save, adjoint,
@@ -56,7 +58,7 @@ SAVES = ("trajectory", "final")
 ADJOINTS = ("scan", "checkpoint", "parallel")
 
 
-def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_state=(), checkpoint=False,
+def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_state=(), checkpoint=None,
              check=True, *, save="trajectory", adjoint=None, backend="auto"):
     """Roll the ship forward from x0. See the module docstring."""
     x0 = as_state(x0)
@@ -68,7 +70,8 @@ def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_st
     steps = int(steps)
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
-    adjoint = ("checkpoint" if checkpoint else "scan") if adjoint is None else adjoint
+    if adjoint is None:
+        adjoint = "scan" if checkpoint is False else "checkpoint"
     if adjoint not in ADJOINTS:
         raise ValueError(f"unknown adjoint {adjoint!r}; choose one of {ADJOINTS}")
     if not (callable(save) or save in SAVES):

@@ -19,6 +19,16 @@ SHIPS = tuple(jaxship.builtin_ships()) + (LINEAR,)
 BACKENDS = tuple(sorted(backends.BACKENDS))
 
 
+def _first_of_each_model(names):
+    seen, out = set(), []
+    for name in names:
+        model = ship_by_name(name).model.NAME
+        if model not in seen:
+            seen.add(model)
+            out.append(name)
+    return tuple(out)
+
+
 @functools.lru_cache(maxsize=None)
 def ship_by_name(name):
     if name == LINEAR:
@@ -41,3 +51,7 @@ def approach(ship):
 def initial_state(ship):
     u0, n = approach(ship)
     return ship.initial_state(u=u0, n=n)
+
+
+# for the costliest checks (reverse-mode compiles): the first ship of each model
+ONE_SHIP_PER_MODEL = _first_of_each_model(SHIPS)

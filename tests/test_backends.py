@@ -13,7 +13,7 @@ import jaxship
 from jaxship import models
 from jaxship.numerics import sincos
 from jaxship.state import STATE_FIELDS
-from tests.helpers import BACKENDS, SHIPS, approach, initial_state, ship_by_name
+from tests.helpers import BACKENDS, ONE_SHIP_PER_MODEL, SHIPS, approach, initial_state, ship_by_name
 
 DT = 0.1
 
@@ -127,7 +127,7 @@ def test_save_observe_records_the_trajectory_samples(ship_name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("ship_name", SHIPS)
+@pytest.mark.parametrize("ship_name", ONE_SHIP_PER_MODEL)   # compiling three reverse passes is the cost
 def test_adjoints_give_one_gradient(ship_name):
     """scan and the parallel adjoint (and, for one ship, checkpoint): the same gradient w.r.t.
     coefficients, initial state and the control series, and that gradient equals central
@@ -221,6 +221,7 @@ def test_a_zero_coefficient_left_out_of_the_fast_step_still_has_its_gradient():
         return jaxship.simulate(ship.replace(**{name: value}), x0, c, 0.5, 120, backend=backend,
                                 save="final", check=False).psi
 
-    g = {b: float(jax.grad(heading)(0.0, b)) for b in BACKENDS}
+    # forward mode (a JVP in the coefficient): cheaper to compile than grad, the same derivative
+    g = {b: float(jax.jvp(lambda v, b=b: heading(v, b), (0.0,), (1.0,))[1]) for b in BACKENDS}
     assert g["fast"] != 0.0
     assert abs(g["fast"] - g["readable"]) <= 1e-9 * abs(g["readable"])

@@ -97,12 +97,8 @@ def test_section_latency(latency):
     assert out["kernels_per_step"]
 
 
-@pytest.mark.slow
-def test_section_gradients(ship):
-    out = suite.section_gradients(TINY, ship)
-    assert out["n_coefficients"] == 64
-    assert out["parallel_vs_scan_grad_max_rel_diff"] < 1e-6
-    assert out["reverse_vs_forward_grad_max_rel_diff"] < 1e-6
+# section_gradients is not smoke-tested: it compiles nine 64-coefficient gradients (about 36 s), and what
+# it checks (parallel = scan = forward-mode gradients) is tested for every model in tests/test_backends.py.
 
 
 def test_section_montecarlo(ship):

@@ -144,7 +144,7 @@ class PreparedLog:
             return PrescribedInputs(ship, self.prescribe_delta, self.prescribe_n)
         return ship
 
-    def simulate(self, ship, x0=None, method="rk4", checkpoint=False):
+    def simulate(self, ship, x0=None, method="rk4", checkpoint=None):
         x0 = self.x0_state() if x0 is None else x0
         ctrl = Control(jnp.asarray(self.controls.delta_c), jnp.asarray(self.controls.n_c))
         return simulate(self.model(ship), x0, ctrl, dt=self.dt, steps=self.steps, method=method,
