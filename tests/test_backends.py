@@ -48,6 +48,7 @@ def test_fast_equals_readable_on_a_600_s_turn(ship_name):
         np.testing.assert_allclose(getattr(final, f), getattr(got, f)[-1], rtol=1e-12, atol=1e-12, err_msg=f)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ship_name", [s for s in SHIPS if models.fast_form(ship_by_name(s).model)])
 def test_fast_form_accelerations_equal_the_readable_equations(ship_name):
     """At random states, batched: the fast form against body_accelerations, sample by sample."""
@@ -115,6 +116,7 @@ def test_controller_under_jit_and_vmap_over_ships(ship_name, backend):
             np.testing.assert_allclose(getattr(batched, f)[i], getattr(one, f)[-1], rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ship_name", SHIPS)
 def test_save_observe_records_the_trajectory_samples(ship_name):
     ship = ship_by_name(ship_name)
@@ -159,6 +161,7 @@ def test_adjoints_give_one_gradient(ship_name):
     assert abs(float(grads["parallel"][0][name]) - fd) <= 1e-5 * abs(fd)
 
 
+@pytest.mark.slow
 def test_float32_runs_close_to_float64():
     ship = ship_by_name("sr108")
     x0 = ship.initial_state(u=8.0, n=80.0)
@@ -207,6 +210,7 @@ def test_option_errors_name_the_option():
         jaxship.simulate(ship.replace(m=jnp.nan), x0, c, DT, 10, save="final")
 
 
+@pytest.mark.slow
 def test_a_zero_coefficient_left_out_of_the_fast_step_still_has_its_gradient():
     """The B&J fast form drops terms whose coefficient is a known 0 at trace time; a traced
     (differentiated) coefficient keeps its term, so d/d(coefficient) is right even at 0."""

@@ -67,6 +67,7 @@ def cost(ship, bj_ship):
     return suite.section_cost(TINY, ship, bj_ship)
 
 
+@pytest.mark.slow
 def test_section_baselines(baselines):
     out = baselines
     assert out["numpy_per_step"]["max_rel_diff_vs_fast"] < 1e-9
@@ -83,6 +84,7 @@ def test_section_throughput(ship, bj_ship):
     assert any(r["impl"] == suite.IMPL_READABLE for r in rows)
 
 
+@pytest.mark.slow
 def test_bj_rollout_matches_readable(bj_ship):
     """The B&J throughput case: the fast backend against the readable equations, same inputs."""
     x0, ctrl = suite.batch_inputs(B, jnp.float64, suite.BJ_SHIP)
@@ -91,6 +93,7 @@ def test_bj_rollout_matches_readable(bj_ship):
     np.testing.assert_allclose(np.stack(list(fast)), np.stack(list(read)), rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_section_latency(latency):
     out = latency
     assert set(suite.LATENCY_CASES) <= set(out)
@@ -101,11 +104,13 @@ def test_section_latency(latency):
 # it checks (parallel = scan = forward-mode gradients) is tested for every model in tests/test_backends.py.
 
 
+@pytest.mark.slow
 def test_section_montecarlo(ship):
     out = suite.section_montecarlo(TINY, ship)
     assert out["n"] == 2 * B and np.isfinite(out["psi_final_deg_mean_sd"]).all()
 
 
+@pytest.mark.slow
 def test_section_cost(cost):
     out = cost
     for key in ("fast", "readable", "fast " + suite.BJ_SHIP):
@@ -113,6 +118,7 @@ def test_section_cost(cost):
         assert out[key]["jaxpr_per_derivative"]["elementwise_ops"] > 0
 
 
+@pytest.mark.slow
 def test_render_runs_on_a_tiny_result(ship, bj_ship, baselines, latency, cost):
     from benchmarks import render
 

@@ -80,6 +80,7 @@ def test_roll_about_a_raised_centre_of_gravity_and_with_added_inertia(restoring_
     assert roll_period(_free_roll(ship, phi0=0.002)) == pytest.approx(expected, rel=2e-4)
 
 
+@pytest.mark.slow
 def test_gz_table_has_slope_gm_at_zero_and_follows_its_points():
     ship = jaxship.load_ship(DATA / "bj_gz_table.toml")
     P = ship.params
@@ -171,6 +172,7 @@ def sn_pair(sr108):
     return op, ship_from(sn_equivalent(sr108, op))
 
 
+@pytest.mark.slow
 def test_linear_terms_reproduce_son_nomoto_linear_model_and_analytic_form(sr108, sn_pair):
     op, ship = sn_pair
     assert float(linear.residual(ship, op)) < 1e-14  # straight running at U_norm, n_norm
@@ -209,6 +211,7 @@ def symmetric_ship(sr108, sn_pair):
                             X_pp=np.float64(-0.0001), GZ_phi3=np.float64(-0.2))
 
 
+@pytest.mark.slow
 def test_mirror_symmetric_set_turns_mirror_image(symmetric_ship):
     op, ship = symmetric_ship
     tr = manoeuvres.turning(ship, rudder_deg=jnp.array([20.0, -20.0]), x0=op.state, n=float(op.state.n),
@@ -219,6 +222,7 @@ def test_mirror_symmetric_set_turns_mirror_image(symmetric_ship):
     assert float(tr.r[0, -1]) > 0 and float(tr.u[0, -1]) < float(op.state.u)  # turns, loses speed
 
 
+@pytest.mark.slow
 def test_runs_manoeuvres_batched_and_differentiates(symmetric_ship):
     op, ship = symmetric_ship
     zz = manoeuvres.zigzag(ship, rudder_deg=jnp.array([10.0, 20.0]), switch_deg=jnp.array([10.0, 20.0]),
@@ -239,6 +243,7 @@ def test_runs_manoeuvres_batched_and_differentiates(symmetric_ship):
     assert float(g) == pytest.approx(float(fd), rel=1e-5)
 
 
+@pytest.mark.slow
 def test_float32_rollout_tracks_float64(symmetric_ship):
     op, ship = symmetric_ship
     tr64 = manoeuvres.turning(ship, rudder_deg=jnp.array([20.0, -20.0]), x0=op.state, n=float(op.state.n),

@@ -88,6 +88,7 @@ def test_simulate_csv_matches_the_api(tmp_path, capsys):
         np.testing.assert_allclose(cols[k], api[k], rtol=1e-9, atol=1e-300, err_msg=k)
 
 
+@pytest.mark.slow
 def test_manoeuvre_csv_matches_the_api(tmp_path, capsys):
     from jaxship import manoeuvres as M
 
@@ -104,6 +105,7 @@ def test_manoeuvre_csv_matches_the_api(tmp_path, capsys):
         np.testing.assert_allclose(cols[k], api[k], rtol=1e-9, atol=1e-300, err_msg=k)
 
 
+@pytest.mark.slow
 def test_montecarlo_csv_matches_the_api(tmp_path, capsys):
     from jaxship import montecarlo as mc
 

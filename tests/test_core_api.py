@@ -44,6 +44,7 @@ def test_initial_state_names_and_defaults(sr108_mss):
     assert float(xdot.x) == pytest.approx(8.0)  # heading north: x_dot = u
 
 
+@pytest.mark.slow
 def test_jit_equals_eager(sr108_mss):
     x0 = sr108_mss.initial_state(u=8.0, n=80.0)
     ctrl = jaxship.Control(jnp.deg2rad(jnp.linspace(0, 10, 200)), jnp.full(200, 80.0))
@@ -53,6 +54,7 @@ def test_jit_equals_eager(sr108_mss):
         np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
 
 
+@pytest.mark.slow
 def test_vmap_equals_loop_over_rudder_and_params(sr108_mss):
     rudders = jnp.deg2rad(jnp.array([-10.0, -3.0, 4.0, 9.0]))
     gains = jnp.array([0.8, 1.0, 1.1, 1.3])
@@ -70,6 +72,7 @@ def test_vmap_equals_loop_over_rudder_and_params(sr108_mss):
         np.testing.assert_allclose(batched.phi[i], single.phi, rtol=1e-12, atol=1e-14)
 
 
+@pytest.mark.slow
 def test_vmap_over_a_batch_of_ships(sr108_mss):
     ships = jax.tree.map(lambda a: jnp.stack([a, a]), sr108_mss)
     ships = ships.replace(Y_v=jnp.array([-0.0116, -0.0130]))
@@ -79,6 +82,7 @@ def test_vmap_over_a_batch_of_ships(sr108_mss):
     assert not np.allclose(traj.r[0], traj.r[1])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["Y_v", "N_r", "K_phi", "c_Rrrv", "GM"])
 def test_grad_matches_central_differences(sr108_mss, name):
     loss = jax.jit(loss_fn(sr108_mss))
@@ -92,6 +96,7 @@ def test_grad_matches_central_differences(sr108_mss, name):
     assert float(g) == pytest.approx(float(fd), rel=1e-6)
 
 
+@pytest.mark.slow
 def test_grad_with_checkpointing_equals_plain():
     a, b = trajectory_gradient(False), trajectory_gradient(True)
     for k in ("N_r", "Y_v", "A_R", "K_p"):
@@ -249,6 +254,7 @@ def test_kinematics_reduce_to_4dof():
 
 # --- command line ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_cli_simulate_writes_csv_and_png(tmp_path):
     out, png = tmp_path / "run.csv", tmp_path / "run.png"
     res = subprocess.run([sys.executable, "-m", "jaxship.cli", "simulate", "sr108-mss", "--duration", "60",
@@ -263,6 +269,7 @@ def test_cli_simulate_writes_csv_and_png(tmp_path):
     assert png.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_cli_help_explains_units():
     res = subprocess.run([sys.executable, "-m", "jaxship.cli", "simulate", "--help"], capture_output=True, text=True)
     assert "radians" in res.stdout and "starboard" in res.stdout

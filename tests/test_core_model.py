@@ -105,6 +105,7 @@ def test_heel_is_first_inward_then_outward(sr108_mss):
     assert abs(phi[-1] - phi[-50]) < math.radians(0.05), "heel not steady"
 
 
+@pytest.mark.slow
 def test_steering_machine_limits_angle_and_rate(sr108_mss, sr108):
     for ship, limit in ((sr108_mss, 10.0), (sr108, 35.0)):
         traj = turn(ship, 35.0, steps=400, dt=0.1)
@@ -142,6 +143,7 @@ def test_energy_conserved_without_damping(sr108_mss):
     assert np.ptp(np.asarray(traj.phi)) > 0.05, "roll should oscillate (test is not trivial)"
 
 
+@pytest.mark.slow
 def test_euler_converges_to_rk4(sr108_mss):
     x0 = sr108_mss.initial_state(u=8.0, n=80.0)
     ctrl = jaxship.Control(math.radians(10.0), 80.0)

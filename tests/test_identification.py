@@ -34,6 +34,7 @@ def full_fit(setup):
     return idf.fit(setup[1], method="lm", progress=False, max_iter=40, tol=1e-14)
 
 
+@pytest.mark.slow
 def test_noise_free_recovery_to_1e_6(setup, full_fit):
     _, _, _, tru = setup
     res = full_fit
@@ -44,6 +45,7 @@ def test_noise_free_recovery_to_1e_6(setup, full_fit):
     assert res.cost < 1e-12
 
 
+@pytest.mark.slow
 def test_identifiability_flags_and_svd(setup):
     _, problem, truth, _ = setup
     a = idf.analyse(problem, truth, threshold=0.1)

@@ -14,6 +14,7 @@ from identification.trials import read_trial
 DATA = Path(__file__).resolve().parents[1] / "datasets" / "sr108"
 
 
+@pytest.mark.slow
 def test_fit_command_writes_ship_report_plots(tmp_path, capsys):
     out, rep, png = tmp_path / "fitted.toml", tmp_path / "report.json", tmp_path / "fit.png"
     rc = main(["fit", "sr108", str(DATA / "zigzag_20_20.csv"), "--duration", "120", "--dt", "0.5",
@@ -49,6 +50,7 @@ def small(sr108):
     return start, free, oe.with_data(clean), clean, truth, np.array([float(sr108.params[n]) for n in free])
 
 
+@pytest.mark.slow
 def test_multiple_shooting_recovers_truth(small):
     start, free, _, clean, _, true = small
     ms = idf.MultipleShooting(start, clean, free=free, segments=3, dt=0.5)
@@ -66,6 +68,7 @@ def test_equation_error_is_a_close_first_guess(small):
         assert abs(g.values[n] / t - 1) < 0.1, (n, g.values[n])
 
 
+@pytest.mark.slow
 def test_adam_decreases_the_loss_towards_the_optimum(small):
     """The optax path (first order, reverse mode through the scan). L-BFGS
     shares this path but its zoom line search compiles for over a minute

@@ -31,6 +31,7 @@ def mss_report(sr108_mss):
     return imo.report(sr108_mss, u0=8.0, n=80.0, **QUICK)
 
 
+@pytest.mark.slow
 def test_report_rows_and_limits(mss_report):
     rep = mss_report
     assert rep["approach"]["L_over_V_s"] == pytest.approx(175.0 / 8.0)
@@ -48,6 +49,7 @@ def test_report_rows_and_limits(mss_report):
     assert rep["passed"] + rep["failed"] + rep["not_evaluated"] == len(rows)
 
 
+@pytest.mark.slow
 def test_capped_rudder_is_flagged_and_stopping_not_evaluated(mss_report):
     rows = mss_report["criteria"]
     turning = [r for r in rows if r["trial"].startswith("turning circle")]
@@ -59,6 +61,7 @@ def test_capped_rudder_is_flagged_and_stopping_not_evaluated(mss_report):
     assert turning[0]["status"] == "fail"
 
 
+@pytest.mark.slow
 def test_report_trials_equal_the_runners(mss_report, sr108_mss):
     import jax
     from jaxship.manoeuvres import runners as M
@@ -81,6 +84,7 @@ def test_report_json_and_text(mss_report):
                and r["criterion"].startswith("advance"))
 
 
+@pytest.mark.slow
 def test_cli_turning_zigzag_stopping(tmp_path, capsys):
     from jaxship.cli import main
 

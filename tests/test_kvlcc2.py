@@ -46,6 +46,7 @@ def test_ship_file_loads_and_is_the_identified_set():
     assert float(ship.params["Y_delta"]) < 0 and float(ship.params["N_delta"]) > 0
 
 
+@pytest.mark.slow
 def test_unseen_zigzag_heading_rms(unseen):
     log, sim, _, _ = unseen
     psi = np.interp(np.asarray(sim.t), log.t, log.columns["psi"])

@@ -40,6 +40,7 @@ def test_straight_running_is_an_equilibrium_at_the_requested_speed(sr108, op02):
     assert float(back.state.u) == pytest.approx(U, rel=1e-10)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ship_name,froude", [("sr108", 0.2), ("sr108", 0.3), ("sr108-mss", 0.25)])
 def test_jacobian_equals_analytic_to_machine_precision(ship_name, froude):
     ship = jaxship.load_ship(ship_name)
@@ -106,6 +107,7 @@ def _fd_reduced(ship, op, h=1e-6):
     return A, B
 
 
+@pytest.mark.slow
 def test_steady_turn_is_an_equilibrium_and_the_jacobian_matches_finite_differences(sr108, turn10):
     s = turn10.state
     assert float(linear.residual(sr108, turn10)) < 1e-10
@@ -167,6 +169,7 @@ def test_transfer_functions_match_the_state_space_and_roll_is_non_minimum_phase(
     assert np.max(np.asarray(phi)[:20]) > 0 and float(phi[-1]) < 0
 
 
+@pytest.mark.slow
 def test_nomoto_fit_recovers_a_known_second_order_model(lin02):
     """Decouple roll from SR108's A: rudder -> yaw rate is then exactly
     Nomoto's second-order form, with K, T1, T2, T3 from the 2x2 sway-yaw block."""
@@ -189,6 +192,7 @@ def test_nomoto_fit_recovers_a_known_second_order_model(lin02):
     assert nm.T_equivalent == pytest.approx(T1 + T2 - T3, rel=1e-8)
 
 
+@pytest.mark.slow
 def test_nomoto_fit_to_sr108(lin02):
     nm = linear.nomoto(lin02)
     assert nm.K1 == pytest.approx(nm.K_dc, rel=0.03)
@@ -218,6 +222,7 @@ def test_linear_simulation_through_simulate_is_exact_for_the_linear_states(sr108
     assert float(traj.u[-1]) == float(op02.state.u)  # surge held
 
 
+@pytest.mark.slow
 def test_linear_and_nonlinear_agree_for_small_rudder_and_part_for_large(sr108, lin02, op02):
     from jaxship import manoeuvres
 
@@ -231,6 +236,7 @@ def test_linear_and_nonlinear_agree_for_small_rudder_and_part_for_large(sr108, l
     assert err[1] > 0.5
 
 
+@pytest.mark.slow
 def test_traces_under_jit_vmap_and_grad(sr108, lin02):
     @jax.jit
     def A_at(froude):
@@ -250,6 +256,7 @@ def test_traces_under_jit_vmap_and_grad(sr108, lin02):
     assert float(g_j) > 0  # more negative K_p, more negative p_dot / p
 
 
+@pytest.mark.slow
 def test_float32_close_to_float64(sr108, lin02):
     with jax.enable_x64(False):
         ship32 = jaxship.load_ship("sr108")

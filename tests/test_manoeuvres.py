@@ -38,6 +38,7 @@ def reference_trial(ship, kind, rudder_deg, switch_deg=None, u0=8.0, n=80.0, dt=
     return np.array(xs), np.array(cs)
 
 
+@pytest.mark.slow
 def test_zigzag_matches_independent_loop(sr108_mss):
     T = 100.0
     ref, ref_c = reference_trial(sr108_mss, "zigzag", 10.0, 10.0, T=T)
@@ -70,6 +71,7 @@ def test_zigzag_rule_reverses_at_first_sample_past_switch(sr108_mss):
 TURN = dict(dt=0.5, duration=400.0)
 
 
+@pytest.mark.slow
 def test_execute_time_holds_rudder_amidships(sr108_mss):
     traj = M.turning(sr108_mss, 10.0, execute_time=10.0, **TURN)
     t, dc = np.asarray(traj.t), np.asarray(traj.delta_c)
@@ -79,6 +81,7 @@ def test_execute_time_holds_rudder_amidships(sr108_mss):
     assert float(m["time_to_90_s"]) > 0
 
 
+@pytest.mark.slow
 def test_turning_port_mirrors_starboard_for_constant_gamma(sr108_mss, sr108):
     # Fact: with constant gamma the model is symmetric under y, v, r, p, phi, delta -> -(...).
     tr = M.turning(sr108_mss, jnp.array([10.0, 10.0]), side=jnp.array([1.0, -1.0]), **TURN)
@@ -104,6 +107,7 @@ def test_rudder_saturation_is_reported(sr108_mss):
     assert float(m["tactical_diameter_m"][0]) == pytest.approx(float(m["tactical_diameter_m"][1]), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_turning_steady_values_are_consistent(sr108):
     m = metrics.turning_metrics(M.turning(sr108, 35.0, **TURN), sr108)
     assert float(m["steady_rate_variation_frac"]) < 1e-3
@@ -115,6 +119,7 @@ def test_turning_steady_values_are_consistent(sr108):
 BATCH_T, BATCH_DT = 150.0, 0.5
 
 
+@pytest.mark.slow
 def test_thousand_zigzags_batched_equal_single_runs(sr108_mss):
     rng = np.random.default_rng(3)
     N = 1000
@@ -147,6 +152,7 @@ def test_batch_over_ship_params(sr108_mss):
         np.testing.assert_allclose(np.asarray(tr.psi[i]), np.asarray(one.psi), rtol=1e-11, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_overshoot_gradient_matches_finite_difference(sr108_mss):
     def over(scale):
         ship = sr108_mss.replace(N_r=sr108_mss.params["N_r"] * scale)
@@ -171,6 +177,7 @@ def test_steady_speed_matches_seed_froude(sr108):
     assert abs(float(sr108.derivatives(x, Control(0.0, 79.10)).u)) < 1e-12
 
 
+@pytest.mark.slow
 def test_controllers_trace_under_jit_and_vmap(sr108_mss):
     from jaxship import simulate
 
@@ -183,6 +190,7 @@ def test_controllers_trace_under_jit_and_vmap(sr108_mss):
     assert out.shape == (2,) and np.all(np.isfinite(np.asarray(out)))
 
 
+@pytest.mark.slow
 def test_pull_out_and_spirals_show_a_stable_ship(sr108_mss):
     po = M.pull_out(sr108_mss, 10.0, turn_time=300.0, duration=900.0, dt=0.5)
     m = metrics.pull_out_metrics(po, 300.0)
@@ -229,6 +237,7 @@ def test_bad_initial_speed_names_the_argument(sr108):
         M.zigzag(sr108, 10.0, 10.0, duration=0.01)
 
 
+@pytest.mark.slow
 def test_zigzag_float32(sr108_mss):
     with jax.enable_x64(False):
         tr = M.zigzag(sr108_mss, 10.0, 10.0, duration=BATCH_T, dt=BATCH_DT)

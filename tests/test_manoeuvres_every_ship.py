@@ -64,6 +64,7 @@ def _udot(ship, state, control):
     return ship.derivatives(state, control).u
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SHIPS)
 def test_one_trim_solver_gives_straight_running(name):
     ship, op = ship_of(name), approach(name)
@@ -83,6 +84,7 @@ def test_one_trim_solver_gives_straight_running(name):
         assert ship.froude(float(u)) == pytest.approx(0.2, rel=1e-10)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SHIPS)
 def test_analytic_linearisation_agrees_with_the_jacobian(name):
     ship, op = ship_of(name), approach(name)
@@ -107,6 +109,7 @@ def turns(name):
     return jax.tree.map(lambda a: np.asarray(a[0]), tr), jax.tree.map(lambda a: np.asarray(a[1]), tr)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SHIPS)
 def test_turning_circle_turns_the_right_way_and_mirrors_where_symmetric(name):
     stbd, port = turns(name)

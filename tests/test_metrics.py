@@ -39,6 +39,7 @@ def circle(R, side=1.0, psi0=0.0, omega=0.01, dt=0.7, T=1000.0, straight=0.0, U=
     return make_traj(t, x, y, psi, u=jnp.full_like(t, U), r=r)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("side", [1.0, -1.0])
 @pytest.mark.parametrize("psi0", [0.0, 0.6])
 def test_circle_advance_transfer_tactical(side, psi0):
@@ -59,6 +60,7 @@ def test_circle_advance_transfer_tactical(side, psi0):
     assert float(m["steady_rate_deg_s"]) == pytest.approx(side * math.degrees(0.01), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_circle_after_straight_approach_with_execute_time():
     R, omega = 500.0, 0.012
     traj = circle(R, 1.0, 0.3, omega=omega, dt=0.3, T=800.0, straight=100.0)
@@ -89,6 +91,7 @@ def test_crossing_is_interpolated_not_nearest_sample():
     assert abs(float(m["tactical_diameter_m"]) - 2 * R) < 1.5
 
 
+@pytest.mark.slow
 def test_unreached_quantity_is_nan():
     m = metrics.turning_metrics(circle(500.0, T=200.0))  # 200 s at 0.01 rad/s: 115 deg
     assert bool(m["found_90"]) and not bool(m["found_180"])
@@ -154,6 +157,7 @@ def test_zigzag_first_and_second_overshoot_differ():
     assert float(m["overshoot_2_deg"]) == pytest.approx(8.0, abs=1e-3)
 
 
+@pytest.mark.slow
 def test_zigzag_overshoot_gradient_matches_amplitude():
     def over(A):
         t = jnp.arange(0.0, 200.0, 0.5)

@@ -45,6 +45,7 @@ def test_samples_have_the_asked_distribution(sampler, sr108):
     assert abs(np.corrcoef(d["param:N_r"], d["param:Y_v"])[0, 1]) < 0.05
 
 
+@pytest.mark.slow
 def test_samples_do_not_depend_on_chunking(sampler, straight):
     other = mc.run(FN, sampler, n=250, chunk_size=250)
     for k in sampler.names:
@@ -61,6 +62,7 @@ def test_each_output_is_the_readable_rollout_of_its_sample(sampler, straight):
         assert abs(float(ref.u[-1]) - straight.outputs.u[i]) < 1e-10 * abs(float(ref.u[-1]))
 
 
+@pytest.mark.slow
 def test_interrupted_run_resumes_without_redoing_chunks(sampler, straight, tmp_path):
     class Interrupt(Exception):
         pass
@@ -109,6 +111,7 @@ def test_bad_names_are_named(sr108):
         mc.Sampler(sr108, x0, params={"N_r": 0.1})
 
 
+@pytest.mark.slow
 def test_sharded_over_two_devices_matches_one(tmp_path):
     """Run in a child process: the device count must be set before jax starts."""
     script = textwrap.dedent("""
@@ -135,6 +138,7 @@ def test_sharded_over_two_devices_matches_one(tmp_path):
     assert out.returncode == 0 and "OK" in out.stdout, out.stderr[-2000:]
 
 
+@pytest.mark.slow
 def test_cli_writes_samples_and_final_states(tmp_path, capsys):
     from jaxship import cli
 

@@ -31,6 +31,7 @@ def _run(code):
                           cwd=ROOT)
 
 
+@pytest.mark.slow
 def test_importing_plots_changes_no_backend():
     imports = "; ".join(f"import {m}" for m in MODULES)
     code = ("import sys, matplotlib; matplotlib.use('svg'); " + imports + "; "
@@ -46,6 +47,7 @@ def test_importing_plots_changes_no_backend():
     assert res.returncode == 0 and "OK" in res.stdout, res.stderr[-2000:]
 
 
+@pytest.mark.slow
 def test_saving_a_figure_leaves_backend_and_pyplot_alone(tmp_path):
     code = ("import sys, matplotlib; matplotlib.use('svg'); import jaxship; from jaxship.plots import trajectory; "
             "s = jaxship.load_ship('sr108-mss'); "
@@ -100,6 +102,7 @@ def test_overview_png_and_units(tmp_path, turn, monkeypatch):
     np.testing.assert_allclose(ax.lines[0].get_ydata(), np.asarray(turn.r), rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_manoeuvre_figures(tmp_path, ship, turn):
     from jaxship import manoeuvres as M
     from jaxship.plots import manoeuvres as mp
@@ -126,6 +129,7 @@ def test_manoeuvre_figures(tmp_path, ship, turn):
     assert fig.axes[0].get_ylabel() == f"steady yaw rate r [{state.DISPLAY_UNITS['r']}]"
 
 
+@pytest.mark.slow
 def test_linear_figures(tmp_path, ship):
     from jaxship import linear
     from jaxship.plots import linear as lp
@@ -170,6 +174,7 @@ def _fake_problem(n_logs, channels, n=300):
     return SimpleNamespace(prepared=prepared, predict=lambda z: preds)
 
 
+@pytest.mark.slow
 def test_fit_figure_is_legible_at_many_logs_and_channels(tmp_path):
     from identification import plots as ip
 

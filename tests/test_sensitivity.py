@@ -24,6 +24,7 @@ def final_heading(x0):
     return jax.jit(lambda ship: simulate(ship, x0, CTRL, 0.1, STEPS, save="final", check=False).psi)
 
 
+@pytest.mark.slow
 def test_elasticities_match_central_differences(sr108, x0):
     fn = final_heading(x0)
     el = se.elasticities(fn, sr108, NAMES)
@@ -39,6 +40,7 @@ def test_elasticities_match_central_differences(sr108, x0):
     assert float(el["A_R"]) > 0 and float(el["N_r"]) < 0
 
 
+@pytest.mark.slow
 def test_normalised_histories_match_differences(sr108, x0):
     fn = jax.jit(lambda ship: simulate(ship, x0, CTRL, 0.1, STEPS, check=False).psi)
     hist = se.normalised_histories(fn, sr108, ["N_r", "c_pv"])
@@ -69,6 +71,7 @@ def test_sobol_additive_function():
     assert res.total[3] == 0.0
 
 
+@pytest.mark.slow
 def test_sobol_ship_on_montecarlo(sr108, x0, tmp_path):
     fn = lambda ship, x: simulate(ship, x, CTRL, 0.1, 100, save="final", check=False).psi
     ranges = {"A_R": 0.2, "Y_p": 0.2, "N_r": 0.2}   # Y_p = 0 for SR108: varying it does nothing

@@ -35,6 +35,7 @@ def test_ship_file_says_what_it_is(pair):
     assert bj.model.NAME == "blanke_jensen" and float(bj.params["GM"]) == 0.3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("side", [+1, -1])
 def test_unseen_turning_circle_tactical_diameter(pair, side):
     sn, bj, u0 = pair
@@ -45,6 +46,7 @@ def test_unseen_turning_circle_tactical_diameter(pair, side):
     assert abs(td[1] / td[0] - 1) < TOL, td
 
 
+@pytest.mark.slow
 def test_unseen_zigzag_15_15_overshoots(pair):
     sn, bj, u0 = pair
     ov = []
@@ -55,6 +57,7 @@ def test_unseen_zigzag_15_15_overshoots(pair):
     assert np.all(np.abs(ov[1] / ov[0] - 1) < TOL), ov
 
 
+@pytest.mark.slow
 def test_batches_and_differentiates(pair):
     """vmap over rudder angles and grad of the final heading w.r.t. N_delta."""
     _, bj, u0 = pair
