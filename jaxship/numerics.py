@@ -51,11 +51,6 @@ def sincos(x):
     return jnp.where(q >= 2.0, -sin, sin), jnp.where(odd ^ (q >= 2.0), -cos, cos)
 
 
-def library_sincos(x):
-    """(jnp.sin x, jnp.cos x): the readable backend's trigonometry."""
-    return jnp.sin(x), jnp.cos(x)
-
-
 def inv3(A):
     """Inverse of a 3x3 matrix by its adjugate: no LU, cheap to compile and differentiate."""
     (a, b, c), (d, e, f), (g, h, i) = [[A[r, k] for k in range(3)] for r in range(3)]

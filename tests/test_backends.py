@@ -229,3 +229,22 @@ def test_a_zero_coefficient_left_out_of_the_fast_step_still_has_its_gradient():
     g = {b: float(jax.jvp(lambda v, b=b: heading(v, b), (0.0,), (1.0,))[1]) for b in BACKENDS}
     assert g["fast"] != 0.0
     assert abs(g["fast"] - g["readable"]) <= 1e-9 * abs(g["readable"])
+
+
+def test_fast_form_follows_a_gz_table():
+    """A Blanke & Jensen ship with a GZ table (tests/data): the fast form's table branch equals the readable
+    restoring at heel angles inside and beyond the table, both sides."""
+    from pathlib import Path
+
+    ship = jaxship.load_ship(Path(__file__).parent / "data" / "bj_gz_table.toml")
+    assert float(ship.params["table_phi_1"]) > 0
+    phi = jnp.linspace(-1.2, 1.2, 41)
+    k = phi.shape[0]
+    s = jaxship.State(u=jnp.full(k, 8.0), v=jnp.zeros(k), r=jnp.zeros(k), x=jnp.zeros(k), y=jnp.zeros(k),
+                      psi=jnp.zeros(k), p=jnp.zeros(k), phi=phi, delta=jnp.zeros(k), n=jnp.full(k, 80.0))
+    form = models.fast_form(ship.model)
+    P = {key: jnp.asarray(v) for key, v in ship.params.items()}
+    got = form.body_accelerations(form.prepare(P), s, sincos)[2]
+    ref = jax.vmap(lambda st: ship.model.body_accelerations(P, st))(s)[2]
+    assert float(jnp.max(jnp.abs(ref))) > 0
+    np.testing.assert_allclose(np.asarray(got), np.asarray(ref), rtol=1e-10, atol=1e-14)

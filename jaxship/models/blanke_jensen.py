@@ -184,7 +184,10 @@ def has_table(P):
 
 
 def _gz(P, knots, phi):
+    """GZ from the polynomial, or from the table when knots are given (None: no table, known when traced)."""
     poly = P["GM"] * phi + P["GZ_phi3"] * phi**3 + P["GZ_phi5"] * phi**5
+    if knots is None:
+        return poly
     x, y, m = knots
     side = jax.lax.stop_gradient(jnp.where(phi >= 0, 1.0, -1.0))
     table = side * _hermite(x, y, m, side * phi)
@@ -328,11 +331,7 @@ def fast_body_accelerations(F, s, sincos):
     lat = {k: LATERAL_TERMS[k](q) for row in F["YKN"] for _, k in row}
     X = _force(F["X"], sur, F["ext"][0], s.u)
     Y, K, N = (_force(row, lat, ext, s.u) for row, ext in zip(F["YKN"], F["ext"][1:]))
-    if F["knots"] is None:
-        gz_phi = P["GM"] * s.phi + P["GZ_phi3"] * s.phi**3 + P["GZ_phi5"] * s.phi**5
-    else:
-        gz_phi = _gz(P, F["knots"], s.phi)
-    K = K - F["W0"] * inv_U * inv_U * gz_phi / L
+    K = K - F["W0"] * inv_U * inv_U * _gz(P, F["knots"], s.phi) / L
     cphi = sincos(s.phi)[1]
     nu = (q["u1"], q["v"], q["p"], q["r"])
     cor = rigid_body.coriolis_forces_4dof_heeled(P["m"], P["x_G"], P["z_G"], nu, s.phi, cos_phi=cphi)
