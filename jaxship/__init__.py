@@ -8,7 +8,8 @@ switches it on. Call it before creating any array.
 
 import jax
 
-from jaxship.errors import NonFiniteRolloutError, ShipFileError, StateError, TrialLogError
+from jaxship.errors import (CSVFormatError, JaxshipError, NonFiniteRolloutError, ParameterError, ShipFileError,
+                            StateError, TrialLogError)
 from jaxship.ship import Ship, constant_control, load_ship
 from jaxship.linear import linearize
 from jaxship.ships import builtin_ships
@@ -25,4 +26,5 @@ __all__ = [
     "Control", "State", "Trajectory", "Ship", "load_ship", "simulate", "constant_control",
     "builtin_ships", "enable_x64", "linearize", "STATE_FIELDS", "CONTROL_FIELDS",
     "NonFiniteRolloutError", "ShipFileError", "StateError", "TrialLogError",
+    "JaxshipError", "ParameterError", "CSVFormatError",
 ]

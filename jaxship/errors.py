@@ -1,15 +1,33 @@
-"""Exceptions that name what is wrong: the file, key, field, step or row."""
+"""Exceptions that name what is wrong: the file, key, field, step or row.
+
+Every error jaxship raises on bad input derives from `JaxshipError`, and also
+from the built-in type a caller would expect (ValueError, FloatingPointError),
+so `except ValueError` keeps working and `except JaxshipError` catches exactly
+the project's own errors (the fuzz tests hold every reader to that).
+"""
 
 
-class ShipFileError(ValueError):
+class JaxshipError(Exception):
+    """Base of every error jaxship raises on bad input."""
+
+
+class ShipFileError(JaxshipError, ValueError):
     """A ship data file is malformed: names the file and the key."""
 
 
-class StateError(ValueError):
+class StateError(JaxshipError, ValueError):
     """An initial state is unusable: names the field."""
 
 
-class NonFiniteRolloutError(FloatingPointError):
+class ParameterError(JaxshipError, ValueError):
+    """An argument of a function or command is unusable: names the parameter (dt, steps, --n, ...)."""
+
+
+class CSVFormatError(JaxshipError, ValueError):
+    """A CSV file in jaxship's dialect is malformed: names the file, column and row."""
+
+
+class NonFiniteRolloutError(JaxshipError, FloatingPointError):
     """A rollout produced NaN or inf: names the first step and fields."""
 
     def __init__(self, message, step=None, fields=()):
@@ -18,5 +36,5 @@ class NonFiniteRolloutError(FloatingPointError):
         self.fields = tuple(fields)
 
 
-class TrialLogError(ValueError):
+class TrialLogError(JaxshipError, ValueError):
     """A trial log is malformed: names the file, column and row."""

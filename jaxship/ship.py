@@ -8,7 +8,6 @@ model module, name and grouping travel as static data.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -109,8 +108,7 @@ class Ship:
         """Write (or return) a ship file that load_ship reads back to these params."""
         text = ships.dump(self.model, self.params, self.groups, self.meta, comments)
         if path is not None:
-            Path(path).parent.mkdir(parents=True, exist_ok=True)
-            Path(path).write_text(text)
+            ships.write_text_atomic(path, text)
         return text
 
     def froude(self, U):
@@ -131,7 +129,12 @@ class _Frozen:
 
 
 def load_ship(name_or_path) -> Ship:
-    """A built-in ship by name ("sr108", "sr108-mss") or a ship file path."""
+    """A built-in ship by name ("sr108", "sr108-mss") or a ship file path.
+
+    A built-in name always means the built-in ship; anything else is a path when
+    it has a path separator, ends in .toml or names an existing file (see
+    jaxship.ships). Raises ShipFileError naming the file and key.
+    """
     model, params, groups, meta = ships.load(name_or_path)
     return Ship(model, params, groups, meta)
 

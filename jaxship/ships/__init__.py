@@ -1,16 +1,32 @@
 """Ship data files: find, read, validate and write them.
 
-A ship file is TOML with top-level `name`, `model`, optional `description`,
-`source`, `extends` (a ship to start from), an optional free-form `[info]`
-table, and one table for each parameter section the model declares
-(jaxship.models). Keys ending in `_deg` hold degrees (deg/s for rates) and
-become radians without the suffix. A missing or unknown key is an error that
-names the file, section and key.
+A ship file is TOML (UTF-8) with top-level `name`, `model`, optional
+`description`, `source`, `extends` (a ship to start from), an optional
+free-form `[info]` table, and one table for each parameter section the model
+declares (jaxship.models). Keys ending in `_deg` hold degrees (deg/s for rates)
+and become radians without the suffix; a key may be given in one form only
+(`delta_max` or `delta_max_deg`, not both). A missing or unknown key, a
+non-number, a non-finite value or a physically meaningless one (a mass, length,
+area, density or actuator limit that is not positive, or outside the range in
+`PHYSICAL`) is a ShipFileError naming the file, section and key.
+
+Names and paths (`resolve`):
+
+* a built-in ship name ("sr108", "sr108-mss", ...) always means the built-in
+  ship, whatever files or folders of that name the current directory holds;
+* anything else is a path when it looks like one: it contains a path
+  separator, ends in ".toml", or names an existing file;
+* `extends = "..."` follows the same rule, with a relative path taken against
+  the folder of the file that names it (not the current directory); a bare
+  name that is not built-in also finds `<name>.toml` in that folder.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import tempfile
 import tomllib
 from pathlib import Path
 
@@ -22,49 +38,154 @@ from jaxship.models import get as get_model
 SHIP_DIR = Path(__file__).resolve().parent
 TOP_LEVEL = {"name", "model", "description", "source", "extends", "info"}
 
+# Physical sense, by parameter name, for every model that has the parameter:
+# name -> (lowest, highest, lower bound allowed?, what it is, unit). Angles in radians.
+PHYSICAL = {
+    "L": (0.0, 2000.0, False, "length between perpendiculars", "m"),
+    "rho": (500.0, 2000.0, False, "water density", "kg/m^3"),
+    "g": (0.0, 100.0, False, "acceleration of gravity", "m/s^2"),
+    "nabla": (0.0, 1e8, False, "displacement volume", "m^3"),
+    "m": (0.0, math.inf, False, "mass", ""),
+    "I_x": (0.0, math.inf, False, "roll moment of inertia", ""),
+    "I_z": (0.0, math.inf, False, "yaw moment of inertia", ""),
+    "A_R": (0.0, math.inf, False, "rudder area", "m^2"),
+    "aspect_ratio": (0.0, math.inf, False, "rudder aspect ratio", ""),
+    "D": (0.0, math.inf, False, "propeller diameter", "m"),
+    "delta_max": (0.0, math.pi / 2, False, "rudder angle limit", "rad (90 deg)"),
+    "delta_dot_max": (0.0, math.pi, False, "rudder rate limit", "rad/s (180 deg/s)"),
+    "T_rudder": (0.0, math.inf, False, "steering-machine time constant", "s"),
+    "n_max": (0.0, 1e5, False, "shaft speed limit", "rpm"),
+    "T_m_coeff": (0.0, math.inf, False, "shaft time-constant coefficient", ""),
+    "T_m_low": (0.0, math.inf, False, "shaft time constant at low speed", "s"),
+    "n_low": (0.0, math.inf, True, "low shaft-speed threshold", "rps"),
+    "U_norm": (0.0, math.inf, False, "normalising speed", "m/s"),
+    "n_norm": (0.0, math.inf, False, "normalising shaft speed", ""),
+}
+
 
 def builtin_ships():
     return sorted(p.stem for p in SHIP_DIR.glob("*.toml"))
 
 
-def resolve(name_or_path) -> Path:
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        if not p.exists():
+def looks_like_path(name: str) -> bool:
+    """True when a ship argument is meant as a file: a separator or a .toml suffix."""
+    return os.sep in name or "/" in name or (os.altsep or "/") in name or name.endswith(".toml")
+
+
+def resolve(name_or_path, relative_to=None) -> Path:
+    """The ship file a name or path means (see the module docstring for the rule).
+
+    relative_to: the folder a relative path is taken against (the folder of the
+    file whose `extends` names it); the current directory when None.
+    """
+    if isinstance(name_or_path, Path):
+        text, is_path = str(name_or_path), True
+    elif isinstance(name_or_path, str):
+        text, is_path = name_or_path, looks_like_path(name_or_path)
+    else:
+        raise ShipFileError(f"a ship is a built-in name or a path, got {type(name_or_path).__name__} "
+                            f"{name_or_path!r}")
+    if not text.strip():
+        raise ShipFileError(f"empty ship name; built-in ships: {builtin_ships()}")
+    if not is_path and "\x00" not in text and (SHIP_DIR / f"{text}.toml").is_file():
+        return SHIP_DIR / f"{text}.toml"
+    if "\x00" in text:
+        raise ShipFileError(f"ship name {text!r} contains a NUL character")
+    p = Path(text).expanduser()
+    if relative_to is not None and not p.is_absolute():
+        p = Path(relative_to) / p
+    if not is_path and relative_to is not None and not p.exists() and p.with_name(p.name + ".toml").is_file():
+        p = p.with_name(p.name + ".toml")   # extends = "base" finds base.toml beside the file
+    if is_path or p.exists():
+        if p.is_dir():
+            raise ShipFileError(f"{p}: is a folder, not a ship file")
+        if not p.is_file():
             raise ShipFileError(f"{p}: no such ship file")
         return p
-    candidate = SHIP_DIR / f"{name_or_path}.toml"
-    if candidate.exists():
-        return candidate
     raise ShipFileError(
-        f"unknown ship {name_or_path!r}: not a file, and not one of the built-in ships {builtin_ships()}")
+        f"unknown ship {text!r}: not a built-in ship {builtin_ships()}, and no file of that name"
+        + (f" in {relative_to}" if relative_to is not None else ""))
+
+
+def _load_toml(path: Path) -> dict:
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ShipFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ShipFileError(f"{path}: not a UTF-8 text file (byte {exc.start}: {raw[exc.start:exc.start + 1]!r}); "
+                            f"ship files are UTF-8 TOML") from None
+    if "\x00" in text:
+        raise ShipFileError(f"{path}: contains a NUL byte; ship files are UTF-8 TOML text")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ShipFileError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ShipFileError(f"{path}: not valid TOML: nested too deeply") from None
+
+
+def _strip_forms(table: dict, names) -> dict:
+    """The base table without any form (x or x_deg) of the names a derived file gives."""
+    drop = set()
+    for key in names:
+        base = key[:-4] if key.endswith("_deg") else key
+        drop |= {base, base + "_deg"}
+    return {k: v for k, v in table.items() if k not in drop}
 
 
 def _read(path: Path, seen=()) -> dict:
-    if path in seen:
+    key = path.resolve()
+    if key in seen:
         raise ShipFileError(f"{path}: 'extends' forms a cycle through {[str(s) for s in seen]}")
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ShipFileError(f"{path}: not valid TOML: {exc}") from None
+    data = _load_toml(path)
     base = data.pop("extends", None)
     if base is None:
         return data
-    merged = _read(resolve(base), seen + (path,))
-    for key, value in data.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = {**merged[key], **value}
+    if not isinstance(base, str):
+        raise ShipFileError(f"{path}: top-level key 'extends' must be a ship name or a path (a string), "
+                            f"got {type(base).__name__} {base!r}")
+    try:
+        base_path = resolve(base, relative_to=path.parent)
+    except ShipFileError as exc:
+        raise ShipFileError(f"{path}: key 'extends': {exc}") from None
+    merged = _read(base_path, seen + (key,))
+    for k, value in data.items():
+        if isinstance(value, dict) and isinstance(merged.get(k), dict):
+            merged[k] = {**_strip_forms(merged[k], value), **value}
         else:
-            merged[key] = value
+            merged[k] = value
     return merged
+
+
+def _check_physical(origin, section, name, key, raw, value):
+    """value: in the API's units (radians); raw: as the file gives it."""
+    if name not in PHYSICAL:
+        return
+    lo, hi, inclusive, what, unit = PHYSICAL[name]
+    ok_lo = value >= lo if inclusive else value > lo
+    if not (ok_lo and value <= hi):
+        rng = f"{'>=' if inclusive else '>'} {lo:g}" + (f" and <= {hi:.6g}" if math.isfinite(hi) else "")
+        rng += f" {unit}" if unit else ""
+        shown = f"{raw!r} deg = {value!r} rad" if key.endswith("_deg") else repr(raw)
+        raise ShipFileError(f"{origin}: [{section}] {key} = {shown} is not physical: the {what} must be {rng}")
 
 
 def parse(data: dict, origin: str):
     """Validated (model, params, groups, meta) from a ship-file dict."""
+    origin = str(origin)
+    if not isinstance(data, dict):
+        raise ShipFileError(f"{origin}: a ship file is a TOML table, got {type(data).__name__}")
     for key in data:
         if key not in TOP_LEVEL and not isinstance(data[key], dict):
             raise ShipFileError(f"{origin}: unknown top-level key {key!r}")
+    for key in ("name", "model", "description", "source"):
+        if key in data and not isinstance(data[key], str):
+            raise ShipFileError(f"{origin}: top-level key {key!r} must be a string, got {data[key]!r}")
+    if "info" in data and not isinstance(data["info"], dict):
+        raise ShipFileError(f"{origin}: top-level key 'info' must be a table, got {data['info']!r}")
     if "model" not in data:
         raise ShipFileError(f"{origin}: missing top-level key 'model' (one of the model names, e.g. 'son_nomoto')")
     try:
@@ -85,18 +206,27 @@ def parse(data: dict, origin: str):
         table = data.get(section, {})
         need = set(required.get(section, ()))
         allowed = need | set(optional.get(section, ()))
-        given = {}
+        given, form = {}, {}
         for key, value in table.items():
             name = key[:-4] if key.endswith("_deg") else key
             if name not in allowed:
                 raise ShipFileError(
                     f"{origin}: unknown key {key!r} in [{section}]; valid keys: {sorted(allowed)}")
+            if name in form:
+                raise ShipFileError(f"{origin}: [{section}] gives both {form[name]!r} and {key!r}; "
+                                    f"give one (a _deg key is in degrees, the other in radians)")
+            form[name] = key
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ShipFileError(f"{origin}: [{section}] {key} must be a number, got {value!r}")
-            value = float(value)
-            if not math.isfinite(value):
-                raise ShipFileError(f"{origin}: [{section}] {key} is not finite ({value})")
-            given[name] = math.radians(value) if key.endswith("_deg") else value
+            try:
+                raw = float(value)
+            except OverflowError:
+                raise ShipFileError(f"{origin}: [{section}] {key} = {value} is too large for a float") from None
+            if not math.isfinite(raw):
+                raise ShipFileError(f"{origin}: [{section}] {key} is not finite ({raw})")
+            converted = math.radians(raw) if key.endswith("_deg") else raw
+            _check_physical(origin, section, name, key, raw, converted)
+            given[name] = converted
         missing = sorted(need - set(given))
         if missing:
             raise ShipFileError(f"{origin}: missing key(s) {missing} in [{section}]")
@@ -118,8 +248,8 @@ def load(name_or_path):
 
 
 def _fmt(value) -> str:
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, str):   # a TOML basic string: JSON's escapes are TOML's (DEL must be escaped too)
+        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_fmt(v) for v in value) + "]"
     if isinstance(value, bool):
@@ -130,8 +260,16 @@ def _fmt(value) -> str:
 ANGLE_KEYS = {"delta_max", "delta_dot_max"}
 
 
+def _angle_line(name, value) -> str:
+    """`name_deg = ...` when the degrees read back to exactly this radian value, else `name = ...` in radians."""
+    degrees = math.degrees(value)
+    if math.radians(float(repr(degrees))) == value:
+        return f"{name}_deg = {degrees!r}"
+    return f"{name} = {value!r}   # rad (degrees would not read back to the same float)"
+
+
 def dump(model, params, groups, meta, comments=None) -> str:
-    """TOML text that `load` reads back to the same params."""
+    """TOML text that `load` reads back to exactly the same params (every float to the last bit)."""
     lines = []
     for line in (comments or []):
         lines.append(f"# {line}")
@@ -151,8 +289,26 @@ def dump(model, params, groups, meta, comments=None) -> str:
         lines.append(f"\n[{section}]")
         for name in names:
             value = float(np.asarray(params[name]))
-            if name in ANGLE_KEYS:
-                lines.append(f"{name}_deg = {math.degrees(value)!r}")
-            else:
-                lines.append(f"{name} = {value!r}")
+            lines.append(_angle_line(name, value) if name in ANGLE_KEYS else f"{name} = {value!r}")
     return "\n".join(lines) + "\n"
+
+
+def write_text_atomic(path, text: str) -> Path:
+    """Write text to path atomically: a temporary file in the same folder, then os.replace."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        mask = os.umask(0o022)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
