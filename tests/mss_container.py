@@ -7,6 +7,11 @@ numbers rather than from jaxship's code. Used as a test oracle for the
     xdot = container(x, ui)
     x  = [u v r x y psi p phi delta n]  (m/s, m/s, rad/s, m, m, rad, rad/s, rad, rad, rpm)
     ui = [delta_c n_c]                  (rad, rpm)
+
+Two keyword options reach what container.m fixes (so tests can use ships where
+a wrong sign or a reciprocal shows): xG (prime, container.m has 0; enters as
+the seed's eq. 31 row operation N - xG Y, Y hydrodynamic) and T_rudder (s, the servo time
+constant; container.m's delta_dot = delta_c - delta is T_rudder = 1).
 """
 
 import math
@@ -14,7 +19,7 @@ import math
 import numpy as np
 
 
-def container(x, ui):
+def container(x, ui, xG=0.0, T_rudder=1.0):
     x = np.asarray(x, dtype=float)
     if x.shape != (10,):
         raise ValueError("x-vector must have dimension 10")
@@ -44,7 +49,7 @@ def container(x, ui):
     m, mx, my = 0.00792, 0.000238, 0.007049
     Ix, alphay, lx = 0.0000176, 0.05, 0.0313
     ly, Iz = 0.0313, 0.000456
-    Jx, Jz, xG = 0.0000034, 0.000419, 0.0
+    Jx, Jz = 0.0000034, 0.000419   # xG: the argument (container.m: 0.0)
 
     g, nabla = 9.81, 21222.0
     AR, Delta, D = 33.0376, 1.8219, 6.533
@@ -87,7 +92,7 @@ def container(x, ui):
 
     if abs(delta_c) >= delta_max * math.pi / 180:
         delta_c = math.copysign(delta_max * math.pi / 180, delta_c)
-    delta_dot = delta_c - delta
+    delta_dot = (delta_c - delta) / T_rudder
     if abs(delta_dot) >= Ddelta_max * math.pi / 180:
         delta_dot = math.copysign(Ddelta_max * math.pi / 180, delta_dot)
 
@@ -118,6 +123,9 @@ def container(x, ui):
     N = (Nv * v + Nr * r + Np * p + Nphi * phi + Nvvv * v**3 + Nrrr * r**3 + Nvvr * v**2 * r
          + Nvrr * v * r**2 + Nvvphi * v**2 * phi + Nvphiphi * v * phi**2 + Nrrphi * r**2 * phi
          + Nrphiphi * r * phi**2 + (xR + aH * xH) * FN * math.cos(delta))
+    # seed eq. 31: N - Y x_G, with Y the hydrodynamic force of eq. 22 (moments taken about the
+    # geometric centre, seed p. 206), not the inertial -(m + mx) u r that container.m adds to its Y
+    N = N - xG * (Y + (m + mx) * u * r)
 
     detM = m22 * m33 * m44 - m32**2 * m44 - m42**2 * m33
 
@@ -135,9 +143,9 @@ def container(x, ui):
     ])
 
 
-def rk4(x, ui, h):
-    k1 = container(x, ui)
-    k2 = container(x + h / 2 * k1, ui)
-    k3 = container(x + h / 2 * k2, ui)
-    k4 = container(x + h * k3, ui)
+def rk4(x, ui, h, **options):
+    k1 = container(x, ui, **options)
+    k2 = container(x + h / 2 * k1, ui, **options)
+    k3 = container(x + h / 2 * k2, ui, **options)
+    k4 = container(x + h * k3, ui, **options)
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)

@@ -53,6 +53,44 @@ def test_mss_preset_matches_container_m_trajectory(sr108_mss):
     np.testing.assert_allclose(ours, ref, rtol=1e-9, atol=1e-9)
 
 
+# Every built-in ship has x_G = 0 and T_rudder = 1 s, where the sign of the x_G row
+# operation (N - Y x_G, eq. 31) and a servo lag of T against 1/T cannot show; this
+# ship moves the centre of gravity 3.5 m forward and slows the servo to 2.5 s.
+X_G, T_RUDDER = 0.02, 2.5
+
+
+def test_off_centre_gravity_and_slow_servo_match_container_m_derivatives(sr108_mss):
+    ship = sr108_mss.replace(x_G=X_G, T_rudder=T_RUDDER)
+    xs = random_states(50, seed=2)
+    rng = np.random.default_rng(3)
+    us = np.column_stack([rng.uniform(-0.3, 0.3, 50), rng.uniform(0.0, 200.0, 50)])
+    f = jax.jit(ship.derivatives)
+    moved = 0.0
+    for x, ui in zip(xs, us):
+        ours = np.asarray(f(jnp.asarray(x), jnp.asarray(ui)))
+        ref = container(x, ui, xG=X_G, T_rudder=T_RUDDER)
+        scale = np.maximum(np.abs(ref), 1e-12)
+        assert np.all(np.abs(ours - ref) <= 1e-10 * scale + 1e-15), (x, ui, ours - ref)
+        moved = max(moved, abs(ref[2] - container(x, ui)[2]) / abs(ref[2]))
+    assert moved > 1e-3, "x_G should change the yaw acceleration (test is not trivial)"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", ["readable", "fast"])
+def test_off_centre_gravity_and_slow_servo_match_container_m_trajectory(sr108_mss, backend):
+    """A 60 s 8 deg turn (below the rudder limit, so the servo lag shapes delta) on both backends."""
+    ship = sr108_mss.replace(x_G=X_G, T_rudder=T_RUDDER)
+    x0 = np.array([8.0, 0, 0, 0, 0, 0, 0, 0, 0, 80.0])
+    ui = np.array([math.radians(8.0), 80.0])
+    steps, h = 600, 0.1
+    ref = [x0]
+    for _ in range(steps):
+        ref.append(mss_rk4(ref[-1], ui, h, xG=X_G, T_rudder=T_RUDDER))
+    ref = np.array(ref)
+    traj = jaxship.simulate(ship, x0, ui, dt=h, steps=steps, backend=backend)
+    np.testing.assert_allclose(np.asarray(traj.state.to_vector()), ref, rtol=1e-9, atol=1e-9)
+
+
 @pytest.mark.parametrize("name", ["sr108", "sr108-mss"])
 @pytest.mark.parametrize("rpm,froude", [(79.10, 0.20), (118.64, 0.30), (158.19, 0.40)])
 def test_seed_rpm_gives_listed_froude_number(name, rpm, froude):

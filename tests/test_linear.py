@@ -53,6 +53,22 @@ def test_jacobian_equals_analytic_to_machine_precision(ship_name, froude):
     assert np.max(np.abs(np.asarray(jac.B - ana.B))) < 1e-14 * np.abs(np.asarray(jac.B)).max()
 
 
+@pytest.mark.slow
+def test_jacobian_equals_analytic_with_the_centre_of_gravity_off_the_origin(sr108, lin02):
+    """Every built-in Son & Nomoto ship has x_G = 0, where the -Y x_G row operation of
+    eq. 31 (in the nonlinear model and in the analytic F, G) cannot show its sign."""
+    ship = sr108.replace(x_G=0.02)
+    op = linear.straight_running(ship, froude=0.2)
+    jac = linear.linearize(ship, op, "jacobian")
+    ana = linear.linearize(ship, op, "analytic")
+    scale_A = np.abs(np.asarray(jac.A)).max(axis=0)
+    scale_A = np.where(scale_A > 0, scale_A, 1.0)
+    assert np.max(np.abs(np.asarray(jac.A - ana.A)) / scale_A) < 1e-13
+    assert np.max(np.abs(np.asarray(jac.B - ana.B))) < 1e-14 * np.abs(np.asarray(jac.B)).max()
+    # not trivial: x_G moves the yaw row by far more than the tolerance
+    assert np.max(np.abs(np.asarray(jac.A - lin02.A))[2] / scale_A) > 1e-3
+
+
 def test_seed_form_leaves_out_exactly_the_rudder_inflow_terms(sr108, op02, lin02):
     """Eq. 41 as printed has only hull coefficients in F. The jacobian also has
     the rudder force's dependence on v' and r' through alpha_R. The difference
@@ -137,7 +153,16 @@ def test_sr108_at_froude_02_is_stable_with_a_lightly_damped_roll_mode(lin02):
     assert np.sum(np.abs(ev) < 1e-12) == 1  # heading integrator
     assert np.all(ev[np.abs(ev) > 1e-12].real < 0)
     rm = linear.roll_mode(lin02)
-    assert 0.0 < rm.damping_ratio < 0.2
+    # README / docs/linear.md: eigenvalues -0.1430, -0.01245, -0.01122 +- 0.2203j, 0;
+    # roll omega_n = 0.2206 rad/s, zeta = 0.051 (each to the digits printed)
+    ev_sorted = sorted(ev, key=lambda z: (z.real, z.imag))
+    assert ev_sorted[0].real == pytest.approx(-0.1430, abs=5e-5)
+    assert ev_sorted[1].real == pytest.approx(-0.01245, abs=5e-6)
+    osc = [z for z in ev if abs(z.imag) > 1e-9]
+    np.testing.assert_allclose(sorted(np.imag(osc)), [-0.2203, 0.2203], rtol=0, atol=5e-5)
+    np.testing.assert_allclose(np.real(osc), [-0.01122, -0.01122], rtol=0, atol=5e-6)
+    assert rm.natural_frequency == pytest.approx(0.2206, abs=5e-5)
+    assert rm.damping_ratio == pytest.approx(0.051, abs=5e-4)
     assert rm.period == pytest.approx(2 * math.pi / abs(rm.eigenvalue.imag))
     # The hydrostatic estimate omega^2 = rho g nabla GM / (I_x + J_x) (no sway
     # coupling, no hydrodynamic K_phi) lands within 25% of the coupled mode.
@@ -145,6 +170,9 @@ def test_sr108_at_froude_02_is_stable_with_a_lightly_damped_roll_mode(lin02):
     Ix = (P["I_x"] + P["J_x"]) * 0.5 * P["rho"] * P["L"] ** 5
     w_hydro = math.sqrt(P["rho"] * P["g"] * P["nabla"] * P["GM"] / Ix)
     assert rm.natural_frequency == pytest.approx(w_hydro, rel=0.25)
+    # and exactly the coupled mode: omega_n = |lambda|, zeta = -Re(lambda)/|lambda|
+    assert rm.natural_frequency == pytest.approx(abs(rm.eigenvalue), rel=1e-12)
+    assert rm.damping_ratio == pytest.approx(-rm.eigenvalue.real / abs(rm.eigenvalue), rel=1e-12)
 
 
 def test_transfer_functions_match_the_state_space_and_roll_is_non_minimum_phase(lin02):
@@ -164,6 +192,7 @@ def test_transfer_functions_match_the_state_space_and_roll_is_non_minimum_phase(
     assert np.all(zr.real < 0)
     rhp = zphi[(zphi.real > 0) & (np.abs(zphi.imag) < 1e-12)]
     assert rhp.size == 1
+    assert float(rhp[0].real) == pytest.approx(0.229, abs=5e-4)   # README: s = +0.229 rad/s
     # the non-minimum-phase zero shows as an initial heel into the turn
     t, phi = linear.step_response(lin02, "phi", duration=60.0, dt=0.5)
     assert np.max(np.asarray(phi)[:20]) > 0 and float(phi[-1]) < 0
@@ -199,6 +228,9 @@ def test_nomoto_fit_to_sr108(lin02):
     assert nm.K2 == pytest.approx(nm.K_dc, rel=0.01)
     assert nm.rms_second < nm.rms_first < 0.05
     assert nm.T == pytest.approx(nm.T_equivalent, rel=0.15)
+    # README: Nomoto K = 0.1226 1/s, T = 67.3 s (to the digits printed)
+    assert nm.K1 == pytest.approx(0.1226, abs=5e-5)
+    assert nm.T == pytest.approx(67.3, abs=0.05)
 
 
 def test_linear_ship_is_a_ship_whose_jacobian_is_A(sr108, lin02, turn10):
@@ -289,10 +321,30 @@ def test_the_package_keeps_every_name_of_the_old_module():
     assert jaxship.linearize is linear.linearize
 
 
-def test_cli_linearize_prints_the_control_quantities(capsys):
+@pytest.mark.slow
+def test_cli_linearize_prints_the_control_quantities(capsys, lin02):
+    """The printed A, B, eigenvalues and roll mode are those of linearize() at Fn 0.2."""
+    import re
+
     from jaxship.cli import main
 
-    assert main(["linearize", "sr108", "--speed", "8"]) == 0
+    assert main(["linearize", "sr108", "--froude", "0.2"]) == 0
     out = capsys.readouterr().out
     for text in ("A =", "eigenvalues", "roll mode: omega_n", "Nomoto 1st order", "non-minimum phase"):
         assert text in out
+    a_block = out.split("A =\n", 1)[1].split("B^T", 1)[0]
+    A_printed = np.array([[float(v) for v in row.strip(" []").split()] for row in a_block.strip().splitlines()])
+    np.testing.assert_allclose(A_printed, np.asarray(lin02.A), rtol=1e-6, atol=1e-12)   # 7 digits printed
+    b_block = out.split("B^T =\n", 1)[1].split("eigenvalues", 1)[0]
+    B_printed = np.array([float(v) for v in b_block.replace("[", " ").replace("]", " ").split()])
+    np.testing.assert_allclose(B_printed, np.asarray(lin02.B)[:, 0], rtol=1e-5, atol=1e-6)  # %g, 6 digits
+    ev_block = out.split("eigenvalues [1/s]:\n", 1)[1].split("stable", 1)[0]
+    printed = [complex(line.replace(" ", "")) for line in ev_block.strip().splitlines()]
+    ev = [complex(z) for z in linear.eigenvalues(lin02)]
+    printed = sorted(printed, key=lambda z: (round(z.real, 6), z.imag))
+    ev = sorted(ev, key=lambda z: (round(z.real, 6), z.imag))
+    np.testing.assert_allclose(printed, ev, rtol=0, atol=1e-6)
+    rm = linear.roll_mode(lin02)
+    w, zeta = map(float, re.search(r"omega_n = ([\d.]+) rad/s, damping ratio zeta = ([\d.]+)", out).groups())
+    assert w == pytest.approx(rm.natural_frequency, abs=1e-5)
+    assert zeta == pytest.approx(rm.damping_ratio, abs=1e-5)
