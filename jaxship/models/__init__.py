@@ -156,7 +156,7 @@ def linear_prime(model):
     return getattr(model, "linear_prime", None)
 
 
-from jaxship.models import blanke_jensen, linear, son_nomoto  # noqa: E402  (they import the types above)
+from jaxship.models import blanke_jensen, linear, mmg, son_nomoto  # noqa: E402  (they import the types above)
 
-for _module in (son_nomoto, linear, blanke_jensen):
+for _module in (son_nomoto, linear, blanke_jensen, mmg):
     register(_module)

@@ -1,0 +1,287 @@
+"""MMG standard method (Yasukawa & Yoshimura 2015), 3-DOF, extended with roll
+in the seed's 4-DOF frame.
+
+Source: Yasukawa H., Yoshimura Y. (2015), "Introduction of MMG standard method
+for ship maneuvering predictions", J. Mar. Sci. Technol. 20:37-52,
+doi 10.1007/s00773-014-0293-y (eq. numbers below are the paper's, "Y&Y").
+The roll extension is ours, in the seed's 4-DOF frame (seed eq. 14-19), with
+the heeling moments of the hull and rudder lateral forces through vertical
+lever arms (as Yasukawa's own 4-DOF extensions do).
+
+State  [u v r x y psi p phi delta n] (jaxship.state): u surge (m/s) and v sway
+       (m/s) at MIDSHIP (the MMG origin; v is Y&Y's v_m), r yaw rate (rad/s),
+       x, y, psi the midship position and heading, p roll rate (rad/s), phi
+       heel (rad, + starboard down), delta actual rudder angle (rad), n actual
+       shaft speed (rpm; the paper's n_P in rps is n/60).
+Control [delta_c (rad), n_c (rpm)] through the shared steering machine and
+       shaft lag (jaxship.actuators); kinematics are jaxship.kinematics.
+Signs: SNAME axes (x fwd, y stbd, z down), the same as Y&Y's Fig. 1. Y&Y's
+       rudder angle is positive when it turns the ship to starboard (its
+       N_R = -(x_R + a_H x_H) F_N cos(delta) > 0 for delta > 0, x_R < 0),
+       which is jaxship's delta: no sign change. (MARIN's files print the
+       SNAME rudder sign, + = port turn; identification.trials negates it.)
+
+Prime system of the MMG standard (NOT jaxship.prime, which is 1/2 rho L^2 U^2):
+forces / (1/2 rho L d U^2), moments / (1/2 rho L^2 d U^2), masses / (1/2 rho
+L^2 d), inertia / (1/2 rho L^4 d), with U = sqrt(u^2 + v^2), d the draught:
+v' = v/U, r' = r L/U; x'_P, x'_R, x'_H, l'_R are lengths / L. Everything else
+in the ship file is SI (lengths in m, rpm).
+
+Equations of motion (Y&Y eq. 4, midship origin, m = rho nabla, I_zG = m k_zz^2):
+
+    (m + m_x) u_dot - (m + m_y) v r - x_G m r^2         = X_H + X_R + X_P
+    (m + m_y) v_dot + (m + m_x) u r + x_G m r_dot        = Y_H + Y_R
+    (I_zG + x_G^2 m + J_z) r_dot + x_G m (v_dot + u r)   = N_H + N_R
+
+Hull (Y&Y eq. 7-9; X'_H with -R'_0 as the paper prints it, not -R'_0 u'^2):
+
+    X'_H = -R'_0 + X'_vv v'^2 + X'_vr v' r' + X'_rr r'^2 + X'_vvvv v'^4
+    Y'_H = Y'_v v' + Y'_R r' + Y'_vvv v'^3 + Y'_vvr v'^2 r' + Y'_vrr v' r'^2 + Y'_rrr r'^3
+    N'_H = N'_v v' + N'_R r' + N'_vvv v'^3 + N'_vvr v'^2 r' + N'_vrr v' r'^2 + N'_rrr r'^3
+           (+ Y'_phi phi and N'_phi phi: optional heel-induced terms, default 0)
+
+Propeller (Y&Y eq. 10-16), n_P = n/60 rps:
+
+    X_P = (1 - t_P) rho n_P^2 D_P^4 K_T(J_P),  K_T = k_0 + k_1 J_P + k_2 J_P^2
+    J_P = u (1 - w_P) / (n_P D_P)
+    beta = atan(-v'/u'),  beta_P = beta - x'_P r'
+    1 - w_P = (1 - w_P0) [1 + (1 - exp(-C_1 |beta_P|)) (C_2 - 1)],
+              C_2 = C_2_pos for beta_P > 0, C_2_neg for beta_P <= 0   (eq. 16)
+
+  implemented with n_P^2 K_T(J_P) = k_0 n_P^2 + k_1 n_P u_P/D_P + k_2 u_P^2/D_P^2
+  (u_P = (1 - w_P) u), which is the same expression and stays finite at n = 0.
+
+Rudder (Y&Y eq. 17-30):
+
+    X_R = -(1 - t_R) F_N sin(delta)
+    Y_R = -(1 + a_H) F_N cos(delta)
+    N_R = -(x_R + a_H x_H) F_N cos(delta)        (x_R = x'_R L, x_H = x'_H L)
+    F_N = 1/2 rho A_R U_R^2 f_alpha sin(alpha_R),  U_R^2 = u_R^2 + v_R^2
+    alpha_R = delta + delta_0 - atan(v_R / u_R)   (delta_0: optional static
+              inflow-angle offset, e.g. propeller swirl; 0 in the paper)
+    u_R = epsilon u_P sqrt(eta {1 + kappa (sqrt(1 + 8 K_T/(pi J_P^2)) - 1)}^2 + 1 - eta),
+          eta = D_P / H_R
+    v_R = U gamma_R beta_R,  beta_R = beta - l'_R r',
+          gamma_R = gamma_neg for beta_R < 0, gamma_pos for beta_R >= 0
+
+  (8 K_T/(pi J_P^2) = 8 n_P^2 K_T D_P^2 / (pi u_P^2), as for the thrust.)
+
+Roll, the 4-DOF extension (seed eq. 14-19 with the body origin's vertical
+position at G, so z_G = 0 and the rigid body has no sway-roll coupling; G
+lies d - KG below the waterline):
+
+    I_xx p_dot = K_H + K_R - rho g nabla GZ(phi) - 2 zeta_roll sqrt(I_xx rho g nabla GM) p
+    I_xx = m k_xx^2     (k_xx: roll radius of gyration WITH the added inertia)
+    K_H = -z'_H (Y_H - m_y v_dot - m_x u r),  z'_H = z_H - (d - KG)
+    K_R = -z'_R Y_R,                          z'_R = z_R - (d - KG)
+    GZ(phi) = GM phi + GZ_phi3 phi^3 + GZ_phi5 phi^5
+
+  z_H and z_R are the depths (m, below the waterline) at which the hull's
+  lateral force (its velocity and added-mass parts) and the rudder force act.
+  A force Y to starboard below G heels to port (K = -z Y). The propeller
+  thrust has no roll arm; its torque reaction (|K| ~ 0.02 deg of heel for the
+  KVLCC2 at its approach rpm) is left out. With phi = p = 0 and the optional
+  heel terms 0, u_dot, v_dot, r_dot are Y&Y's 3-DOF standard exactly
+  (tests/test_mmg.py against the independent tests/mmg_numpy.py, to 1e-10).
+
+Validity: ahead motion only (u > 0, n >= 0); singular at U = 0 (prime system)
+and at u_P = 0 (the slipstream term). No four-quadrant propeller: no astern.
+
+Hooks of the model contract (jaxship.models): body_accelerations,
+validate_state, validate_params, IDENTIFICATION (hull; wake & thrust deduction;
+rudder inflow; roll; exact products fixed), ASTERN_REASON. No FAST form: the
+readable equations are already elementwise (the 2x2 sway-yaw mass matrix is
+solved in closed form), so the fast backend runs them as they are.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+
+from jaxship.models import IdentificationHints, Redundancy
+
+NAME = "mmg"
+ASTERN_THRUST = False
+ASTERN_REASON = ("the {model} standard method models the propeller by a one-quadrant K_T(J) (ahead, "
+                 "n >= 0, u > 0) and the rudder inflow by the ahead slipstream, so a stopping or "
+                 "crash-stop trial cannot be simulated with it")
+
+HULL_X = ("R_0", "X_vv", "X_vr", "X_rr", "X_vvvv")
+HULL_Y = ("Y_v", "Y_r", "Y_vvv", "Y_vvr", "Y_vrr", "Y_rrr")
+HULL_N = ("N_v", "N_r", "N_vvv", "N_vvr", "N_vrr", "N_rrr")
+
+PARAMETERS = {
+    # L, d, x_G, k_zz in m; rho kg/m^3; nabla m^3. m = rho nabla, I_zG = m k_zz^2
+    "particulars": ("L", "B", "d", "rho", "g", "nabla", "x_G", "k_zz"),
+    "added_mass": ("m_x", "m_y", "J_z"),                     # MMG prime
+    "hull": HULL_X + HULL_Y + HULL_N,                        # MMG prime
+    "propeller": ("D_P", "x_P", "k_0", "k_1", "k_2"),        # D_P m; x_P prime
+    "wake": ("w_P0", "t_P", "C_1", "C_2_pos", "C_2_neg"),
+    "rudder": ("A_R", "H_R", "x_R", "f_alpha"),              # m^2, m, prime, -
+    "interaction": ("t_R", "a_H", "x_H"),                    # -, -, prime
+    "rudder_inflow": ("epsilon", "kappa", "l_R", "gamma_neg", "gamma_pos"),
+    "stability": ("KG", "GM", "k_xx"),                       # m
+    "roll": ("z_H", "z_R", "zeta_roll"),                     # m below the waterline, m, fraction of critical
+    "steering": ("delta_max", "delta_dot_max", "T_rudder"),
+    "shaft": ("n_max", "T_m_coeff", "T_m_low", "n_low"),
+}
+
+OPTIONAL = {
+    "heel": ("Y_phi", "N_phi"),                              # MMG prime, per rad of heel
+    "restoring": ("GZ_phi3", "GZ_phi5"),                     # m per rad^3, rad^5
+    "asymmetry": ("delta_0",),                               # rad
+}
+
+
+# --------------------------------------------------------------------------
+# Forces
+# --------------------------------------------------------------------------
+
+def _sign_select(x, negative, positive):
+    """`negative` where x < 0, else `positive` (Y&Y's gamma_R, C_2 by the sign of the angle)."""
+    return jnp.where(x < 0.0, negative, positive)
+
+
+def propeller(P, u, beta, r_prime, n_rps):
+    """(u_P m/s, X_P N, n_P^2 K_T 1/s^2): inflow, surge force and the thrust loading."""
+    beta_P = beta - P["x_P"] * r_prime
+    C_2 = jnp.where(beta_P > 0.0, P["C_2_pos"], P["C_2_neg"])
+    one_minus_w = (1.0 - P["w_P0"]) * (1.0 + (1.0 - jnp.exp(-P["C_1"] * jnp.abs(beta_P))) * (C_2 - 1.0))
+    u_P = one_minus_w * u
+    D = P["D_P"]
+    n2KT = P["k_0"] * n_rps**2 + P["k_1"] * n_rps * u_P / D + P["k_2"] * (u_P / D) ** 2   # n^2 K_T(J)
+    X_P = (1.0 - P["t_P"]) * P["rho"] * D**4 * n2KT
+    return u_P, X_P, n2KT
+
+
+def rudder_normal_force(P, U, u_P, n2KT, beta, r_prime, delta):
+    """F_N (N) of Y&Y eq. 24-30."""
+    D = P["D_P"]
+    eta = D / P["H_R"]
+    slip = jnp.sqrt(1.0 + 8.0 * n2KT * D**2 / (math.pi * u_P**2))          # sqrt(1 + 8 K_T/(pi J^2))
+    u_R = P["epsilon"] * u_P * jnp.sqrt(eta * (1.0 + P["kappa"] * (slip - 1.0)) ** 2 + 1.0 - eta)
+    beta_R = beta - P["l_R"] * r_prime
+    v_R = U * _sign_select(beta_R, P["gamma_neg"], P["gamma_pos"]) * beta_R
+    alpha_R = delta + P["delta_0"] - jnp.arctan(v_R / u_R)
+    return 0.5 * P["rho"] * P["A_R"] * (u_R**2 + v_R**2) * P["f_alpha"] * jnp.sin(alpha_R)
+
+
+def forces(P, s):
+    """SI hull, propeller and rudder forces: dict of X_H, Y_H, N_H, X_P, X_R, Y_R, N_R and U."""
+    L, d, rho = P["L"], P["d"], P["rho"]
+    U = jnp.sqrt(s.u**2 + s.v**2)
+    v1, r1 = s.v / U, s.r * L / U
+    beta = jnp.arctan(-s.v / s.u)
+    q_force = 0.5 * rho * L * d * U**2
+    X_H = q_force * (-P["R_0"] + P["X_vv"] * v1**2 + P["X_vr"] * v1 * r1 + P["X_rr"] * r1**2
+                     + P["X_vvvv"] * v1**4)
+    Y_H = q_force * (P["Y_v"] * v1 + P["Y_r"] * r1 + P["Y_vvv"] * v1**3 + P["Y_vvr"] * v1**2 * r1
+                     + P["Y_vrr"] * v1 * r1**2 + P["Y_rrr"] * r1**3 + P["Y_phi"] * s.phi)
+    N_H = q_force * L * (P["N_v"] * v1 + P["N_r"] * r1 + P["N_vvv"] * v1**3 + P["N_vvr"] * v1**2 * r1
+                         + P["N_vrr"] * v1 * r1**2 + P["N_rrr"] * r1**3 + P["N_phi"] * s.phi)
+    u_P, X_P, n2KT = propeller(P, s.u, beta, r1, s.n / 60.0)
+    F_N = rudder_normal_force(P, U, u_P, n2KT, beta, r1, s.delta)
+    sd, cd = jnp.sin(s.delta), jnp.cos(s.delta)
+    X_R = -(1.0 - P["t_R"]) * F_N * sd
+    Y_R = -(1.0 + P["a_H"]) * F_N * cd
+    N_R = -(P["x_R"] + P["a_H"] * P["x_H"]) * L * F_N * cd
+    return {"U": U, "X_H": X_H, "Y_H": Y_H, "N_H": N_H, "X_P": X_P, "X_R": X_R, "Y_R": Y_R, "N_R": N_R}
+
+
+def masses(P):
+    """SI (m, m_x, m_y, J_z, I_zG)."""
+    L, d, rho = P["L"], P["d"], P["rho"]
+    m = rho * P["nabla"]
+    q_mass = 0.5 * rho * L**2 * d
+    return m, P["m_x"] * q_mass, P["m_y"] * q_mass, P["J_z"] * q_mass * L**2, m * P["k_zz"] ** 2
+
+
+def gz(P, phi):
+    """Righting arm GZ(phi), m."""
+    return P["GM"] * phi + P["GZ_phi3"] * phi**3 + P["GZ_phi5"] * phi**5
+
+
+def body_accelerations(P, s):
+    """SI (u_dot, v_dot, p_dot, r_dot)."""
+    f = forces(P, s)
+    m, m_x, m_y, J_z, I_zG = masses(P)
+    x_G = P["x_G"]
+    u_dot = (f["X_H"] + f["X_R"] + f["X_P"] + (m + m_y) * s.v * s.r + x_G * m * s.r**2) / (m + m_x)
+    # sway-yaw: [[m + m_y, x_G m], [x_G m, I_zG + x_G^2 m + J_z]] [v_dot, r_dot] = [b_v, b_r]
+    b_v = f["Y_H"] + f["Y_R"] - (m + m_x) * s.u * s.r
+    b_r = f["N_H"] + f["N_R"] - x_G * m * s.u * s.r
+    a11, a12, a22 = m + m_y, x_G * m, I_zG + x_G**2 * m + J_z
+    det = a11 * a22 - a12 * a12
+    v_dot = (a22 * b_v - a12 * b_r) / det
+    r_dot = (a11 * b_r - a12 * b_v) / det
+    # roll (the extension): lateral hull and rudder forces through their arms below G
+    below_G = P["d"] - P["KG"]
+    weight = P["rho"] * P["g"] * P["nabla"]
+    I_xx = m * P["k_xx"] ** 2
+    hull_lateral = f["Y_H"] - m_y * v_dot - m_x * s.u * s.r
+    K = (-(P["z_H"] - below_G) * hull_lateral - (P["z_R"] - below_G) * f["Y_R"] - weight * gz(P, s.phi)
+         - 2.0 * P["zeta_roll"] * jnp.sqrt(I_xx * weight * P["GM"]) * s.p)
+    p_dot = K / I_xx
+    return u_dot, v_dot, p_dot, r_dot
+
+
+# --------------------------------------------------------------------------
+# Identification
+# --------------------------------------------------------------------------
+
+IDENTIFICATION = IdentificationHints(
+    free_sections=("hull", "wake", "rudder_inflow", "roll"),
+    skip_zero=True,
+    redundant={
+        "A_R": Redundancy(("f_alpha",), "enters only as A_R f_alpha in F_N: f_alpha is the free rudder-lift gain"),
+        "epsilon": Redundancy(("f_alpha", "gamma_neg", "gamma_pos"),
+                              "scaling epsilon by s, gamma_neg and gamma_pos by s and f_alpha by 1/s^2 "
+                              "leaves F_N, hence every force, unchanged"),
+        "a_H": Redundancy(("f_alpha", "t_R", "x_H"),
+                          "the rudder forces are (1 - t_R) f_alpha, (1 + a_H) f_alpha and "
+                          "(x_R + a_H x_H) f_alpha times one shape: with f_alpha, t_R, x_H free, a_H is absorbed"),
+    },
+)
+
+
+# --------------------------------------------------------------------------
+# Validation
+# --------------------------------------------------------------------------
+
+def validate_params(P):
+    msgs = []
+    for key in ("L", "B", "d", "rho", "g", "nabla", "k_zz", "D_P", "H_R", "A_R", "GM", "k_xx", "C_1"):
+        if float(P[key]) <= 0:
+            msgs.append(f"[{_section(key)}] {key} must be > 0 (got {float(P[key])})")
+    if not float(P["D_P"]) <= float(P["H_R"]):
+        msgs.append(f"[propeller] D_P ({float(P['D_P'])}) must not exceed [rudder] H_R ({float(P['H_R'])}): "
+                    "eta = D_P/H_R is the share of the rudder in the slipstream (<= 1)")
+    for key in ("w_P0", "t_P", "t_R"):
+        if not 0.0 <= float(P[key]) < 1.0:
+            msgs.append(f"[{_section(key)}] {key} must be in [0, 1) (got {float(P[key])})")
+    if float(P["zeta_roll"]) < 0:
+        msgs.append(f"[roll] zeta_roll must be >= 0 (got {float(P['zeta_roll'])})")
+    return msgs
+
+
+def _section(key):
+    for section, names in {**PARAMETERS, **OPTIONAL}.items():
+        if key in names:
+            return section
+    return "?"
+
+
+def validate_state(P, s):
+    problems = []
+    if math.hypot(float(s.u), float(s.v)) <= 0.0:
+        problems.append("u, v: speed U = sqrt(u^2 + v^2) must be > 0; the MMG model is non-dimensional "
+                        "in U (prime system) and is singular at U = 0")
+    elif float(s.u) <= 0.0:
+        problems.append(f"u: surge speed must be > 0 m/s (got {float(s.u):g}); the MMG standard's propeller "
+                        "and rudder inflow (u_P = (1 - w_P) u) are ahead-only and singular at u = 0")
+    if float(s.n) < 0.0:
+        problems.append(f"n: shaft speed must be >= 0 rpm (got {float(s.n):g}); the MMG standard's K_T(J) "
+                        "is one-quadrant (ahead)")
+    return problems
