@@ -44,13 +44,15 @@ the first bad step and field.
 
 from __future__ import annotations
 
+import os
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from jaxship import backends
 from jaxship.adjoint import parallel_rows
-from jaxship.errors import NonFiniteRolloutError
+from jaxship.errors import NonFiniteRolloutError, ParameterError
 from jaxship.integrate import get_stepper
 from jaxship.state import STATE_FIELDS, Control, State, Trajectory, as_state
 
@@ -67,9 +69,8 @@ def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_st
     if check:
         ship.check_state(x0)
     get_stepper(method)  # fail early, with the valid names
-    steps = int(steps)
-    if steps < 1:
-        raise ValueError(f"steps must be >= 1, got {steps}")
+    steps = _check_steps(steps)
+    _check_dt(dt)
     if adjoint is None:
         adjoint = "scan" if checkpoint is False else "checkpoint"
     if adjoint not in ADJOINTS:
@@ -78,6 +79,10 @@ def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_st
         raise ValueError(f"save must be one of {SAVES} or a function observe(state, control), got {save!r}")
     be = backends.get(backend, ship)
     controller, given = (controls, None) if callable(controls) else (None, _given(controls, dtype))
+    if check and given is not None:
+        _check_given(ship, given)
+    if save == "trajectory":
+        _check_memory(steps, _batch_shape(x0, given), dtype)
     if adjoint == "parallel" and controller is not None:
         raise ValueError("adjoint='parallel' needs given controls (held or series), not a controller; "
                          "use adjoint='scan' or 'checkpoint'")
@@ -90,10 +95,96 @@ def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_st
         run = _rollout
     out = run(ship, x0, given, dt, controller_state, **statics)
     if check and save == "trajectory":
-        check_finite(out, dt)
+        check_finite(out, dt, ship=ship)
     elif check and save == "final":
-        _check_final(out)
+        _check_final(out, ship=ship, given=given)
     return out
+
+
+def _concrete(a) -> bool:
+    return not isinstance(a, jax.core.Tracer)
+
+
+def _check_steps(steps) -> int:
+    """steps as an int >= 1, or a ParameterError naming it."""
+    if isinstance(steps, bool) or not _concrete(steps):
+        raise ParameterError(f"steps must be a concrete integer >= 1 (it is static: one compilation each), "
+                             f"got {steps!r}")
+    try:
+        value = float(steps)
+    except (TypeError, ValueError):
+        raise ParameterError(f"steps must be an integer >= 1, got {steps!r}") from None
+    if not np.isfinite(value) or value != int(value):
+        raise ParameterError(f"steps must be a whole number of time steps, got {steps!r}")
+    if value < 1:
+        raise ParameterError(f"steps must be >= 1 (the number of time steps of length dt), got {int(value)}")
+    return int(value)
+
+
+def _check_dt(dt):
+    """dt must be finite and > 0 (concrete values; a traced dt is the caller's business)."""
+    if not _concrete(dt):
+        return
+    try:
+        a = np.asarray(dt, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"dt must be a time step in seconds, got {dt!r}") from None
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"dt must be finite, got {dt!r}")
+    if not np.all(a > 0):
+        raise ParameterError(f"dt must be > 0 s (a positive time step), got {dt!r}"
+                             + ("; dt = 0 would give a constant trajectory" if np.any(a == 0) else
+                                "; a negative dt would run backwards in time"))
+
+
+# A trajectory larger than this fraction of the machine's memory is refused before allocating it.
+MEMORY_FRACTION = 0.8
+
+
+def trajectory_bytes(steps, batch=(), dtype=float) -> int:
+    """Bytes of a save='trajectory' result: steps + 1 samples of 10 state and 2 control fields, and t."""
+    itemsize = np.dtype(jnp.result_type(dtype)).itemsize
+    return int((steps + 1) * (int(np.prod(batch)) * 12 + 1) * itemsize)
+
+
+def _physical_memory():
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _check_memory(steps, batch, dtype):
+    need = trajectory_bytes(steps, batch, dtype)
+    have = _physical_memory()
+    if have and need > MEMORY_FRACTION * have:
+        raise ParameterError(
+            f"steps = {steps} with save='trajectory' (batch {batch or 'none'}) needs {need / 1e9:.3g} GB for the "
+            f"trajectory alone, more than {MEMORY_FRACTION:.0%} of this machine's {have / 1e9:.3g} GB; use fewer "
+            f"steps (a larger dt or a shorter run), save='final', or save=observe with a few outputs")
+
+
+def _check_given(ship, given):
+    """Given controls must be finite; a model without astern thrust needs n_c >= 0."""
+    if not all(_concrete(a) for a in given):
+        return
+    for name, a in zip(Control._fields, given):
+        a = np.asarray(a)
+        bad = ~np.isfinite(a)
+        if bad.any():
+            where = np.argwhere(bad)[0]
+            raise ParameterError(f"control {name} is not finite ({a[tuple(where)]}) at index {tuple(int(i) for i in where)}"
+                                 f" (time is the last axis); every control sample must be a number")
+    model = getattr(ship, "model", None)
+    if model is not None and hasattr(model, "NAME"):
+        from jaxship.models import has_astern_thrust
+
+        n_c = np.asarray(given.n_c)
+        if not has_astern_thrust(model) and (n_c < 0).any():
+            where = np.argwhere(n_c < 0)[0]
+            raise ParameterError(
+                f"control n_c = {n_c[tuple(where)]:g} rpm at index {tuple(int(i) for i in where)}: the {model.NAME} "
+                f"model has no astern thrust, so the commanded shaft speed must be >= 0 rpm")
 
 
 def _given(controls, dtype):
@@ -234,18 +325,50 @@ def _single(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, 
 _rollout_jit = jax.jit(_rollout, static_argnames=("steps", "method", "controller", "save", "adjoint", "backend"))
 
 
-def _check_final(state: State):
+def _check_final(state: State, ship=None, given=None):
     if any(isinstance(a, jax.core.Tracer) for a in state):
         return
     bad = [name for name, a in zip(STATE_FIELDS, state) if not np.all(np.isfinite(np.asarray(a)))]
     if bad:
+        cause = _cause(ship, None, given)
         raise NonFiniteRolloutError(
             f"rollout ended non-finite in field(s) {bad} (save='final' keeps no history to name the step; "
-            f"rerun with save='trajectory' to find it). Reduce dt, check the parameters, or keep speed U and "
-            f"shaft speed n away from 0.", fields=bad)
+            f"rerun with save='trajectory' to find it). {cause}", fields=bad)
 
 
-def check_finite(traj: Trajectory, dt=None):
+def _cause(ship, last_state, controls, upto=None) -> str:
+    """Why a rollout went non-finite, as far as the inputs tell: a non-finite control or
+    parameter, a state the model is singular at, or (only when nothing else explains it) dt."""
+    if controls is not None and all(_concrete(a) for a in controls):
+        for name, a in zip(Control._fields, controls):
+            a = np.asarray(a)
+            a = a[..., :upto + 1] if upto is not None and a.ndim else a
+            if not np.all(np.isfinite(a)):
+                return f"Cause: the control {name} is not finite (a NaN or inf input, not the time step)."
+    params = getattr(ship, "params", None)
+    if isinstance(params, dict):
+        bad = sorted(k for k, v in params.items() if _concrete(v) and not np.all(np.isfinite(np.asarray(v))))
+        if bad:
+            return f"Cause: the ship parameter(s) {bad} are not finite (not the time step)."
+    if last_state is not None and ship is not None and hasattr(getattr(ship, "model", None), "validate_state"):
+        try:
+            problems = ship.model.validate_state(ship.params, last_state)
+        except Exception:   # a diagnosis must not hide the error it explains
+            problems = []
+        if problems:
+            return ("Cause: the last finite state is where the model is singular: " + "; ".join(problems)
+                    + ". Check the commands (e.g. a shaft speed n_c <= 0) and the initial state.")
+    if controls is not None and all(_concrete(a) for a in controls) and getattr(ship, "model", None) is not None:
+        n_c = np.asarray(controls.n_c)
+        if (n_c <= 0).any():
+            return ("Cause: the commanded shaft speed n_c reaches <= 0 rpm, where the model is singular "
+                    "(J = u_P U/(n D)); keep n_c > 0.")
+    return ("Reduce dt (the explicit step may be beyond its stability limit; jaxship.checks.stability "
+            "compares dt with the fastest mode), or check the parameters, or keep speed U and shaft speed n "
+            "away from 0 (the prime system is singular there).")
+
+
+def check_finite(traj: Trajectory, dt=None, ship=None):
     """Raise NonFiniteRolloutError at the first non-finite sample (concrete values only)."""
     leaves = list(traj.state)
     if any(isinstance(a, jax.core.Tracer) for a in leaves):
@@ -257,8 +380,13 @@ def check_finite(traj: Trajectory, dt=None):
     k = int(np.argmax(per_step.any(axis=1)))
     fields = [STATE_FIELDS[i] for i in np.flatnonzero(per_step[k])]
     t = float(np.asarray(traj.t).reshape(-1, bad.shape[-2])[0, k])
+    last = None
+    if k > 0:
+        rows = [np.asarray(a).reshape(-1, bad.shape[-2]) for a in leaves]
+        first_bad = int(np.argmax(bad.reshape(-1, bad.shape[-2], bad.shape[-1]).any(axis=2)[:, k]))
+        last = State(*(r[first_bad, k - 1] for r in rows))
+    cause = _cause(ship, last, getattr(traj, "control", None), upto=k)
     raise NonFiniteRolloutError(
         f"rollout went non-finite at step {k} (t = {t:g} s) in field(s) {fields}; "
-        f"the last finite state is at step {k - 1}. Reduce dt, check the parameters, "
-        f"or keep speed U and shaft speed n away from 0 (the prime system is singular there).",
+        f"the last finite state is at step {k - 1}. {cause}",
         step=k, fields=fields)
