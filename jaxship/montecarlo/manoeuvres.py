@@ -1,0 +1,249 @@
+"""Standard manoeuvres as Monte-Carlo functions: per sample, the batched
+manoeuvre, its metrics, its IMO criteria and a decimated track, all inside
+the compiled chunk (nothing per step leaves the device).
+
+    fn = mc.manoeuvre_metric("turning", ship, rudder=35.0)
+    res = mc.run(fn, sampler, n=2000, chunk_size=200, out_dir="mc_turning")
+    res.outputs["metrics"]["tactical_diameter_L"]        # (n,)
+    res.outputs["imo"]["tactical diameter <= 5 L"]        # {"measured": (n,), "limit": (n,)}
+    res.outputs["track"]["x"]                             # (n, track_points)
+
+Kinds, arguments and defaults are those of `jaxship manoeuvre` (runners.py,
+metrics.py, imo.py; docs/manoeuvres.md): turning (35 deg, 1200 s), initial
+(10 deg, 200 s), zigzag (spec "10/10", 600 s), pullout (20 deg, 600 s turn,
+600 s after release), spiral and reverse-spiral (dt 0.5 s, holds 500 / 300 s),
+stopping (crash stop; only models with astern thrust), and imo (the eight
+trials of jaxship.imo.report in one batched scan per sample; the crash stop
+is left out). Angles in degrees here; side +1 starboard, -1 port.
+
+IMO criteria (MSC.137(76), jaxship.manoeuvres.imo): each is {"measured",
+"limit"} per sample, the limit computed per sample where it depends on the
+sample (the 10/10 overshoot limits depend on L/V with V the sample's
+approach speed). A measured NaN means the trial never reached the point it is
+measured at (not evaluated).
+
+With steady=True each sample starts from its own straight-running steady
+state at rpm (jaxship.manoeuvres.approach_state, traced per sample), so a
+coefficient sample also changes the approach speed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxship.manoeuvres import imo as imo_rules
+from jaxship.manoeuvres import metrics as M
+from jaxship.manoeuvres import runners as R
+from jaxship.montecarlo.core import exact
+from jaxship.state import State
+
+KINDS = ("turning", "zigzag", "pullout", "spiral", "reverse-spiral", "initial", "stopping", "imo")
+TRACK_FIELDS = ("t", "x", "y", "psi", "u", "v", "r", "phi", "delta")
+_BIG = 1e6   # a zigzag switch heading that is never reached: a turning circle
+
+DEFAULT_DURATION = {"turning": 1200.0, "initial": 200.0, "zigzag": 600.0, "stopping": 1200.0, "imo": 1200.0}
+
+
+def _side(side):
+    if isinstance(side, str):
+        if side not in ("starboard", "port"):
+            raise ValueError(f"side must be 'starboard' or 'port', got {side!r}")
+        return 1.0 if side == "starboard" else -1.0
+    if float(side) not in (1.0, -1.0):
+        raise ValueError(f"side must be +1 (starboard) or -1 (port), got {side!r}")
+    return float(side)
+
+
+def _zigzag_spec(spec):
+    spec = spec or "10/10"
+    try:
+        d, s = (float(a) for a in str(spec).split("/"))
+    except ValueError:
+        raise ValueError(f"zigzag spec {spec!r}: give rudder/switch angles in degrees, e.g. 10/10") from None
+    if not (d > 0 and s > 0):
+        raise ValueError(f"zigzag spec {spec!r}: both angles must be positive")
+    return d, s
+
+
+def _decimate(traj, points):
+    steps = int(np.shape(traj.t)[-1]) - 1
+    idx = np.unique(np.round(np.linspace(0, steps, max(2, int(points)))).astype(int))
+    return {f: getattr(traj, f)[..., idx] for f in TRACK_FIELDS}
+
+
+def manoeuvre_metric(kind, ship, *, rudder=None, spec=None, side=1, rpm=None, steady=False, u0=None, dt=None,
+                     duration=None, execute_time=0.0, hold=None, method="rk4", track_points=201):
+    """fn(ship, x0) for montecarlo.run: manoeuvre `kind` of one sample (see the
+    module docstring). ship is the nominal ship (for the checks that need
+    concrete values: astern thrust, the reverse spiral's autopilot gains from
+    L and u0). rpm: commanded shaft speed (default: the sample's x0.n).
+    Returns fn with fn.kind, fn.criteria (the IMO criteria in report order)
+    and fn.mc_spec (everything that determines its result, for the manifest)."""
+    if kind not in KINDS:
+        raise ValueError(f"manoeuvre {kind!r}: choose one of {', '.join(KINDS)}")
+    if kind == "stopping" and not R.supports_astern(ship):
+        raise R.ManoeuvreNotSupported(f"stopping: {R.astern_reason(ship)}")
+    sgn = _side(side)
+    dt = float(dt if dt is not None else (0.5 if "spiral" in kind else R.DEFAULT_DT))
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"dt must be a positive number of seconds, got {dt}")
+    execute = float(execute_time)
+    if method not in ("rk4", "euler"):
+        raise ValueError(f"method must be rk4 or euler, got {method!r}")
+    if int(track_points) < 2:
+        raise ValueError(f"track_points must be at least 2, got {track_points}")
+    criteria = []
+    extra = {}
+
+    if kind in ("turning", "initial"):
+        rudder = float(rudder if rudder is not None else (35.0 if kind == "turning" else 10.0))
+        duration = float(duration or DEFAULT_DURATION[kind])
+        if kind == "turning":
+            criteria = ["advance <= 4.5 L", "tactical diameter <= 5 L"]
+        else:
+            criteria = ["track reach at 10 deg heading change <= 2.5 L"]
+    elif kind == "zigzag":
+        d_deg, s_deg = _zigzag_spec(spec)
+        extra = {"rudder": d_deg, "switch": s_deg}
+        duration = float(duration or DEFAULT_DURATION[kind])
+        if (d_deg, s_deg) == (10.0, 10.0):
+            criteria = ["10/10 first overshoot", "10/10 second overshoot"]
+        elif (d_deg, s_deg) == (20.0, 20.0):
+            criteria = ["20/20 first overshoot <= 25 deg"]
+    elif kind == "pullout":
+        rudder = float(rudder if rudder is not None else 20.0)
+        turn = 600.0
+        release = execute + turn
+        duration = float(duration or release + 600.0)
+        extra = {"release": release}
+    elif kind == "spiral":
+        hold = float(hold or 500.0)
+        angles = R.spiral_schedule()
+        duration = execute + hold * len(angles)
+        extra = {"angles": [float(a) for a in angles]}
+    elif kind == "reverse-spiral":
+        hold = float(hold or 300.0)
+        rates = np.array([0.6, 0.45, 0.3, 0.2, 0.1, 0.05, 0.0, -0.05, -0.1, -0.2, -0.3, -0.45, -0.6])
+        duration = execute + hold * len(rates)
+        U0 = float(u0) if u0 is not None else 8.0
+        L = float(ship.params["L"])
+        extra = {"rates": [float(a) for a in rates], "gain": 4.0 * L / U0, "integral_time": 2.0 * L / U0}
+    elif kind == "stopping":
+        duration = float(duration or DEFAULT_DURATION[kind])
+        criteria = ["stopping: track reach <= 15 L"]
+    else:  # imo
+        rudder = float(rudder if rudder is not None else 35.0)
+        duration = float(duration or DEFAULT_DURATION[kind])
+        criteria = [f"{c} ({s})" for s in ("starboard", "port")
+                    for c in ("advance <= 4.5 L", "tactical diameter <= 5 L")]
+        criteria += [f"track reach at 10 deg heading change <= 2.5 L ({s})" for s in ("starboard", "port")]
+        criteria += [f"10/10 {w} overshoot ({s} first)" for s in ("starboard", "port") for w in ("first", "second")]
+        criteria += [f"20/20 first overshoot <= 25 deg ({s} first)" for s in ("starboard", "port")]
+    steps = R._steps(duration, dt)
+
+    def start(ship_s, x0):
+        n = jnp.asarray(x0.n if rpm is None else rpm, dtype=float)
+        if steady:
+            x0 = R.approach_state(ship_s, n)
+        return x0, n
+
+    def run(name, ship_s, x0, args, fixed=()):
+        return R.run_manoeuvre(name, ship_s, x0, args, dt, duration, method, check=False, fixed=fixed)
+
+    f = jnp.asarray
+
+    def fn(ship_s, x0):
+        x0, n = start(ship_s, x0)
+        L = ship_s.params["L"]
+        V = jnp.hypot(x0.u, x0.v)
+        imo = {}
+        if kind in ("turning", "initial"):
+            traj = run("turning", ship_s, x0, (f(math.radians(rudder) * sgn), n, f(execute)))
+            if kind == "turning":
+                m = M.turning_metrics(traj, ship_s, execute)
+                imo[criteria[0]] = {"measured": m["advance_L"], "limit": f(imo_rules.ADVANCE_LIMIT_L)}
+                imo[criteria[1]] = {"measured": m["tactical_diameter_L"], "limit": f(imo_rules.TACTICAL_LIMIT_L)}
+            else:
+                m = M.initial_turning_metrics(traj, 10.0, execute, ship_s)
+                imo[criteria[0]] = {"measured": m["track_reach_L"], "limit": f(imo_rules.INITIAL_TURNING_LIMIT_L)}
+        elif kind == "zigzag":
+            traj = run("zigzag", ship_s, x0, (f(math.radians(d_deg)), f(math.radians(s_deg)), n, f(sgn), f(execute)))
+            m = M.zigzag_metrics(traj, s_deg, sgn, execute, ship=ship_s)
+            if criteria and criteria[0].startswith("10/10"):
+                imo[criteria[0]] = {"measured": m["overshoot_1_deg"], "limit": imo_rules.first_overshoot_limit_10(L / V)}
+                imo[criteria[1]] = {"measured": m["overshoot_2_deg"],
+                                    "limit": imo_rules.second_overshoot_limit_10(L / V)}
+            elif criteria:
+                imo[criteria[0]] = {"measured": m["overshoot_1_deg"], "limit": f(imo_rules.ZIGZAG20_FIRST_LIMIT_DEG)}
+        elif kind == "pullout":
+            traj = run("pull_out", ship_s, x0, (f(math.radians(rudder) * sgn), n, f(extra["release"]), f(execute)))
+            m = M.pull_out_metrics(traj, extra["release"])
+        elif kind == "spiral":
+            traj = run("spiral", ship_s, x0, (f(hold), n, f(execute)), fixed=(jnp.deg2rad(f(angles)),))
+            m = M.spiral_metrics(traj, angles, hold, execute)
+        elif kind == "reverse-spiral":
+            traj = run("reverse_spiral", ship_s, x0,
+                       (f(hold), n, f(extra["gain"]), f(extra["integral_time"]), f(ship_s.params["delta_max"]),
+                        f(execute)), fixed=(jnp.deg2rad(f(rates)),))
+            m = M.reverse_spiral_metrics(traj, rates, hold, execute)
+        elif kind == "stopping":
+            traj = run("stopping", ship_s, x0, (n, -jnp.abs(n), f(execute)))
+            m = M.stopping_metrics(traj, execute, ship_s)
+            imo[criteria[0]] = {"measured": m["track_reach_L"], "limit": f(imo_rules.STOPPING_LIMIT_L)}
+        else:
+            return _imo(ship_s, x0, n, L, V)
+        return {"metrics": m, "imo": imo, "track": _decimate(traj, track_points)}
+
+    def _imo(ship_s, x0, n, L, V):
+        rudders = f([rudder] * 2 + [10.0, 10.0, 20.0, 20.0, 10.0, 10.0])
+        switches = f([_BIG, _BIG, 10.0, 10.0, 20.0, 20.0, _BIG, _BIG])
+        firsts = f([1.0, -1.0] * 4)
+        x8 = State(*(jnp.broadcast_to(f(v), (8,)) for v in x0))
+        args = (jnp.deg2rad(rudders), jnp.deg2rad(switches), jnp.broadcast_to(n, (8,)), firsts,
+                jnp.full((8,), execute))
+        runs = run("zigzag", ship_s, x8, args)
+        take = lambda sl: jax.tree.map(lambda a: a[sl], runs)  # noqa: E731
+        tm = M.turning_metrics(take(slice(0, 2)), ship_s, execute)
+        z10 = M.zigzag_metrics(take(slice(2, 4)), 10.0, execute_time=execute, ship=ship_s)
+        z20 = M.zigzag_metrics(take(slice(4, 6)), 20.0, execute_time=execute, ship=ship_s)
+        im = M.initial_turning_metrics(take(slice(6, 8)), 10.0, execute, ship_s)
+        lim1, lim2 = imo_rules.first_overshoot_limit_10(L / V), imo_rules.second_overshoot_limit_10(L / V)
+        imo, m = {}, {}
+        for i, s in enumerate(("starboard", "port")):
+            rows = [(f"advance <= 4.5 L ({s})", tm["advance_L"][i], f(imo_rules.ADVANCE_LIMIT_L)),
+                    (f"tactical diameter <= 5 L ({s})", tm["tactical_diameter_L"][i], f(imo_rules.TACTICAL_LIMIT_L)),
+                    (f"track reach at 10 deg heading change <= 2.5 L ({s})", im["track_reach_L"][i],
+                     f(imo_rules.INITIAL_TURNING_LIMIT_L)),
+                    (f"10/10 first overshoot ({s} first)", z10["overshoot_1_deg"][i], lim1),
+                    (f"10/10 second overshoot ({s} first)", z10["overshoot_2_deg"][i], lim2),
+                    (f"20/20 first overshoot <= 25 deg ({s} first)", z20["overshoot_1_deg"][i],
+                     f(imo_rules.ZIGZAG20_FIRST_LIMIT_DEG))]
+            for name, measured, limit in rows:
+                imo[name] = {"measured": measured, "limit": limit}
+            short = s[:4] if s == "starboard" else s
+            m[f"advance_L_{short}"] = tm["advance_L"][i]
+            m[f"tactical_diameter_L_{short}"] = tm["tactical_diameter_L"][i]
+            m[f"initial_track_reach_L_{short}"] = im["track_reach_L"][i]
+            m[f"zigzag10_overshoot_1_deg_{short}"] = z10["overshoot_1_deg"][i]
+            m[f"zigzag10_overshoot_2_deg_{short}"] = z10["overshoot_2_deg"][i]
+            m[f"zigzag20_overshoot_1_deg_{short}"] = z20["overshoot_1_deg"][i]
+        m["approach_speed_m_s"] = V
+        m["L_over_V_s"] = L / V
+        return {"metrics": m, "imo": imo, "track": _decimate(take(0), track_points)}
+
+    fn.kind = kind
+    fn.criteria = list(criteria)
+    fn.mc_spec = {"function": "manoeuvre_metric", "kind": kind, "rudder_deg": None if rudder is None else exact(rudder),
+                  "spec": spec, "side": sgn, "rpm": None if rpm is None else exact(rpm), "steady": bool(steady),
+                  "dt": exact(dt), "steps": steps, "duration": exact(duration), "execute_time": exact(execute),
+                  "hold": None if hold is None else exact(hold), "method": method,
+                  "track_points": int(track_points), "extra": {k: (exact(v) if isinstance(v, float) else v)
+                                                               for k, v in extra.items()}}
+    return fn
+
+
+__all__ = ["KINDS", "TRACK_FIELDS", "manoeuvre_metric"]

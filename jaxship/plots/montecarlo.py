@@ -1,0 +1,118 @@
+"""Monte-Carlo figures: fan charts of tracks and time histories, and
+histograms of manoeuvre metrics with the IMO limits drawn in.
+
+Inputs are montecarlo.run outputs of montecarlo.manoeuvre_metric: `track`
+({field: (n, T)}, SI and radians) and `metrics` / `imo` ((n,) arrays).
+Bands are pointwise percentiles over the finite samples (2.5-97.5 % and
+25-75 %), with the median; the track panel draws up to `max_tracks` sample
+tracks and the pointwise median track (x north up, y east right).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jaxship.plots import style
+
+FAN_FIELDS = (("psi", "heading psi"), ("r", "yaw rate r"), ("u", "surge u"), ("phi", "roll phi"))
+
+
+def _finite(track, finite):
+    if finite is not None:
+        return np.asarray(finite, dtype=bool)
+    return np.all([np.all(np.isfinite(np.asarray(v)), axis=-1) for v in track.values()], axis=0)
+
+
+@style.styled
+def fan_chart(track, path=None, title=None, finite=None, max_tracks=200, L=None):
+    """Tracks (samples and median) and fan charts of psi, r, u, phi against time."""
+    ok = _finite(track, finite)
+    if not ok.any():
+        raise ValueError("fan_chart: no sample has a finite track")
+    fig = style.figure(style.SIZES["overview"], path)
+    grid = fig.add_gridspec(len(FAN_FIELDS), 2, width_ratios=(1.1, 1.0))
+    ax_track = fig.add_subplot(grid[:, 0])
+    x, y = np.asarray(track["x"])[ok], np.asarray(track["y"])[ok]
+    scale, unit = (1.0 / L, "L") if L else (1.0, "m")
+    step = max(1, len(x) // max_tracks)
+    for xi, yi in zip(x[::step], y[::step]):
+        ax_track.plot(yi * scale, xi * scale, color=style.COLOURS["simulated"], alpha=0.12, lw=style.THIN)
+    ax_track.plot(np.median(y, axis=0) * scale, np.median(x, axis=0) * scale, color="k", lw=style.LINE,
+                  label=f"pointwise median ({int(ok.sum())} finite samples)")
+    ax_track.set_aspect("equal", adjustable="datalim")
+    ax_track.set_xlabel(f"y (east) [{unit}]")
+    ax_track.set_ylabel(f"x (north) [{unit}]")
+    ax_track.legend(loc="best")
+    style.grid(ax_track)
+    t = np.asarray(track["t"])[ok][0]
+    for row, (field, text) in enumerate(FAN_FIELDS):
+        ax = fig.add_subplot(grid[row, 1])
+        a = np.asarray(track[field])[ok]
+        if field == "psi":
+            a = np.unwrap(a, axis=-1)
+        a = style.values(field, a)
+        lo, q1, med, q3, hi = np.percentile(a, (2.5, 25, 50, 75, 97.5), axis=0)
+        ax.fill_between(t, lo, hi, color=style.COLOURS["simulated"], alpha=0.2, lw=0, label="95% band")
+        ax.fill_between(t, q1, q3, color=style.COLOURS["simulated"], alpha=0.4, lw=0, label="50% band")
+        ax.plot(t, med, color="k", lw=style.THIN, label="median")
+        ax.set_ylabel(style.label(text, field))
+        style.grid(ax)
+        if row == 0:
+            ax.legend(loc="best")
+        if row == len(FAN_FIELDS) - 1:
+            ax.set_xlabel(style.label("time t", "t"))
+    if title:
+        fig.suptitle(title)
+    return style.finish(fig, path)
+
+
+@style.styled
+def metric_histograms(metrics, imo=None, path=None, criteria=None, title=None, names=None, bins=40):
+    """Histograms of scalar metrics; for each IMO criterion its measured values
+    with the limit as a vertical line and P(pass) in the title. names: which
+    metrics (default: those the IMO criteria do not already show, at most 6)."""
+    from jaxship.montecarlo.summary import imo_probabilities
+
+    imo = imo or {}
+    rows = imo_probabilities(imo, criteria) if imo else []
+    if names is None:
+        pick = ("tactical_diameter_L", "advance_L", "steady_diameter_L", "overshoot_1_deg", "overshoot_2_deg",
+                "track_reach_L", "steady_rate_deg_s", "peak_heel_deg", "residual_rate_deg_s", "loop_width_deg",
+                "time_to_stop_s")
+        names = [k for k in pick if k in metrics][:6] if not rows else []
+    panels = [("imo", r) for r in rows] + [("metric", k) for k in names]
+    if not panels:
+        raise ValueError("metric_histograms: no metric or criterion to draw")
+    ncols = min(3, len(panels))
+    nrows = -(-len(panels) // ncols)
+    fig, axes = style.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.2 * nrows), path=path, squeeze=False)
+    for ax, (kind, item) in zip(axes.ravel(), panels):
+        if kind == "imo":
+            values = np.asarray(imo[item["criterion"]]["measured"], dtype=float)
+            limit = np.asarray(imo[item["criterion"]]["limit"], dtype=float)
+            name = item["criterion"]
+        else:
+            values, limit, name = np.asarray(metrics[item], dtype=float), None, item
+        good = values[np.isfinite(values)]
+        if good.size:
+            ax.hist(good, bins=bins, color=style.COLOURS["simulated"], alpha=0.75)
+        if limit is not None and np.isfinite(limit).any():
+            lim = float(np.nanmedian(limit))
+            ax.axvline(lim, color=style.COLOURS["residual"], lw=style.LINE,
+                       label=f"IMO limit {lim:.3g}" + (" (median)" if np.ptp(limit[np.isfinite(limit)]) > 0 else ""))
+            ax.legend(loc="best")
+            ax.set_title(f"{name}\nP(pass) = {item['p_pass']:.3f} +- {item['se']:.3f}", fontsize=style.SMALL)
+        else:
+            ax.set_title(name, fontsize=style.SMALL)
+        lost = values.size - good.size
+        ax.set_xlabel("measured" + (f" ({lost} of {values.size} not reached)" if lost else ""))
+        ax.set_ylabel("samples")
+        style.grid(ax)
+    for ax in axes.ravel()[len(panels):]:
+        ax.set_visible(False)
+    if title:
+        fig.suptitle(title)
+    return style.finish(fig, path)
+
+
+__all__ = ["fan_chart", "metric_histograms"]
