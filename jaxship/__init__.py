@@ -8,6 +8,7 @@ switches it on. Call it before creating any array.
 
 import jax
 
+from jaxship._version import version as _installed_version
 from jaxship.errors import (CSVFormatError, JaxshipError, NonFiniteRolloutError, ParameterError, ShipFileError,
                             StateError, TrialLogError)
 from jaxship.ship import Ship, constant_control, load_ship
@@ -15,6 +16,9 @@ from jaxship.linear import linearize
 from jaxship.ships import builtin_ships
 from jaxship.simulate import simulate
 from jaxship.state import CONTROL_FIELDS, STATE_FIELDS, Control, State, Trajectory
+
+
+__version__ = _installed_version()
 
 
 def enable_x64(enabled: bool = True):
@@ -26,5 +30,5 @@ __all__ = [
     "Control", "State", "Trajectory", "Ship", "load_ship", "simulate", "constant_control",
     "builtin_ships", "enable_x64", "linearize", "STATE_FIELDS", "CONTROL_FIELDS",
     "NonFiniteRolloutError", "ShipFileError", "StateError", "TrialLogError",
-    "JaxshipError", "ParameterError", "CSVFormatError",
+    "JaxshipError", "ParameterError", "CSVFormatError", "__version__",
 ]

@@ -3,8 +3,7 @@ parameter, never a silent wrong result or a raw traceback: dt, steps, huge
 runs, NaN or impossible controls, and the CLI's own options."""
 
 import importlib
-import math
-import subprocess
+import re
 import sys
 
 import jax.numpy as jnp
@@ -66,6 +65,7 @@ def test_nan_and_astern_controls_name_the_control(start):
         jaxship.simulate(ship, x0, jaxship.Control(0.1, -80.0), dt=0.1, steps=5)
 
 
+@pytest.mark.slow   # two compilations (a closed loop and a given-controls run)
 def test_non_finite_rollout_names_the_input_not_dt(start):
     ship, x0 = start
 
@@ -84,3 +84,63 @@ def test_errors_are_project_errors_and_value_errors():
     for cls in (ParameterError, jaxship.ShipFileError, jaxship.StateError, jaxship.TrialLogError):
         assert issubclass(cls, JaxshipError) and issubclass(cls, ValueError)
     assert issubclass(NonFiniteRolloutError, JaxshipError)
+
+
+# --- the command line ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv, match", [
+    (["simulate", "sr108", "--dt", "0"], "argument --dt: must be > 0"),
+    (["simulate", "sr108", "--dt", "-0.1"], "argument --dt: must be > 0"),
+    (["simulate", "sr108", "--dt", "nan"], "argument --dt: must be a finite number"),
+    (["simulate", "sr108", "--duration", "-5"], "argument --duration: must be > 0"),
+    (["simulate", "sr108", "--u0", "abc"], "argument --u0: 'abc' is not a number"),
+    (["manoeuvre", "sr108", "turning", "--dt", "0"], "argument --dt: must be > 0"),
+    (["manoeuvre", "sr108", "zigzag", "10/10", "--duration", "0"], "argument --duration: must be > 0"),
+    (["linearize", "sr108", "--froude", "-1"], "argument --froude: must be > 0"),
+    (["linearize", "sr108", "--speed", "0"], "argument --speed: must be > 0"),
+])
+def test_cli_rejects_bad_numbers_in_argparse(capsys, argv, match):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    assert re.search(match, capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["simulate", "sr108", "--duration", "1e9"], r"10,000,000,000 steps \(about 3.12e\+03 GB"),
+    (["simulate", "sr108", "--duration", "0.01", "--dt", "0.1"], r"--duration \(0.01 s\) must be at least one --dt"),
+    (["manoeuvre", "sr108", "zigzag", "10/0"], "switch_deg must be finite and > 0 deg, got 0.0"),
+    (["manoeuvre", "sr108", "zigzag", "0/10"], "rudder_deg must be finite and > 0 deg"),
+    (["simulate", "no-such-ship"], "unknown ship 'no-such-ship'"),
+])
+def test_cli_errors_are_one_line_naming_the_option(capsys, argv, match):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert re.search(match, err) and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_version(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"jaxship {jaxship.__version__}"
+    assert re.fullmatch(r"\d+\.\d+\.\d+\S*", jaxship.__version__)
+
+
+class _ClosedPipe:
+    """stdout whose reader has gone (`jaxship ships | head`)."""
+
+    def write(self, text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self):
+        pass
+
+    def fileno(self):
+        raise ValueError("no file descriptor")
+
+
+def test_cli_broken_pipe_exits_quietly(monkeypatch, capsys):
+    monkeypatch.setattr(sys, "stdout", _ClosedPipe())
+    assert main(["ships"]) == 141
+    assert capsys.readouterr().err == ""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from jaxship.cli.common import add_ship_argument
+from jaxship.cli.common import add_ship_argument, finite_float, positive_float
 
 HELP = """\
 Linearise a ship (seed eq. 39-42) about straight running (default Froude
@@ -23,10 +23,10 @@ def add_parser(sub):
                        description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_ship_argument(p)
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--froude", type=float, help="straight running at this Froude number (default 0.2)")
-    g.add_argument("--speed", type=float, help="straight running at this speed, m/s")
-    g.add_argument("--rpm", type=float, help="straight running at this shaft speed, rpm")
-    p.add_argument("--turn", type=float, metavar="DEG",
+    g.add_argument("--froude", type=positive_float, help="straight running at this Froude number (default 0.2)")
+    g.add_argument("--speed", type=positive_float, help="straight running at this speed, m/s")
+    g.add_argument("--rpm", type=positive_float, help="straight running at this shaft speed, rpm")
+    p.add_argument("--turn", type=finite_float, metavar="DEG",
                    help="linearise in the steady turn at this rudder angle, degrees (at the straight-running rpm)")
     p.add_argument("--method", choices=("jacobian", "analytic", "seed"), default="jacobian",
                    help="jacobian (default, any point), analytic (eq. 40-42 with the linearised rudder), "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from jaxship.cli.common import add_ship_argument
+from jaxship.cli.common import add_ship_argument, finite_float, nonnegative_float, positive_float
 
 HELP = """\
 Run a standard manoeuvre and print its metrics (angles in degrees, lengths in m
@@ -35,17 +35,17 @@ def add_parser(sub):
     add_ship_argument(p)
     p.add_argument("kind", choices=KINDS, help="the manoeuvre")
     p.add_argument("spec", nargs="?", help="zigzag rudder/switch angles in deg, e.g. 10/10 or 20/20")
-    p.add_argument("--rudder", type=float, help="rudder angle, deg (turning 35, initial 10, pullout 20)")
+    p.add_argument("--rudder", type=finite_float, help="rudder angle, deg (turning 35, initial 10, pullout 20)")
     p.add_argument("--side", choices=("starboard", "port"), default="starboard",
                    help="turning side, or zigzag first rudder side (default starboard)")
     p.add_argument("--u0", default=None, help="initial surge speed m/s, or 'steady' (default 8; imo: steady)")
-    p.add_argument("--rpm", type=float, default=None, help="shaft speed, rpm (default 80; imo: the Fn 0.2 rpm)")
-    p.add_argument("--fn", type=float, default=None,
+    p.add_argument("--rpm", type=nonnegative_float, default=None, help="shaft speed, rpm (default 80; imo: the Fn 0.2 rpm)")
+    p.add_argument("--fn", type=positive_float, default=None,
                    help="start from the steady state at the rpm the ship file lists for this Froude number")
-    p.add_argument("--execute", type=float, default=0.0, help="time the rudder is ordered, s (default 0)")
-    p.add_argument("--duration", type=float, default=None, help="simulated time, s (defaults per manoeuvre)")
-    p.add_argument("--dt", type=float, default=None, help="time step, s (default 0.1; spirals 0.5)")
-    p.add_argument("--hold", type=float, default=None, help="spirals: hold time per step, s (500 / 300)")
+    p.add_argument("--execute", type=nonnegative_float, default=0.0, help="time the rudder is ordered, s (default 0)")
+    p.add_argument("--duration", type=positive_float, default=None, help="simulated time, s (defaults per manoeuvre)")
+    p.add_argument("--dt", type=positive_float, default=None, help="time step, s (default 0.1; spirals 0.5)")
+    p.add_argument("--hold", type=positive_float, default=None, help="spirals: hold time per step, s (500 / 300)")
     p.add_argument("--method", choices=("rk4", "euler"), default="rk4", help="integrator (default rk4)")
     p.add_argument("--json", metavar="FILE.json", help="write the metrics (or the IMO report) as JSON")
     p.add_argument("--csv", metavar="FILE.csv", help="write the trajectory as CSV")

@@ -6,7 +6,11 @@ import argparse
 import math
 
 from jaxship import csvio
-from jaxship.cli.common import add_open_loop_options, add_ship_argument
+from jaxship.cli.common import add_open_loop_options, add_ship_argument, finite_float
+from jaxship.errors import ParameterError
+
+# A CSV of 10^7 rows is about 1.5 GB; beyond that a CLI run is a mistake (the API has no such limit).
+MAX_STEPS = 10_000_000
 
 HELP = """\
 Simulate a ship from straight running with a constant commanded rudder angle
@@ -24,7 +28,7 @@ def add_parser(sub):
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     add_ship_argument(p)
     add_open_loop_options(p, duration=600.0)
-    p.add_argument("--execute", type=float, default=0.0, help="time the rudder command is given, s (default 0)")
+    p.add_argument("--execute", type=finite_float, default=0.0, help="time the rudder command is given, s (default 0)")
     p.add_argument("--method", choices=("rk4", "euler"), default="rk4", help="integrator (default rk4)")
     p.add_argument("--out", default="simulation.csv", help="CSV file to write (default simulation.csv)")
     p.add_argument("--plot", metavar="FILE.png", help="also draw track and time histories to this PNG")
@@ -34,13 +38,21 @@ def add_parser(sub):
 def run(args):
     import jax.numpy as jnp
 
+    import importlib
+
     import jaxship
-    from jaxship.plots import trajectory
+
+    simulate_module = importlib.import_module("jaxship.simulate")
 
     ship = jaxship.load_ship(args.ship)
     steps = int(round(args.duration / args.dt))
     if steps < 1:
-        raise ValueError("--duration must be at least one --dt")
+        raise ParameterError(f"--duration ({args.duration:g} s) must be at least one --dt ({args.dt:g} s)")
+    need = simulate_module.trajectory_bytes(steps, (), jnp.result_type(float)) * 3   # trajectory, controls, CSV rows
+    if steps > MAX_STEPS:
+        raise ParameterError(
+            f"--duration {args.duration:g} s at --dt {args.dt:g} s is {steps:,} steps (about {need / 1e9:.3g} GB "
+            f"to hold and write); the limit is {MAX_STEPS:,} steps: give a larger --dt or a shorter --duration")
     t = jnp.arange(steps) * args.dt
     delta_c = jnp.where(t >= args.execute, math.radians(args.rudder), 0.0)
     controls = jaxship.Control(delta_c, jnp.full_like(t, args.rpm))
@@ -53,6 +65,8 @@ def run(args):
           f"heel {math.degrees(float(traj.phi[-1])):.3f} deg, max rudder {math.degrees(float(jnp.max(jnp.abs(traj.delta)))):.2f} deg")
     print(f"  wrote {args.out}")
     if args.plot:
+        from jaxship.plots import trajectory
+
         trajectory.overview(traj, title=f"{ship.name}: rudder {args.rudder:g} deg, {args.rpm:g} rpm", path=args.plot)
         print(f"  wrote {args.plot}")
 

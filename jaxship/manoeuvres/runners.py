@@ -28,6 +28,7 @@ raises ManoeuvreNotSupported with the model's own reason otherwise.
 
 from __future__ import annotations
 
+import math
 from functools import partial
 
 import jax
@@ -76,9 +77,15 @@ def approach_state(ship, n, u_guess=8.0):
 # --------------------------------------------------------------------------
 
 def _steps(duration, dt):
+    from jaxship.errors import ParameterError
+
+    for name, value in (("dt", dt), ("duration", duration)):
+        v = float(value)
+        if not math.isfinite(v) or v <= 0:
+            raise ParameterError(f"{name} must be finite and > 0 s, got {value}")
     steps = int(round(float(duration) / float(dt)))
     if steps < 1:
-        raise ValueError(f"duration ({duration} s) must be at least one time step dt ({dt} s)")
+        raise ParameterError(f"duration ({duration} s) must be at least one time step dt ({dt} s)")
     return steps
 
 
@@ -205,11 +212,24 @@ def turning(ship, rudder_deg=35.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.
 def zigzag(ship, rudder_deg=10.0, switch_deg=10.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=600.0,
            first_side=+1, execute_time=0.0, x0=None, method="rk4"):
     """Zigzag rudder_deg/switch_deg (e.g. zigzag(ship, 10, 10)), first to first_side. -> Trajectory."""
+    _check_zigzag(rudder_deg, switch_deg)
     x0 = _x0(ship, x0, u0, n)
     args = (jnp.deg2rad(jnp.asarray(rudder_deg, dtype=float)), jnp.deg2rad(jnp.asarray(switch_deg, dtype=float)),
             jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(first_side, dtype=float),
             jnp.asarray(execute_time, dtype=float))
     return run_manoeuvre("zigzag", ship, x0, args, dt, duration, method)
+
+
+def _check_zigzag(rudder_deg, switch_deg):
+    """A zigzag needs a rudder angle and a heading switch angle > 0 (10/0 would reverse at every sample)."""
+    from jaxship.errors import ParameterError
+
+    for name, value in (("rudder_deg", rudder_deg), ("switch_deg", switch_deg)):
+        arr = _concrete(value)
+        if arr is not None and not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
+            raise ParameterError(f"zigzag {name} must be finite and > 0 deg, got {value}"
+                                 + ("; a 0 switch angle reverses the rudder at every sample" if name == "switch_deg"
+                                    else ""))
 
 
 def pull_out(ship, rudder_deg=20.0, u0=8.0, n=80.0, dt=DEFAULT_DT, turn_time=600.0, release_time=None,
