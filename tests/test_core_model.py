@@ -76,9 +76,10 @@ def test_off_centre_gravity_and_slow_servo_match_container_m_derivatives(sr108_m
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("backend", ["readable", "fast"])
-def test_off_centre_gravity_and_slow_servo_match_container_m_trajectory(sr108_mss, backend):
-    """A 60 s 8 deg turn (below the rudder limit, so the servo lag shapes delta) on both backends."""
+def test_off_centre_gravity_and_slow_servo_match_container_m_trajectory(sr108_mss, backend="fast"):
+    """A 60 s 8 deg turn (below the rudder limit, so the servo lag shapes delta) on the fast
+    backend, whose folded constants carry x_G separately (the readable equations are held
+    to container.m by the derivative test above)."""
     ship = sr108_mss.replace(x_G=X_G, T_rudder=T_RUDDER)
     x0 = np.array([8.0, 0, 0, 0, 0, 0, 0, 0, 0, 80.0])
     ui = np.array([math.radians(8.0), 80.0])
