@@ -54,12 +54,32 @@ def test_normalised_histories_match_differences(sr108, x0):
     assert se.ranking(hist)[0] == "N_r"
 
 
-def test_sobol_ishigami_analytic():
-    S, ST = se.ishigami_indices()
-    res = se.sobol_indices(lambda u: se.ishigami(-np.pi + 2 * np.pi * u), 3, 20_000, seed=1)
-    np.testing.assert_allclose(res.first_order, S, atol=max(0.03, 3 * res.first_order_se.max()))
-    np.testing.assert_allclose(res.total, ST, atol=max(0.03, 3 * res.total_se.max()))
-    assert res.first_order_se.max() < 0.02
+# Ishigami & Homma (1990), a = 7, b = 0.1: the literature values (e.g. Saltelli et al.,
+# Global Sensitivity Analysis: The Primer, 2008; Sobol' & Levitan 1999), not the module's formula.
+ISHIGAMI_S = np.array([0.3139, 0.4424, 0.0])
+ISHIGAMI_ST = np.array([0.5576, 0.4424, 0.2437])
+
+
+def ishigami_by_hand(x):
+    """sin x1 + 7 sin^2 x2 + 0.1 x3^4 sin x1 on [-pi, pi]^3, written out here."""
+    return np.sin(x[:, 0]) + 7.0 * np.sin(x[:, 1]) ** 2 + 0.1 * x[:, 2] ** 4 * np.sin(x[:, 0])
+
+
+def test_sobol_ishigami_against_the_literature():
+    # the module's analytic helper and test function agree with the literature and the formula
+    S_exact, ST_exact = se.ishigami_indices()
+    np.testing.assert_allclose(S_exact, ISHIGAMI_S, atol=5e-5)
+    np.testing.assert_allclose(ST_exact, ISHIGAMI_ST, atol=5e-5)
+    x = np.random.default_rng(0).uniform(-np.pi, np.pi, (100, 3))
+    np.testing.assert_allclose(se.ishigami(x), ishigami_by_hand(x), rtol=1e-14)
+    # the estimator, on the hand-written function, against the literature values
+    res = se.sobol_indices(lambda u: ishigami_by_hand(-np.pi + 2 * np.pi * u), 3, 20_000, seed=1)
+    assert res.first_order_se.max() < 0.02 and res.total_se.max() < 0.02
+    np.testing.assert_allclose(res.first_order, ISHIGAMI_S, atol=3 * res.first_order_se.max())
+    np.testing.assert_allclose(res.total, ISHIGAMI_ST, atol=3 * res.total_se.max())
+    # the bootstrap standard errors are honest: within 3 se, and not so wide that anything passes
+    assert np.all(np.abs(res.first_order - ISHIGAMI_S) <= 3 * res.first_order_se + 1e-12)
+    assert np.all(np.abs(res.total - ISHIGAMI_ST) <= 3 * res.total_se + 1e-12)
 
 
 def test_sobol_additive_function():
@@ -71,17 +91,52 @@ def test_sobol_additive_function():
     assert res.total[3] == 0.0
 
 
+def _sobol_fn(ship, x):
+    return simulate(ship, x, CTRL, 0.1, 100, save="final", check=False).psi
+
+
 @pytest.mark.slow
-def test_sobol_ship_on_montecarlo(sr108, x0, tmp_path):
-    fn = lambda ship, x: simulate(ship, x, CTRL, 0.1, 100, save="final", check=False).psi
+def test_sobol_ship_on_montecarlo(sr108, x0, tmp_path, monkeypatch):
+    """sobol_ship equals the estimator applied to single runs at the same design points
+    (a plain vmap, no Monte-Carlo machinery), and a second call resumes from the chunk
+    files on disk: it must not evaluate the model at all."""
+    from jaxship.montecarlo import core
+
     ranges = {"A_R": 0.2, "Y_p": 0.2, "N_r": 0.2}   # Y_p = 0 for SR108: varying it does nothing
-    res = se.sobol_ship(fn, sr108, x0, ranges, n=500, chunk_size=1000, out_dir=tmp_path)
+    n, k = 500, 3
+    evaluated = []
+    real_batched = core.batched
+
+    def counting(fn, sampler, devices=None):
+        evaluate = real_batched(fn, sampler, devices)
+
+        def run(idx):
+            evaluated.append(int(idx.shape[0]))
+            return evaluate(idx)
+        return run
+
+    monkeypatch.setattr(core, "batched", counting)
+    res = se.sobol_ship(_sobol_fn, sr108, x0, ranges, n=n, chunk_size=1000, out_dir=tmp_path)
+    assert sum(evaluated) >= n * (k + 2) and len(sorted(tmp_path.glob("chunk_*.npz"))) == len(evaluated)
     assert res.names == list(ranges)
     assert res.total[1] == 0.0 and res.first_order[1] == 0.0
-    assert res.total[0] > 0.2 and res.total[2] > 0.05
-    assert np.all(res.total >= -1e-12) and np.sum(res.first_order) < 1.1
-    again = se.sobol_ship(fn, sr108, x0, ranges, n=500, chunk_size=1000, out_dir=tmp_path)  # resumes from disk
+
+    # the same design evaluated directly, one ship per point
+    _, _, design = se.saltelli_design(n, k, 0)
+    values = {name: sr108.params[name] * (1.0 + w * (2.0 * design[:, i] - 1.0)) for i, (name, w) in enumerate(ranges.items())}
+    direct = jax.jit(jax.vmap(lambda v: _sobol_fn(sr108.replace(**v), x0)))(values)
+    ref = se.indices_from_values(np.asarray(direct), n, k, list(ranges), seed=0)
+    np.testing.assert_allclose(res.first_order, ref.first_order, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(res.total, ref.total, rtol=1e-9, atol=1e-12)
+    assert res.total[0] > 0.2 and res.total[2] > 0.05   # the rudder area and yaw damping matter
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the resumed run evaluated the model instead of reading the chunks")
+
+    monkeypatch.setattr(core, "batched", refuse)
+    again = se.sobol_ship(_sobol_fn, sr108, x0, ranges, n=n, chunk_size=1000, out_dir=tmp_path)
     np.testing.assert_array_equal(again.total, res.total)
+    np.testing.assert_array_equal(again.first_order, res.first_order)
 
 
 def test_unknown_coefficient_is_named(sr108, x0):
