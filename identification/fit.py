@@ -22,7 +22,9 @@ make the result a MAP estimate, and the result says so.
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import os
 import signal
 import time
@@ -32,6 +34,8 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from jaxship.errors import JaxshipError, ParameterError
 
 METHODS = ("lm", "gn", "lbfgs", "adam", "optimistix-lm")
 
@@ -104,11 +108,68 @@ def _project(z, lo, hi):
     return np.clip(z, lo, hi)
 
 
+class CheckpointError(JaxshipError, ValueError):
+    """A fit checkpoint is unreadable or belongs to another fit: names the file."""
+
+
+def _version():
+    import jaxship
+
+    v = getattr(jaxship, "__version__", None)
+    if v is None:
+        try:
+            from importlib.metadata import version
+            v = version("jaxship")
+        except Exception:  # noqa: BLE001 (not installed: the source tree)
+            v = "unknown"
+    return str(v)
+
+
+def fit_key(problem, method, z0) -> str:
+    """SHA-256 of everything that determines a fit's result: the loss kind and
+    its settings (dt, integration method, segments, initial-state choice),
+    every coefficient of the starting ship, the free set, priors and bounds,
+    the start z0, the logs' content (times, columns, sigmas, initial states,
+    inputs), the optimiser, the dtype and jaxship's version."""
+    h = hashlib.sha256()
+
+    def add(*items):
+        for it in items:
+            if isinstance(it, np.ndarray):
+                a = np.ascontiguousarray(it)
+                h.update(str((a.dtype.str, a.shape)).encode())
+                h.update(a.tobytes())
+            else:
+                h.update(json.dumps(it, sort_keys=True, default=str).encode())
+            h.update(b"|")
+
+    P = problem.params
+    ship = P.ship
+    add("jaxship-fit-1", _version(), str(jnp.asarray(0.0).dtype), method, problem.kind, int(problem.size))
+    add(getattr(ship.model, "NAME", str(ship.model)))
+    add(sorted((k, repr(float(np.asarray(v)))) for k, v in ship.params.items()))
+    add(list(P.names), {k: list(map(float, v)) for k, v in P.priors.items()},
+        {k: [None if b is None else float(b) for b in v] for k, v in P.bounds.items()})
+    add(np.asarray(z0, dtype=float))
+    for attr in ("dt", "method", "weight", "init_fields"):
+        add(attr, getattr(problem, attr, None))
+    if hasattr(problem, "pieces"):
+        add([[int(x) for x in s] + [int(n)] for s, n in problem.pieces])
+    for lg in problem.logs:
+        add(np.asarray(lg.t, dtype=float))
+        for k in sorted(lg.columns):
+            add(k, np.asarray(lg.columns[k], dtype=float))
+        add({k: v for k, v in lg.meta.items() if k in ("sigmas", "initial_state", "rudder_input", "units")})
+    return h.hexdigest()
+
+
 class _Checkpoint:
-    def __init__(self, path, problem, method):
+    def __init__(self, path, problem, method, z0=None):
         self.path = Path(path) if path else None
         self.key = {"method": method, "kind": problem.kind, "names": list(problem.params.names),
                     "size": int(problem.size), "logs": [getattr(l, "name", "") for l in problem.logs]}
+        if self.path is not None:
+            self.key["hash"] = fit_key(problem, method, problem.z0() if z0 is None else z0)
 
     def save(self, **state):
         if self.path is None:
@@ -122,13 +183,23 @@ class _Checkpoint:
     def load(self):
         if self.path is None or not self.path.is_file():
             return None
-        with np.load(self.path, allow_pickle=False) as f:
-            meta = json.loads(str(f["__meta__"]))
-            arrays = {k: f[k] for k in f.files if k != "__meta__"}
-        if meta["key"] != self.key:
-            raise ValueError(f"checkpoint {self.path} belongs to another fit ({meta['key']}); "
-                             f"delete it or choose another --checkpoint")
-        return {**meta["state"], **arrays}
+        try:
+            with np.load(self.path, allow_pickle=False) as f:
+                meta = json.loads(str(f["__meta__"]))
+                arrays = {k: f[k] for k in f.files if k != "__meta__"}
+            key, state = meta["key"], meta["state"]
+            if not isinstance(key, dict) or not isinstance(state, dict):
+                raise TypeError("key/state are not objects")
+        except Exception as exc:  # noqa: BLE001 (zip, pickle, EOF, JSON, missing entries: all one answer)
+            raise CheckpointError(f"checkpoint {self.path} is unreadable (truncated or not a jaxship fit "
+                                  f"checkpoint: {type(exc).__name__}); delete it or choose another "
+                                  "--checkpoint") from None
+        if key != self.key:
+            diff = sorted(k for k in set(key) | set(self.key) if key.get(k) != self.key.get(k))
+            raise CheckpointError(f"checkpoint {self.path} belongs to another fit (differs in: {', '.join(diff)}; "
+                                  "the hash covers the ship's coefficients, free set, start, dt, method, "
+                                  "logs, dtype and version); delete it or choose another --checkpoint")
+        return {**state, **arrays}
 
 
 def fit(problem, method="lm", z0=None, max_iter=100, tol=1e-10, gtol=1e-8, checkpoint=None, resume=False,
@@ -145,7 +216,11 @@ def fit(problem, method="lm", z0=None, max_iter=100, tol=1e-10, gtol=1e-8, check
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
     z0 = np.asarray(problem.z0() if z0 is None else z0, dtype=float)
-    ck = _Checkpoint(checkpoint, problem, method)
+    check_start(problem, z0)
+    for name, v in (("max_iter", max_iter), ("tol", tol), ("gtol", gtol)):
+        if not (isinstance(v, (int, float, np.number)) and math.isfinite(v) and v >= 0):
+            raise ParameterError(f"{name} = {v!r} must be a finite number >= 0")
+    ck = _Checkpoint(checkpoint, problem, method, z0)
     saved = ck.load() if resume else None
     t0 = time.perf_counter()
     if method in ("lm", "gn"):
@@ -157,6 +232,36 @@ def fit(problem, method="lm", z0=None, max_iter=100, tol=1e-10, gtol=1e-8, check
     res.z_start = z0 if saved is None else np.asarray(saved.get("z_start", z0))
     res.elapsed = time.perf_counter() - t0 + (saved.get("elapsed", 0.0) if saved else 0.0)
     return res
+
+
+def check_start(problem, z0):
+    """Clear errors before the first iteration: a start of the wrong size, a
+    non-finite starting coefficient (named), or a start whose simulated
+    residuals are not finite (the logs and channels named)."""
+    npar = problem.params.size
+    if z0.shape != (problem.size,):
+        raise ParameterError(f"start z0 has shape {z0.shape}, the problem has {problem.size} parameters")
+    theta = np.asarray(problem.params.ref) + np.asarray(problem.params.scale) * z0[:npar]
+    bad = [n for n, v, r in zip(problem.params.names, theta, problem.params.ref) if not (np.isfinite(v) and np.isfinite(r))]
+    if bad or not np.all(np.isfinite(z0)):
+        raise ParameterError(f"the starting value of {', '.join(bad) or 'a nuisance parameter'} is not finite; "
+                             "give every free coefficient a finite start")
+    res_fn = problem.compiled()[0]
+    r = np.asarray(res_fn(jnp.asarray(z0)))
+    if np.all(np.isfinite(r)):
+        return
+    where = []
+    if hasattr(problem, "prepared") and len(r) >= problem.n_data:
+        off = 0
+        for p in problem.prepared:
+            for c in p.channels:
+                n = len(c["y"])
+                if not np.all(np.isfinite(r[off: off + n])):
+                    where.append(f"{p.log.name}:{c['name']}")
+                off += n
+    raise ParameterError("the residuals at the start are not finite (NaN or inf"
+                         + (f" in {', '.join(where[:6])}" if where else "") + "): the simulation from the starting "
+                         "coefficients diverges; check the starting values, dt and the logs' units and inputs")
 
 
 class _SigintGuard:

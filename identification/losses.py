@@ -145,6 +145,62 @@ class ParameterSet:
         return (th[idx] - mean) / sd
 
 
+def check_dt(dt, name="dt"):
+    """A simulation step must be a finite number > 0 (ParameterError naming it)."""
+    from jaxship.errors import ParameterError
+
+    try:
+        ok = np.isfinite(float(dt)) and float(dt) > 0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ParameterError(f"{name} = {dt!r}: the simulation step must be a finite number of seconds > 0")
+    return float(dt)
+
+
+# Initial-state fields that may be estimated (nuisance parameters of output error).
+ESTIMABLE_INITIAL = ("u", "v", "r", "p", "phi", "psi", "x", "y")
+
+
+def initial_fields(logs, prepared, spec):
+    """Per log, the initial-state fields estimated as nuisance parameters.
+
+    spec None or "none": none (the log's initial_state, else its first samples);
+    "auto": for each log whose sidecar gives no initial_state, its measured
+    fields among ESTIMABLE_INITIAL (plus v, which starts at 0 on a straight
+    approach, is left alone when not measured); "all" / "measured": those
+    fields for every log; a list of field names: those for every log where
+    measured; a list of lists: per log, as given."""
+    if spec is None or spec == "none":
+        return [[] for _ in logs]
+    if isinstance(spec, str):
+        if spec not in ("auto", "all", "measured"):
+            raise ValueError(f"estimate_initial {spec!r}: use 'none', 'auto', 'all' or a list of state fields")
+        out = []
+        for lg, p in zip(logs, prepared):
+            chans = [c["name"] for c in p.channels]
+            fields = [f for f in ESTIMABLE_INITIAL if f in chans]
+            if spec == "auto" and lg.meta.get("initial_state"):
+                fields = []
+            out.append(fields)
+        return out
+    spec = list(spec)
+    if spec and all(isinstance(s, (list, tuple)) for s in spec):
+        if len(spec) != len(logs):
+            raise ValueError(f"estimate_initial: {len(spec)} lists for {len(logs)} logs")
+        lists = [list(s) for s in spec]
+    else:
+        lists = []
+        for p in prepared:
+            chans = [c["name"] for c in p.channels]
+            lists.append([f for f in spec if f in chans])
+    for fields in lists:
+        for f in fields:
+            if f not in ESTIMABLE_INITIAL:
+                raise ValueError(f"estimate_initial: {f!r} is not one of {ESTIMABLE_INITIAL}")
+    return lists
+
+
 def relative_prior(params: ParameterSet, names, rel_sd):
     """Gaussian priors centred on the reference values with sd = rel_sd*|ref|."""
     out = {}
@@ -265,15 +321,20 @@ class OutputError(_Loss):
     names or groups (default hull, rudder, propeller, roll); dt: simulation
     step (s); channels: restrict the compared channels; priors/bounds: see
     ParameterSet; checkpoint: jax.checkpoint the scan body (for reverse mode).
+    estimate_initial: initial-state fields estimated per log as nuisance
+    parameters (see initial_fields: None, "auto", "all", or field names); z is
+    then [coefficients, per log its fields / STATE_SCALES], and the
+    covariance of the coefficients is their marginal one.
     """
 
     kind = "output-error"
 
     def __init__(self, ship, logs, free=None, dt=0.1, method="rk4", channels=None, priors=None, bounds=None,
-                 checkpoint=None):
+                 checkpoint=None, estimate_initial=None):
         if not isinstance(logs, (list, tuple)):
             logs = [logs]
         self.logs = list(logs)
+        check_dt(dt)
         self.params = ParameterSet(ship, free_names(ship, free), dict(bounds or {}), dict(priors or {}))
         self.method = method
         self.dt = float(dt)
@@ -281,16 +342,36 @@ class OutputError(_Loss):
         self.prepared = [PreparedLog(log, dt, channels) for log in self.logs]
         self.n_data = sum(p.size for p in self.prepared)
         self.data = [p.data() for p in self.prepared]
+        self._spec = estimate_initial
+        self.init_fields = initial_fields(self.logs, self.prepared, estimate_initial)
         self._batches = self._groups()
         if self.n_data == 0:
             raise ValueError("the logs have no measured samples to fit")
 
     @property
     def size(self):
-        return self.params.size
+        return self.params.size + self.n_init
+
+    @property
+    def n_init(self):
+        """Number of nuisance parameters: estimated initial-state fields, all logs."""
+        return sum(len(f) for f in self.init_fields)
 
     def z0(self):
-        return np.zeros(self.params.size)
+        return np.zeros(self.size)
+
+    def initial_states(self, z):
+        """Per log, the initial state {field: value} the simulation starts from at z
+        (the log's approach state plus the estimated offsets)."""
+        z = np.asarray(z, dtype=float)
+        out, k = [], self.params.size
+        for p, fields in zip(self.prepared, self.init_fields):
+            x0 = dict(p.x0)
+            for f in fields:
+                x0[f] = float(x0[f] + z[k] * STATE_SCALES[f]) if k < len(z) else float(x0[f])
+                k += 1
+            out.append(x0)
+        return out
 
     def output_error_view(self):
         return self
@@ -314,28 +395,40 @@ class OutputError(_Loss):
                     pad[:, 1] = 0.0
                 ctrl.append(np.concatenate([c, pad]))
             x0 = np.stack([[self.prepared[i].x0[f] for f in STATE_FIELDS] for i in idx])
-            out.append((idx, pd, pn, steps, np.stack(ctrl), x0))
+            # nuisance initial states: z index, batch row, field index, scale
+            offsets = np.cumsum([self.params.size] + [len(f) for f in self.init_fields])
+            scatter = [(offsets[i] + j, b, STATE_FIELDS.index(f), STATE_SCALES[f])
+                       for b, i in enumerate(idx) for j, f in enumerate(self.init_fields[i])]
+            out.append((idx, pd, pn, steps, np.stack(ctrl), x0, scatter))
         return out
 
-    def simulate_batched(self, ship):
-        """Trajectories (state vectors on each log's grid, padded) per log index."""
+    def _x0(self, x0, scatter, z):
+        if not scatter or z is None:
+            return jnp.asarray(x0)
+        zi, rows, cols, scale = (np.array(v) for v in zip(*scatter))
+        return jnp.asarray(x0).at[rows, cols].add(z[zi] * scale)
+
+    def simulate_batched(self, ship, z=None):
+        """Trajectories (state vectors on each log's grid, padded) per log index.
+        z: the full parameter vector (for the estimated initial states)."""
         trajs = {}
-        for idx, pd, pn, steps, ctrl, x0 in self._batches:
+        for idx, pd, pn, steps, ctrl, x0, scatter in self._batches:
             model = PrescribedInputs(ship, pd, pn) if (pd or pn) else ship
+            x0 = self._x0(x0, scatter, z)
 
             def run(x0v, c):
                 return simulate(model, State.from_vector(x0v), Control.from_vector(c), dt=self.dt, steps=steps,
                                 method=self.method, checkpoint=self.checkpoint, check=False).state
 
-            states = jax.vmap(run)(jnp.asarray(x0), jnp.asarray(ctrl))
+            states = jax.vmap(run)(x0, jnp.asarray(ctrl))
             for b, i in enumerate(idx):
                 trajs[i] = jax.tree.map(lambda a: a[b], states)
         return trajs
 
     def data_residuals(self, z, data=None):
-        ship = self.params.ship_at(z)
+        ship = self.params.ship_at(z[: self.params.size])
         data = self.data if data is None else data
-        states = self.simulate_batched(ship)
+        states = self.simulate_batched(ship, z)
         parts = [p.residuals(jaxship.Trajectory(None, states[i], None), ys)
                  for i, (p, ys) in enumerate(zip(self.prepared, data))]
         return jnp.concatenate(parts)
@@ -344,7 +437,7 @@ class OutputError(_Loss):
         """Simulated values at every measured sample: per log, {channel: array}."""
         if getattr(self, "_predict", None) is None:
             def pred(z):
-                states = self.simulate_batched(self.params.ship_at(z))
+                states = self.simulate_batched(self.params.ship_at(z[: self.params.size]), z)
                 return [p.predicted(jaxship.Trajectory(None, states[i], None))
                         for i, p in enumerate(self.prepared)]
             self._predict = jax.jit(pred)
@@ -367,15 +460,44 @@ class OutputError(_Loss):
         return logs
 
     def simulate_all(self, z):
-        ship = self.params.ship_at(jnp.asarray(z))
-        return [p.simulate(ship, method=self.method) for p in self.prepared]
+        z = np.asarray(z, dtype=float)
+        ship = self.params.ship_at(jnp.asarray(z[: self.params.size]))
+        x0s = self.initial_states(z)
+        return [p.simulate(ship, x0=State(**{k: jnp.asarray(x0[k], dtype=float) for k in STATE_FIELDS}),
+                           method=self.method) for p, x0 in zip(self.prepared, x0s)]
 
     def with_params(self, ship=None, free=None, logs=None, priors=None):
-        """A copy with another ship / free set / logs (same dt, method)."""
+        """A copy with another ship / free set / logs (same dt, method, initial-state choice)."""
         return OutputError(ship or self.params.ship, logs or self.logs,
                            free if free is not None else self.params.names, self.dt, self.method,
                            priors=self.params.priors if priors is None else priors,
-                           bounds=self.params.bounds)
+                           bounds=self.params.bounds,
+                           estimate_initial=self.init_fields if logs is None else self._estimate_spec)
+
+    @property
+    def _estimate_spec(self):
+        return getattr(self, "_spec", None)
+
+    def initial_state_report(self, z=None):
+        """Which initial state each log's simulation starts from (report key initial_state)."""
+        z = self.z0() if z is None else np.asarray(z)
+        states = self.initial_states(z)
+        logs = {}
+        for lg, fields, x0 in zip(self.logs, self.init_fields, states):
+            given = set((lg.meta.get("initial_state") or {}))
+            if fields:
+                choice = "estimated"
+            elif given:
+                choice = "given"
+            else:
+                choice = "first_samples"
+            logs[lg.name] = {"choice": choice, "estimated_fields": list(fields),
+                             "state": {f: float(x0[f]) for f in STATE_FIELDS}}
+        kinds = sorted({v["choice"] for v in logs.values()})
+        text = "; ".join(f"{k}: " + ", ".join(n for n, v in logs.items() if v["choice"] == k) for k in kinds)
+        if "first_samples" in kinds:
+            text += " (WARNING: started from the first, noisy samples; give initial_state or --initial-state estimate)"
+        return {"logs": logs, "text": text}
 
 
 class MultipleShooting(_Loss):

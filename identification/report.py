@@ -6,6 +6,21 @@
 Coefficients carry estimate, start, (synthetic) truth, standard error, 95%
 interval and whether the trials identify them; poorly identified ones are
 listed and their values printed with a warning, never as if known.
+
+Relative standard error, everywhere in jaxship: rel_se = se / |estimate|
+(the standard error over the absolute value of the estimate itself, not of
+the start or the truth).
+
+Model adequacy (identification.adequacy) is part of every output-error
+report: key "adequacy" (verdict, reduced chi-square and Ljung-Box whiteness
+per log and channel, robust standard errors). When the verdict is
+"inadequate" no coefficient is "identified", and the text starts with a
+warning. Per coefficient the report adds "se_residual_scaled", "se_robust"
+(Newey-West), "rel_se_robust", "identified_by_covariance" (the old criterion,
+rel_se <= threshold) and "moved_orders_of_magnitude" (estimate / start
+outside [0.1, 10] or a sign change). "covariance" is the covariance-based
+covariance matrix of the free coefficients (theta units, order "names"),
+"covariance_robust" the Newey-West one.
 """
 
 from __future__ import annotations
@@ -35,13 +50,32 @@ def channel_rms(problem, z):
     return out
 
 
-def build_report(result, ident, truth=None, notes=(), command=None):
+REL_SE_DEFINITION = "se / |estimate|"
+
+
+def build_report(result, ident, truth=None, notes=(), command=None, adequacy=None, initial_state=None):
+    """The report dict. adequacy: identification.adequacy.assess's dict, computed
+    here for output-error problems when not given (False: skip it)."""
+    from identification import adequacy as adequacy_mod
+
     problem = result.problem
     est, start = result.values, result.start_values
+    if adequacy is None and hasattr(problem, "predict"):
+        adequacy = adequacy_mod.assess(problem, result.z)
+    adequacy = adequacy or None
+    inadequate = adequacy is not None and adequacy["verdict"] == "inadequate"
+    moved = adequacy_mod.moved_orders(start, est)
     coeffs = {}
     idd = ident.to_dict()["coefficients"]
     for n in result.names:
         row = {"estimate": est[n], "start": start[n], **{k: idd[n][k] for k in ("se", "rel_se", "ci95", "identified")}}
+        row["identified_by_covariance"] = row["identified"]
+        row["identified"] = bool(row["identified"] and not inadequate)
+        row["moved_orders_of_magnitude"] = n in moved
+        if adequacy is not None:
+            row["se_residual_scaled"] = adequacy["se_residual_scaled"][n]
+            row["se_robust"] = adequacy["se_robust"][n]
+            row["rel_se_robust"] = adequacy["se_robust"][n] / max(abs(est[n]), 1e-300)
         if truth is not None:
             tv = float(truth.params[n])
             row["true"] = tv
@@ -50,7 +84,18 @@ def build_report(result, ident, truth=None, notes=(), command=None):
             row["ci_covers_true"] = bool(idd[n]["ci95"][0] <= tv <= idd[n]["ci95"][1])
         coeffs[n] = row
     ship = problem.params.ship
+    se = np.array([coeffs[n]["se"] for n in result.names])
+    corr = np.asarray(ident.corr)
+    adequacy_json = None if adequacy is None else {k: v for k, v in adequacy.items() if k != "covariance_robust"}
     return {
+        "verdict": None if adequacy is None else adequacy["verdict"],
+        "adequacy": adequacy_json,
+        "rel_se_definition": REL_SE_DEFINITION,
+        "moved_orders_of_magnitude": moved,
+        "names": list(result.names),
+        "covariance": (corr * np.outer(se, se)).tolist(),
+        "covariance_robust": None if adequacy is None else np.asarray(adequacy["covariance_robust"]).tolist(),
+        "initial_state": initial_state,
         "ship": ship.name, "model": ship.model.NAME,
         "loss": problem.kind, "method": result.method, "estimate_kind": result.estimate_kind,
         "map": result.is_map, "priors": {k: list(v) for k, v in problem.params.priors.items()},
@@ -72,7 +117,10 @@ def build_report(result, ident, truth=None, notes=(), command=None):
 
 
 def write_report(rep, path):
-    Path(path).write_text(json.dumps(rep, indent=1, default=_json_default) + "\n")
+    """Write the JSON report atomically."""
+    from identification.atomic import write_text
+
+    write_text(path, json.dumps(rep, indent=1, default=_json_default) + "\n")
 
 
 def _json_default(o):
@@ -86,6 +134,15 @@ def _json_default(o):
 def report_text(rep) -> str:
     L = []
     L.append(f"Fit of {rep['ship']} ({rep['model']}): {rep['loss']}, {rep['method']}, {rep['estimate_kind']}")
+    ad = rep.get("adequacy")
+    inadequate = ad is not None and ad["verdict"] == "inadequate"
+    if inadequate:
+        L.append("  " + "!" * 78)
+        L.append(f"  WARNING: {ad['message']}")
+        L.append("  The 'rel se' column below (covariance-based) is UNRELIABLE; 'robust' is the Newey-West se.")
+        L.append("  " + "!" * 78)
+    elif ad is not None:
+        L.append(f"  adequacy: {ad['verdict']}: {ad['message']}")
     for n in rep["notes"]:
         L.append(f"  note: {n}")
     L.append(f"  {rep['status']} after {rep['iterations']} iterations ({rep['message']}); "
@@ -98,21 +155,33 @@ def report_text(rep) -> str:
              ", ".join(f"{l['name']} ({l['duration_s']:.0f} s)" for l in rep["logs"]))
     has_true = rep["truth"] is not None
     head = f"  {'coefficient':<12} {'estimate':>13} {'95% interval':>29} {'rel se':>8} {'start':>13}"
+    if ad is not None:
+        head += f" {'robust':>8}"
     if has_true:
         head += f" {'true':>13} {'error':>9}"
     L.append("")
     L.append(head)
     for n, c in rep["coefficients"].items():
-        flag = "" if c["identified"] else "  <- poorly identified"
+        if inadequate:
+            flag = "  <- not identified (model inadequate)"
+        else:
+            flag = "" if c["identified"] else "  <- poorly identified"
+        if c.get("moved_orders_of_magnitude"):
+            flag += "  <- MOVED by orders of magnitude (or changed sign) from the start"
         line = (f"  {n:<12} {c['estimate']:>13.6g} [{c['ci95'][0]:>13.6g},{c['ci95'][1]:>13.6g}] "
                 f"{_pct(c['rel_se']):>8} {c['start']:>13.6g}")
+        if ad is not None:
+            line += f" {_pct(c['rel_se_robust']):>8}"
         if has_true:
             line += f" {c['true']:>13.6g} {_pct(c['error_rel']):>9}"
         L.append(line + flag)
     ident = rep["identifiability"]
     L.append("")
     L.append(f"  condition number of the scaled jacobian: {ident['condition_number']:.3g}")
-    if ident["poorly_identified"]:
+    L.append(f"  rel se = {rep.get('rel_se_definition', REL_SE_DEFINITION)} (1 standard error)")
+    if inadequate:
+        L.append("  no coefficient is identified: the model does not explain the data (see the warning above)")
+    elif ident["poorly_identified"]:
         L.append(f"  poorly identified (relative se > {ident['threshold_rel_se']:.0%}): "
                  + ", ".join(ident["poorly_identified"]) + " -- their values are not known from these trials")
     else:
@@ -125,6 +194,17 @@ def report_text(rep) -> str:
     L.append("  residual RMS / sigma per channel:")
     for log, rows in rep["residuals"].items():
         L.append(f"    {log:<18} " + " ".join(f"{k}={v['rms_over_sigma']:.2f}" for k, v in rows.items()))
+    if ad is not None:
+        L.append("")
+        L.append(f"  adequacy: reduced chi-square {ad['reduced_chi2']:.3g} overall; per channel "
+                 f"chi2 / lag-1 autocorrelation / Ljung-Box p (white if p >= {ad['alpha_per_channel']:.2g}):")
+        for log, rows in ad["channels"].items():
+            L.append(f"    {log:<18} " + " ".join(
+                f"{k}={v['reduced_chi2']:.3g}/{v['lag1_autocorrelation']:.2f}/{v['ljung_box_p']:.2g}"
+                + ("" if v["white"] else "*") for k, v in rows.items()))
+        L.append(f"  verdict: {ad['verdict'].upper()}" + ("  (* = correlated residuals)" if ad["non_white"] else ""))
+    if rep.get("initial_state"):
+        L.append(f"  initial state: {rep['initial_state'].get('text', rep['initial_state'])}")
     return "\n".join(L)
 
 

@@ -55,14 +55,16 @@ def read_trial(path) -> TrialLog:
     meta = {}
     side = sidecar_path(path)
     if side.is_file():
-        try:
-            meta = json.loads(side.read_text())
-        except json.JSONDecodeError as exc:
-            raise _err(side, f"metadata is not valid JSON: {exc}") from None
-        if meta.get("format", FORMAT) != FORMAT:
-            raise _err(side, f"format {meta.get('format')!r} is not {FORMAT!r}")
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
+        meta = read_sidecar(side)
+    else:
+        meta = {"sidecar_missing": str(side)}
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            rows = [row for row in csv.reader(fh)]
+    except UnicodeDecodeError as exc:
+        raise _err(path, f"not a UTF-8 text file (byte {exc.start}): is it a CSV?") from None
+    while rows and not any(c.strip() for c in rows[-1]):
+        rows.pop()                      # trailing blank lines
     if not rows:
         raise _err(path, "empty file (expected a header row)")
     names, units = [], {}
@@ -85,6 +87,8 @@ def read_trial(path) -> TrialLog:
         units[name] = unit
     data = {n: np.empty(len(rows) - 1) for n in names}
     for i, row in enumerate(rows[1:], start=1):
+        if not any(c.strip() for c in row):
+            raise _err(path, f"row {i} is blank (only trailing blank lines are allowed)")
         if len(row) != len(names):
             raise _err(path, f"row {i} has {len(row)} fields, the header has {len(names)}")
         for name, cell in zip(names, row):
@@ -117,11 +121,77 @@ def read_trial(path) -> TrialLog:
     t = columns.pop("t", None)
     if t is None:
         raise _err(path, f"missing required column 't' (time, s); columns are {names}")
+    for name, value in (meta.get("constant_inputs") or {}).items():
+        if name in columns:
+            raise _err(side, f"constant_inputs[{name!r}]: the CSV also has a column {name!r}; give one or the other")
+        unit = side_units.get(name) or SI_UNIT[DIMENSION[name]]
+        if unit not in UNITS or UNITS[unit][0] != DIMENSION[name]:
+            raise _err(side, f"units[{name!r}] = {unit!r} is not a {DIMENSION[name]} unit")
+        columns[name] = np.full(len(t), float(value) * UNITS[unit][1])
+        units[name] = unit
     log = TrialLog(t, columns, meta, str(path))
     validate(log, declared_units=units)
     if "psi" in log.columns:
         log.columns["psi"] = _unwrap_nan(log.columns["psi"])
     return log
+
+
+CONSTANT_INPUTS = ("delta_c", "n_c", "delta", "n")
+RUDDER_INPUTS = ("command", "measured")
+
+
+def read_sidecar(side) -> dict:
+    """The JSON sidecar as a dict, its known fields type-checked (errors name
+    the file and the field)."""
+    side = Path(side)
+    try:
+        meta = json.loads(side.read_text(encoding="utf-8-sig"))
+    except UnicodeDecodeError:
+        raise _err(side, "metadata is not UTF-8 text (expected a JSON sidecar)") from None
+    except json.JSONDecodeError as exc:
+        raise _err(side, f"metadata is not valid JSON: {exc}") from None
+    if not isinstance(meta, dict):
+        raise _err(side, f"metadata must be a JSON object {{...}}, got {type(meta).__name__} "
+                         f"{json.dumps(meta)[:40]}")
+    if meta.get("format", FORMAT) != FORMAT:
+        raise _err(side, f"format {meta.get('format')!r} is not {FORMAT!r}")
+
+    def number(field, v, positive=False):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise _err(side, f"field {field}: {json.dumps(v)[:40]} is not a finite number")
+        if positive and not v > 0:
+            raise _err(side, f"field {field}: {v!r} must be > 0")
+        return float(v)
+
+    def mapping(field):
+        v = meta.get(field)
+        if v is None:
+            return {}
+        if not isinstance(v, dict):
+            raise _err(side, f"field {field!r} must be an object {{name: value}}, got {type(v).__name__}")
+        return v
+
+    for k, v in mapping("sigmas").items():
+        number(f"sigmas[{k!r}]", v, positive=True)
+    for k, v in mapping("initial_state").items():
+        if k not in DIMENSION or k == "t":
+            raise _err(side, f"field initial_state[{k!r}]: not a state field (one of u v r x y psi p phi delta n)")
+        number(f"initial_state[{k!r}]", v)
+    for k, v in mapping("units").items():
+        if not isinstance(v, str):
+            raise _err(side, f"field units[{k!r}]: {json.dumps(v)[:40]} is not a unit string")
+    for k, v in mapping("constant_inputs").items():
+        if k not in CONSTANT_INPUTS:
+            raise _err(side, f"field constant_inputs[{k!r}]: only {list(CONSTANT_INPUTS)} can be constant")
+        number(f"constant_inputs[{k!r}]", v)
+    if meta.get("sample_rate") is not None:
+        number("sample_rate", meta["sample_rate"], positive=True)
+    if meta.get("rudder_input") is not None and meta["rudder_input"] not in RUDDER_INPUTS:
+        raise _err(side, f"field rudder_input: {meta['rudder_input']!r} is not one of {list(RUDDER_INPUTS)}")
+    for k in ("name", "manoeuvre", "ship"):
+        if meta.get(k) is not None and not isinstance(meta[k], str):
+            raise _err(side, f"field {k}: {json.dumps(meta[k])[:40]} is not a string")
+    return meta
 
 
 def _unwrap_nan(psi):
@@ -132,7 +202,8 @@ def _unwrap_nan(psi):
 
 
 def _fmt(v):
-    return "" if not np.isfinite(v) else f"{v:.9g}"
+    # repr: the shortest decimal that reads back to the same float (round trip exact)
+    return "" if not np.isfinite(v) else repr(float(v))
 
 
 def write_trial(log: TrialLog, path, units=None) -> Path:
@@ -152,14 +223,23 @@ def write_trial(log: TrialLog, path, units=None) -> Path:
             out_units[name], factors[name] = None, 1.0
     header = [f"{n} [{out_units[n]}]" if out_units[n] else n for n in names]
     cols = [np.asarray(log.t if n == "t" else log.columns[n], dtype=float) / factors[n] for n in names]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
-        fh.write(",".join(header) + "\n")
-        for row in zip(*cols):
-            fh.write(",".join(_fmt(v) for v in row) + "\n")
-    meta = {k: v for k, v in log.meta.items() if k not in ("units",)}
+    from identification.atomic import write_text
+
+    lines = [",".join(header)]
+    lines.extend(",".join(_fmt(v) for v in row) for row in zip(*cols))
+    write_text(path, "\n".join(lines) + "\n")
+    # constant inputs are columns now; written as such
+    meta = {k: v for k, v in log.meta.items() if k not in ("units", "sidecar_missing", "constant_inputs")}
     meta["format"] = FORMAT
     meta["sigmas"] = {k: float(v) / factors.get(k, 1.0) for k, v in (log.meta.get("sigmas") or {}).items()}
     meta = {"format": FORMAT, **{k: v for k, v in meta.items() if k != "format"}}
-    sidecar_path(path).write_text(json.dumps(meta, indent=2, sort_keys=False) + "\n")
+    write_text(sidecar_path(path), json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n")
     return path
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"cannot write {type(o).__name__} in a sidecar")

@@ -56,7 +56,11 @@ class TrialLog:
 
     @property
     def rudder_input(self) -> str:
-        """'delta_c' (commanded, through the steering machine) or 'delta' (prescribed)."""
+        """'delta_c' (commanded, through the steering machine) or 'delta' (prescribed).
+        The sidecar's "rudder_input": "measured" picks the logged delta even when
+        delta_c is logged too (identification.trials.inputs)."""
+        if self.meta.get("rudder_input") == "measured" and "delta" in self.columns:
+            return "delta"
         return "delta_c" if "delta_c" in self.columns else "delta"
 
     @property
@@ -73,6 +77,10 @@ class TrialLog:
         """Noise standard deviation of a channel, SI units."""
         sig = self.meta.get("sigmas", {})
         if name not in sig:
+            if self.meta.get("sidecar_missing"):
+                raise TrialLogError(f"{self.path or self.name}: no noise sigma for channel {name!r}: the JSON "
+                                    f"sidecar {self.meta['sidecar_missing']} was not found (it gives 'sigmas' per "
+                                    "channel; `jaxship log import` writes a template)")
             raise TrialLogError(f"{self.path or self.name}: no noise sigma for channel {name!r} in the metadata 'sigmas'")
         return float(sig[name])
 
@@ -160,15 +168,7 @@ def validate(log: TrialLog, declared_units=None):
                 raise _err(path, f"column {name!r}, row {i + 1}: {col[i]:g} {unit} is implausible for a ship "
                                  f"(limit {limit:.3g} {unit}); the values look like degrees where {unit} is declared")
         if name == "psi":
-            ok = np.flatnonzero(np.isfinite(col))
-            d = np.diff(col[ok])
-            d = np.where(np.abs(np.abs(d) - 2 * math.pi) < 0.5, 0.0, d)  # compass wraps
-            rate = np.abs(d) / np.diff(t[ok])
-            over = np.flatnonzero(rate > HEADING_RATE_LIMIT)
-            if over.size or (np.abs(finite).max() > 100 * math.pi):
-                i = ok[over[0] + 1] if over.size else int(np.argmax(np.abs(finite)))
-                raise _err(path, f"column 'psi', row {i + 1}: heading changes implausibly fast for radians "
-                                 f"({col[i]:g} rad); the values look like degrees where rad is declared")
+            _check_heading(path, t, col, log.columns.get("r"), declared_units.get("r"))
     rate = log.meta.get("sample_rate")
     if rate is not None:
         rate = float(rate)
@@ -183,6 +183,65 @@ def validate(log: TrialLog, declared_units=None):
             if not float(log.meta["sigmas"][name]) > 0:
                 raise _err(sidecar_path(path), f"sigmas[{name!r}] must be > 0")
     return log
+
+
+HEADING_BASELINE_S = 2.0      # heading rates are judged over >= 2 s, so compass noise at any rate passes
+HEADING_RATE_VS_R = 10.0      # heading rate / yaw rate beyond this (or below 1/this): a unit mistake
+
+
+def heading_rates(t, psi, baseline=HEADING_BASELINE_S):
+    """(mid-times, rates) of the heading over windows of >= `baseline` seconds,
+    compass wraps (steps near 2 pi) removed; NaN samples skipped."""
+    ok = np.flatnonzero(np.isfinite(psi))
+    if ok.size < 2:
+        return np.zeros(0), np.zeros(0)
+    tt, pp = t[ok], psi[ok]
+    d = np.diff(pp)
+    d = np.where(np.abs(np.abs(d) - 2 * math.pi) < 0.5, d - np.sign(d) * 2 * math.pi, d)
+    pp = np.concatenate([[pp[0]], pp[0] + np.cumsum(d)])
+    span = tt[-1] - tt[0]
+    if span <= 0:
+        return np.zeros(0), np.zeros(0)
+    base = min(baseline, span)
+    j = np.searchsorted(tt, tt + base - 1e-9)
+    keep = j < len(tt)
+    i, j = np.flatnonzero(keep), j[keep]
+    if i.size == 0:
+        i, j = np.array([0]), np.array([len(tt) - 1])
+    return 0.5 * (tt[i] + tt[j]), (pp[j] - pp[i]) / (tt[j] - tt[i])
+
+
+def _check_heading(path, t, psi, r=None, r_unit=None):
+    """Unit plausibility of a heading declared in rad: its rate over >= 2 s
+    windows must be < HEADING_RATE_LIMIT, and where a yaw-rate channel is
+    logged, the heading's rate must agree with it (a factor 57 = degrees)."""
+    finite = np.where(np.isfinite(psi), psi, 0.0)
+    if np.abs(finite).max() > 100 * math.pi:
+        i = int(np.argmax(np.abs(finite)))
+        raise _err(path, f"column 'psi', row {i + 1}: {psi[i]:g} rad is implausible for a heading; "
+                         "the values look like degrees where rad is declared")
+    tm, rate = heading_rates(t, psi)
+    if rate.size and np.max(np.abs(rate)) > HEADING_RATE_LIMIT:
+        k = int(np.argmax(np.abs(rate)))
+        i = int(np.searchsorted(t, tm[k]))
+        raise _err(path, f"column 'psi', row {i + 1}: the heading turns at {rate[k]:.3g} rad/s over "
+                         f"{HEADING_BASELINE_S:g} s, implausible for a ship (limit {HEADING_RATE_LIMIT:g} rad/s); "
+                         "the values look like degrees where rad is declared")
+    if r is None or rate.size < 3:
+        return
+    rr = np.interp(tm, t[np.isfinite(r)], r[np.isfinite(r)]) if np.isfinite(r).sum() >= 2 else None
+    if rr is None:
+        return
+    # only where the ship clearly turns (both signals well above the noise)
+    signal = float(np.sqrt(np.mean(rr**2)))
+    if signal < math.radians(0.05):   # < 0.05 deg/s RMS: too straight to compare
+        return
+    slope = float(np.dot(rate, rr) / np.dot(rr, rr))
+    if abs(slope) > HEADING_RATE_VS_R or (abs(slope) < 1.0 / HEADING_RATE_VS_R
+                                         and np.sqrt(np.mean(rate**2)) < signal / HEADING_RATE_VS_R):
+        raise _err(path, f"columns 'psi' and 'r': the heading changes {slope:.3g} times as fast as the yaw rate "
+                         "says (expected 1; 57.3 means psi holds degrees where rad is declared, 1/57.3 means r "
+                         f"holds deg/s where {r_unit or 'rad/s'} is declared)")
 
 
 def from_trajectory(traj, channels, every=1, sigmas=None, seed=None, inputs=("delta_c", "n_c"), meta=None,

@@ -33,7 +33,18 @@ def read_kvlcc2_dat(path) -> TrialLog:
     negated here; ``meta["rudder_sign"]`` records it.
     """
     path = Path(path)
-    lines = path.read_text().splitlines()
+    if not path.is_file():
+        raise TrialLogError(f"{path}: no such KVLCC2 .dat file")
+    raw_bytes = path.read_bytes()
+    if b"\0" in raw_bytes:
+        raise TrialLogError(f"{path}: binary file (NUL bytes), not a MARIN KVLCC2 .dat text file")
+    try:
+        lines = raw_bytes.decode("utf-8").splitlines()
+    except UnicodeDecodeError:
+        lines = raw_bytes.decode("latin-1").splitlines()
+    if not any(line.strip() for line in lines):
+        raise TrialLogError(f"{path}: empty file (expected two title lines, then rows of "
+                            f"{len(KVLCC2_COLUMNS)} numbers)")
     title = " ".join(line.strip() for line in lines[:2])
     rows = []
     for i, line in enumerate(lines[2:], start=3):
@@ -46,7 +57,12 @@ def read_kvlcc2_dat(path) -> TrialLog:
             rows.append([float(f) for f in fields])
         except ValueError:
             raise TrialLogError(f"{path}: line {i} is not numeric: {line.strip()!r}") from None
+    if len(rows) < 2:
+        raise TrialLogError(f"{path}: {len(rows)} data row(s) after the two title lines; a trial needs at least two")
     a = np.array(rows)
+    if not np.all(np.isfinite(a)):
+        i, j = np.argwhere(~np.isfinite(a))[0]
+        raise TrialLogError(f"{path}: data row {i + 1}, column {KVLCC2_COLUMNS[j]!r} is not finite")
     raw = dict(zip(KVLCC2_COLUMNS, a.T))
     k = np.arange(len(a))
     slope, intercept = np.polyfit(k, raw["t"], 1)

@@ -1,0 +1,211 @@
+"""Model adequacy: does the fitted model explain the data to the noise level?
+
+The covariance of identification.uncertainty (F^-1, F = J^T J of the
+sigma-normalised residuals) is right only when the residuals at the optimum
+are white noise of the declared sigmas. This module checks that, and gives
+uncertainties that do not assume it.
+
+Per log and channel (residual e_k = (simulated - measured) / sigma at the
+channel's samples, heading wrapped):
+
+  reduced chi-square   sum e_k^2 / n  (per channel; the overall one divides
+                       by N - p, N data, p free parameters incl. nuisance)
+  lag-1 autocorrelation rho_1
+  Ljung-Box whiteness  Q = n (n + 2) sum_{k=1..m} rho_k^2 / (n - k), m =
+                       min(20, n // 5); p-value from chi2(m). White noise gives
+                       p uniform on (0, 1); model error gives p ~ 0.
+
+Verdict (one word, report key adequacy.verdict):
+
+  "adequate"            every channel white (p >= ALPHA / number of channels,
+                        Bonferroni) and every chi-square within CHI2_BAND
+  "sigmas_misdeclared"  white, but some chi-square outside the band: the model
+                        fits, the declared sigmas are wrong; the residual-scaled
+                        standard errors are the ones to use
+  "inadequate"          some channel's residuals are correlated: model and data
+                        disagree (wrong model, wrong inputs, wrong initial
+                        state). Covariance-based standard errors are then
+                        unreliable; no coefficient is called identified; the
+                        robust standard errors below are lower bounds of the
+                        uncertainty, not a licence to trust the estimate.
+
+Robust standard errors (report keys se_residual_scaled, se_robust):
+
+  residual-scaled   sqrt(chi2_red) x the covariance-based se (right when the
+                    residuals are white with a wrong sigma)
+  robust (Newey-West sandwich)  A^-1 B A^-1 with A = J^T J and
+                    B = sum over residual series of sum_{|l|<=L} w_l
+                    sum_k g_k g_{k+l}^T, g_k = J_k^T e_k, Bartlett weights
+                    w_l = 1 - |l| / (L + 1); L per series is 1.5 x the lag at
+                    which its autocorrelation first falls below 2 / sqrt(n)
+                    (at least 1, at most n / 4). It accounts for correlated
+                    residuals within each channel of each log.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+
+ALPHA = 0.01
+CHI2_BAND = (0.5, 2.0)
+VERDICTS = ("adequate", "sigmas_misdeclared", "inadequate")
+
+
+def ljung_box(e, lags=None):
+    """(Q, p-value, lags, rho_1) of the Ljung-Box test of a residual series."""
+    e = np.asarray(e, dtype=float)
+    e = e[np.isfinite(e)]
+    n = len(e)
+    if n < 10:
+        return float("nan"), float("nan"), 0, float("nan")
+    m = int(lags or min(20, n // 5))
+    rho = autocorrelation(e, m)
+    q = n * (n + 2) * float(np.sum(rho[1:] ** 2 / (n - np.arange(1, m + 1))))
+    return q, float(stats.chi2.sf(q, m)), m, float(rho[1])
+
+
+def autocorrelation(e, max_lag):
+    """rho_0..rho_max_lag of a series (mean removed), rho_0 = 1."""
+    e = np.asarray(e, dtype=float) - np.mean(e)
+    n = len(e)
+    den = float(e @ e)
+    if den == 0.0:
+        return np.r_[1.0, np.zeros(max_lag)]
+    full = np.correlate(e, e, mode="full")[n - 1: n + max_lag]
+    return full / den
+
+
+def residual_series(problem, z):
+    """[(log name, channel, row offset, normalised residuals)] in the row order
+    of problem.data_residuals (output-error problems)."""
+    preds = problem.predict(z)
+    out, offset = [], 0
+    for p, pred in zip(problem.prepared, preds):
+        for c in p.channels:
+            d = np.asarray(pred[c["name"]]) - np.asarray(c["y"])
+            if c["name"] == "psi":
+                d = np.arctan2(np.sin(d), np.cos(d))
+            e = d / c["sigma"]
+            out.append((p.log.name, c["name"], offset, e))
+            offset += len(e)
+    return out
+
+
+def bandwidth(e):
+    """Newey-West truncation lag of one series (see the module docstring)."""
+    n = len(e)
+    top = max(1, n // 4)
+    rho = autocorrelation(e, min(top, 400))
+    below = np.flatnonzero(np.abs(rho[1:]) < 2.0 / math.sqrt(max(n, 1)))
+    first = int(below[0]) + 1 if below.size else len(rho) - 1
+    return int(min(max(1, math.ceil(1.5 * first)), top))
+
+
+def sandwich_covariance(J, series, A_inv):
+    """Newey-West covariance A^-1 B A^-1 (z units) over the residual series."""
+    p = J.shape[1]
+    B = np.zeros((p, p))
+    for _, _, off, e in series:
+        n = len(e)
+        G = J[off: off + n] * e[:, None]      # g_k = J_k^T e_k, one row per sample
+        B += G.T @ G
+        L = bandwidth(e)
+        for lag in range(1, L + 1):
+            w = 1.0 - lag / (L + 1.0)
+            C = G[lag:].T @ G[:-lag]
+            B += w * (C + C.T)
+    return A_inv @ B @ A_inv
+
+
+def assess(problem, z, J=None, n_free=None):
+    """The adequacy section of a fit report (a JSON-able dict); see the module
+    docstring. problem: an output-error problem; z: its full parameter vector;
+    J: its jacobian at z (data rows first), computed when not given."""
+    import jax.numpy as jnp
+
+    z = np.asarray(z, dtype=float)
+    if J is None:
+        J = np.asarray(problem.compiled()[1](jnp.asarray(z))[0])
+    J = np.asarray(J)
+    series = residual_series(problem, z)
+    n_data = sum(len(e) for *_, e in series)
+    p = int(n_free if n_free is not None else J.shape[1])
+    total = sum(float(e @ e) for *_, e in series)
+    chi2_overall = total / max(n_data - p, 1)
+    channels = {}
+    k = max(len(series), 1)
+    alpha = ALPHA / k
+    worst = []
+    for log, ch, _, e in series:
+        q, pval, m, rho1 = ljung_box(e)
+        chi2 = float(e @ e) / max(len(e), 1)
+        white = bool(not (pval < alpha))     # too few samples to test: not evidence against
+        row = {"samples": int(len(e)), "reduced_chi2": chi2, "rms_over_sigma": math.sqrt(chi2),
+               "lag1_autocorrelation": rho1, "ljung_box_q": q, "ljung_box_lags": m, "ljung_box_p": pval,
+               "white": white}
+        channels.setdefault(log, {})[ch] = row
+        if not white:
+            worst.append(f"{log}:{ch}")
+    chi2_ok = all(CHI2_BAND[0] <= r["reduced_chi2"] <= CHI2_BAND[1] for rows in channels.values()
+                  for r in rows.values()) and CHI2_BAND[0] <= chi2_overall <= CHI2_BAND[1]
+    if worst:
+        verdict = "inadequate"
+    elif not chi2_ok:
+        verdict = "sigmas_misdeclared"
+    else:
+        verdict = "adequate"
+    # standard errors: covariance, residual-scaled, Newey-West (z units -> theta)
+    data = J[:n_data]
+    rows = J                                  # priors stay in A (a MAP estimate's curvature)
+    A = rows.T @ rows
+    A_inv = np.linalg.pinv(A, rcond=1e-14, hermitian=True)
+    npar = problem.params.size
+    scale = np.asarray(problem.params.scale)
+    se_cov = np.sqrt(np.maximum(np.diag(A_inv)[:npar], 0.0)) * scale
+    se_scaled = se_cov * math.sqrt(max(chi2_overall, 0.0))
+    cov_nw = sandwich_covariance(data, series, A_inv)
+    se_nw = np.sqrt(np.maximum(np.diag(cov_nw)[:npar], 0.0)) * scale
+    return {
+        "verdict": verdict,
+        "reliable_covariance": verdict == "adequate",
+        "reduced_chi2": chi2_overall,
+        "n_data": int(n_data), "n_free": p,
+        "alpha": ALPHA, "alpha_per_channel": alpha, "chi2_band": list(CHI2_BAND),
+        "non_white": worst,
+        "channels": channels,
+        "se_covariance": dict(zip(problem.params.names, map(float, se_cov))),
+        "se_residual_scaled": dict(zip(problem.params.names, map(float, se_scaled))),
+        "se_robust": dict(zip(problem.params.names, map(float, se_nw))),
+        "robust_method": "Newey-West sandwich per log and channel (Bartlett kernel, data-driven lag)",
+        "covariance_robust": cov_nw[:npar, :npar] * np.outer(scale, scale),
+        "message": _message(verdict, chi2_overall, worst),
+    }
+
+
+def _message(verdict, chi2, worst):
+    if verdict == "adequate":
+        return (f"model adequate: residuals white and at the noise level (reduced chi-square {chi2:.3g}); "
+                "covariance-based uncertainties apply")
+    if verdict == "sigmas_misdeclared":
+        return (f"residuals white but reduced chi-square {chi2:.3g} is outside {CHI2_BAND}: the declared noise "
+                "sigmas are wrong; use the residual-scaled standard errors")
+    return (f"MODEL AND DATA DISAGREE: correlated residuals in {', '.join(worst[:8])}"
+            + (" ..." if len(worst) > 8 else "") + f" (reduced chi-square {chi2:.3g}). The covariance-based "
+            "uncertainties are unreliable and no coefficient counts as identified. Check the inputs "
+            "(--rudder-input), the initial state (--initial-state estimate), the sigmas and the model")
+
+
+def moved_orders(start, estimate, factor=10.0):
+    """Names whose estimate moved by more than `factor` (either way) or changed sign from the start."""
+    out = []
+    for n, s in start.items():
+        e = estimate[n]
+        if s == 0.0 or e == 0.0:
+            continue
+        ratio = e / s
+        if ratio < 0 or abs(ratio) > factor or abs(ratio) < 1.0 / factor:
+            out.append(n)
+    return out
