@@ -48,6 +48,9 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in commands():
         module.add_parser(sub)
+    for command in sub.choices.values():   # also after the subcommand: jaxship simulate sr108 --no-cache
+        command.add_argument("--no-cache", action="store_true", default=argparse.SUPPRESS,
+                             help="do not use the persistent compilation cache (also: JAXSHIP_NO_CACHE=1)")
     return parser
 
 
@@ -82,7 +85,7 @@ def enable_compile_cache(path) -> bool:
     except OSError:
         return False
     jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.05)   # small compiles add up too
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)   # small compiles add up too
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     return True
 
