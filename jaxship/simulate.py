@@ -34,6 +34,11 @@ adjoint   how reverse mode (jax.grad) differentiates the rollout:
           forward run; given controls only, reverse mode only). Forward mode
           (jvp, jacfwd) works with "scan" and "checkpoint" alike.
 backend   "auto" (fast for a Ship), "readable" or "fast" (jaxship.backends).
+env       None (calm water: this module's own rollout, unchanged), a
+          jaxship.Environment (current, wind, waves; a pytree, so it traces,
+          batches and differentiates), or a function (t, state, env_state) ->
+          (Environment, env_state) with env_state its initial state, for an
+          environment that varies in time (jaxship.environment.rollout).
 
 Everything traces under jit, vmap and grad; steps, method, save, adjoint,
 backend and the controller are static (one compilation each). With check=True
@@ -61,7 +66,7 @@ ADJOINTS = ("scan", "checkpoint", "parallel")
 
 
 def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_state=(), checkpoint=None,
-             check=True, *, save="trajectory", adjoint=None, backend="auto"):
+             check=True, *, save="trajectory", adjoint=None, backend="auto", env=None, env_state=()):
     """Roll the ship forward from x0. See the module docstring."""
     x0 = as_state(x0)
     dtype = jnp.result_type(float)
@@ -93,7 +98,11 @@ def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_st
         run = _rollout_jit
     except TypeError:  # an unhashable controller object cannot be a static argument
         run = _rollout
-    out = run(ship, x0, given, dt, controller_state, **statics)
+    if env is None:
+        out = run(ship, x0, given, dt, controller_state, **statics)
+    else:   # current, wind, waves: jaxship.environment.rollout (env=None never goes there)
+        from jaxship.environment.rollout import simulate_in
+        out = simulate_in(ship, x0, given, dt, controller_state, env, env_state, **statics)
     if check and save == "trajectory":
         check_finite(out, dt, ship=ship)
     elif check and save == "final":

@@ -1,0 +1,233 @@
+"""The rollout under an environment: jaxship.simulate(..., env=...) lands here.
+
+env=None never reaches this module (simulate's own path, unchanged). Here:
+
+* the environment is sampled once per step, at the step's start, from the
+  Environment (or from a function env(t, state, env_state) -> (Environment,
+  env_state), the controller mechanism, for environments that vary in time or
+  react to the ship): the current, the wind over ground (mean + gust) and the
+  wave loads (mean drift + first-order excitation at the ship's position) are
+  held over the step, as a digital controller's command is;
+* the state derivative is the model's (any backend) plus
+    x_dot, y_dot  += the current (the kinematics use the velocity over ground;
+                     u, v, r, p stay relative to the water, which is all the
+                     hydrodynamics see, so calm-water motion is unchanged),
+    [u v p r]_dot += M^-1 tau_E (loads.py): wind loads from the relative wind
+                     at each RK stage, and the held wave loads.
+  (A uniform current, steady or slowly varying, leaves a floating hull's
+  water-relative dynamics unchanged: in a uniformly accelerating stream the
+  pressure gradient and added-mass forces accelerate a neutrally buoyant body
+  with the water; Fossen (2011), section 10.3, for the steady case.)
+* a batch (in x0, the controls, the ship's params or the Environment's leaves)
+  runs as jax.vmap of the single-ship rollout.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxship import backends
+from jaxship.environment import core, loads, waves, wind
+from jaxship.environment.shipdata import for_ship
+from jaxship.integrate import get_stepper
+from jaxship.state import Control, State, Trajectory
+
+
+class Sample(NamedTuple):
+    current: tuple           # (north, east) m/s
+    wind: tuple | None       # the air's (north, east) velocity over ground, m/s
+    tau: jnp.ndarray | None  # held wave loads [X Y K N]
+
+
+def _sample(e, t, s, sd, P):
+    cur = e.current.velocity() if e.current is not None else (0.0 * s.u, 0.0 * s.u)
+    air = wind.wind_velocity(e.wind, t) if e.wind is not None else None
+    tau = None
+    if e.waves is not None:
+        w = e.waves
+        gamma = waves.relative_angle(w.from_direction, s.psi)
+        X, Y, N = waves.mean_drift(w.Hs, gamma, P["L"], sd, P["rho"], P["g"])
+        K = 0.0 * X
+        if w.components is not None:
+            Y1, K1, N1 = waves.first_order(w, t, s.x, s.y, s.psi, P["L"], P["nabla"], P["GM"], sd, P["rho"], P["g"])
+            Y, K, N = Y + Y1, K + K1, N + N1
+        tau = jnp.stack([X, Y, K, N])
+    return Sample(cur, air, tau)
+
+
+def _derivative(f, minv, sd):
+    def f_env(v, ce):
+        c, smp = ce
+        vd = f(v, c)
+        s = State(*v)
+        zero = jnp.zeros_like(s.u)
+        cn, ce_ = smp.current
+        acc = (zero, zero, zero, zero)
+        if minv is not None:
+            tau = smp.tau if smp.tau is not None else jnp.zeros((4,), s.u.dtype)
+            if smp.wind is not None:
+                cpsi, spsi = jnp.cos(s.psi), jnp.sin(s.psi)
+                u_g = s.u + cn * cpsi + ce_ * spsi       # velocity over ground, body frame
+                v_g = s.v - cn * spsi + ce_ * cpsi
+                V_r, gamma_r = wind.relative_wind(u_g, v_g, s.psi, *smp.wind)
+                tau = tau + jnp.stack(wind.loads(V_r, gamma_r, sd))
+            a = minv @ tau
+            acc = (a[0], a[1], a[2], a[3])
+        add = jnp.stack([acc[0], acc[1], acc[3], zero + cn, zero + ce_, zero, acc[2], zero, zero, zero])
+        return vd + add
+    return f_env
+
+
+def _needs_loads(env) -> bool:
+    return env.has_loads
+
+
+def _single(ship, x0, given, dt, cs0, env, es0, sd, steps, method, controller, save, adjoint, be, loads_on):
+    dtype = x0.u.dtype
+    ship = backends.cast_params(ship, dtype)
+    P = ship.params
+    stepper = get_stepper(method)
+    f = _derivative(be.derivative(ship), loads.inverse_mass_si(ship) if loads_on else None, sd)
+    env_fn = env if callable(env) else None
+    v0 = jnp.stack([jnp.asarray(a, dtype) for a in x0])
+    remat = (lambda g: jax.checkpoint(g, prevent_cse=False)) if adjoint == "checkpoint" else (lambda g: g)
+    record = save == "trajectory"
+
+    def observe(v, c):
+        if save == "trajectory":
+            return v
+        if save == "final":
+            return None
+        return save(State(*v), c)
+
+    def as_control(c):
+        return Control(*(jnp.asarray(a, dtype=dtype) + jnp.zeros((), dtype) for a in c))
+
+    series = [] if given is None else [a.ndim > 0 for a in given]
+    xs = () if given is None else tuple(jnp.moveaxis(a, -1, 0)[:steps] for a, s in zip(given, series) if s)
+    if given is not None:
+        for name, a, s in zip(Control._fields, given, series):
+            if s and a.shape[-1] not in (steps, steps + 1):
+                raise ValueError(f"control {name}: a series needs {steps} or {steps + 1} samples on its last "
+                                 f"(time) axis, got shape {a.shape}")
+
+    def control_at(t, s, cs, xk):
+        if controller is not None:
+            c, cs = controller(t, s, cs)
+            return as_control(c), cs
+        it = iter(xk)
+        return as_control(Control(*(next(it) if ser else a for a, ser in zip(given, series)))), cs
+
+    def body(carry, inp):
+        v, cs, es = carry
+        k, xk = inp
+        t = k * dt
+        s = State(*v)
+        c, cs = control_at(t, s, cs, xk)
+        e, es = env_fn(t, s, es) if env_fn is not None else (env, es)
+        sdk = e.ship if e.ship is not None else sd
+        smp = _sample(e, t, s, sdk, P)
+        y = observe(v, c)
+        return (stepper(f, v, (c, smp), dt), cs, es), ((y, c) if record else y)
+
+    (v_end, cs_end, _), ys = jax.lax.scan(remat(body), (v0, cs0, es0), (jnp.arange(steps), xs), length=steps)
+    if save == "final":
+        return State(*v_end)
+    if controller is not None:
+        c_end = as_control(controller(steps * dt, State(*v_end), cs_end)[0])
+    else:
+        c_end = as_control(Control(*(a[..., -1] if ser else a for a, ser in zip(given, series))))
+    if record:
+        rows, c_hist = ys
+        rows = jnp.concatenate([rows, v_end[None]])
+        states = State(*(rows[:, i] for i in range(rows.shape[1])))
+        control = Control(*(jnp.concatenate([h, e[None]]) for h, e in zip(c_hist, c_end)))
+        return states, control
+    last = observe(v_end, c_end)
+    return jax.tree.map(lambda h, e: jnp.concatenate([h, e[None]]), ys, last)
+
+
+def _rollout(ship, x0, given, dt, cs0, env, es0, sd, *, steps, method, controller, save, adjoint, backend,
+             loads_on):
+    be = backends.BACKENDS[backend]
+    nb_x = max(jnp.ndim(f) for f in x0)
+    shapes = [jnp.shape(f) for f in x0]
+    if given is not None:
+        shapes += [a.shape[:-1] if a.ndim > nb_x else a.shape for a in given]
+    if not callable(env):
+        shapes.append(core.batch_shape(env))
+    params = getattr(ship, "params", {})
+    shapes += [jnp.shape(a) for a in params.values()]
+    batch = tuple(np.broadcast_shapes(*shapes))
+    size = int(np.prod(batch)) if batch else 1
+
+    def flat(a, extra=0):
+        a = jnp.asarray(a)
+        tail = a.shape[a.ndim - extra:] if extra else ()
+        return jnp.broadcast_to(a, batch + tail).reshape((size,) + tail)
+
+    fx0 = State(*(flat(f) for f in x0))
+    fgiven = None if given is None else Control(*(flat(a, 1 if a.ndim > nb_x else 0) for a in given))
+    fship = jax.tree.map(flat, ship)
+    fenv = env if callable(env) else core.flatten_batch(env, batch, size)
+    fsd = core.flatten_batch(sd, batch, size)
+
+    def one(s, x, g, e, d):
+        return _single(s, x, g, dt, cs0, e, es0, d, steps, method, controller, save, adjoint, be, loads_on)
+
+    if callable(env):
+        out = jax.vmap(lambda s, x, g, d: one(s, x, g, env, d))(fship, fx0, fgiven, fsd)
+    else:
+        out = jax.vmap(one)(fship, fx0, fgiven, fenv, fsd)
+    # vmapped outputs: (size, T, ...) -> batch + (...) with time last, as simulate's
+    if save == "final":
+        return State(*(a.reshape(batch) for a in out))
+    if save == "trajectory":
+        states, control = out
+        states = State(*(jnp.moveaxis(a, 1, -1).reshape(batch + (steps + 1,)) for a in states))
+        control = Control(*(jnp.moveaxis(a, 1, -1).reshape(batch + (steps + 1,)) for a in control))
+        return Trajectory(t=jnp.arange(steps + 1) * dt, state=states, control=control)
+    return jax.tree.map(lambda a: a.reshape(batch + a.shape[1:]), out)   # time after the batch axes
+
+
+_STATICS = ("steps", "method", "controller", "save", "adjoint", "backend", "loads_on")
+_rollout_jit = jax.jit(_rollout, static_argnames=_STATICS)
+_rollout_jit_env_fn = jax.jit(_rollout, static_argnames=_STATICS + ("env",))   # env a function: static
+
+
+def simulate_in(ship, x0, given, dt, cs0, env, env_state, *, steps, method, controller, save, adjoint, backend):
+    """simulate's body when env is not None (checked arguments from simulate)."""
+    if adjoint == "parallel":
+        raise ValueError("adjoint='parallel' does not take an environment (env); use adjoint='scan' or "
+                         "'checkpoint'")
+    if not (callable(env) or isinstance(env, core.Environment)):
+        raise TypeError(f"env must be a jaxship.Environment or a function (t, state, env_state) -> "
+                        f"(Environment, env_state), got {type(env).__name__}")
+    if callable(env):
+        probe, _ = env(jnp.asarray(0.0), State(*x0), env_state)  # the structure decides which loads act
+        loads_on = probe.has_loads
+        explicit = probe.ship
+    else:
+        loads_on = env.has_loads
+        explicit = env.ship
+    if loads_on and (getattr(ship, "model", None) is None or not hasattr(ship, "params")):
+        raise ValueError("environmental loads need a jaxship.Ship (a model and its params)")
+    sd = explicit if explicit is not None else (for_ship(ship) if loads_on else _placeholder())
+    statics = dict(steps=steps, method=method, controller=controller, save=save, adjoint=adjoint,
+                   backend=backend, loads_on=loads_on)
+    try:
+        hash(controller), hash(save), (hash(env) if callable(env) else None)
+        run = _rollout_jit_env_fn if callable(env) else _rollout_jit
+    except TypeError:   # an unhashable controller or env object cannot be a static argument
+        run = _rollout
+    return run(ship, x0, given, dt, cs0, env, env_state, sd, **statics)
+
+
+def _placeholder():
+    """ShipData for an environment without loads (a current only): never read."""
+    z = jnp.asarray(1.0)
+    return core.ShipData(*([z] * 12))
