@@ -93,15 +93,20 @@ def test_off_centre_gravity_and_slow_servo_match_container_m_trajectory(sr108_ms
 
 
 @pytest.mark.parametrize("name", ["sr108", "sr108-mss"])
-@pytest.mark.parametrize("rpm,froude", [(79.10, 0.20), (118.64, 0.30), (158.19, 0.40)])
-def test_seed_rpm_gives_listed_froude_number(name, rpm, froude):
-    """Seed Table 3 b): straight ahead, these shaft speeds give Fn 0.2, 0.3, 0.4."""
+@pytest.mark.parametrize("rpm,froude,speed,printed_fn", [(79.10, 0.20, 8.2824, 0.1999), (118.64, 0.30, 12.4226, 0.2998),
+                                                         (158.19, 0.40, 16.5638, 0.3998)])
+def test_seed_rpm_gives_listed_froude_number(name, rpm, froude, speed, printed_fn):
+    """Seed Table 3 b): straight ahead, these shaft speeds give Fn 0.2, 0.3, 0.4. README:
+    8.2824, 12.4226, 16.5638 m/s (Fn 0.1999, 0.2998, 0.3998): held to the digits printed,
+    and the seed's Froude numbers to 0.07% (the model gives 0.052%, 0.060%, 0.058% low)."""
     ship = jaxship.load_ship(name)
     x0 = ship.initial_state(u=10.0, n=rpm)
     traj = jaxship.simulate(ship, x0, jaxship.Control(0.0, rpm), dt=1.0, steps=3000)
     U = np.asarray(traj.speed)
     assert abs(U[-1] - U[-100]) < 1e-6 * U[-1], "not yet at steady speed"
-    assert abs(ship.froude(U[-1]) / froude - 1.0) < 0.01
+    assert U[-1] == pytest.approx(speed, abs=5e-5)
+    assert ship.froude(U[-1]) == pytest.approx(printed_fn, abs=5e-5)
+    assert abs(ship.froude(U[-1]) / froude - 1.0) < 7e-4
 
 
 def turn(ship, rudder_deg, steps=3000, dt=0.2, rpm=80.0):
@@ -122,26 +127,50 @@ def test_two_sided_gamma_widens_starboard_turns(sr108):
     """Table 3 b): gamma is 0.193 for v <= 0, 0.088 for v > 0. A starboard turn drifts with
     v < 0, so the larger gamma straightens more flow, cuts the rudder's angle of attack
     and gives a slower, wider turn than the mirrored port turn."""
-    stbd, port = turn(sr108, 10.0), turn(sr108, -10.0)
+    stbd, port = turn(sr108, 10.0, steps=3000, dt=0.4), turn(sr108, -10.0, steps=3000, dt=0.4)
     assert float(stbd.v[-1]) < 0 < float(port.v[-1])
     r_stbd, r_port = float(stbd.r[-1]), -float(port.r[-1])
     assert r_stbd < r_port * 0.99
+    # README: 0.5356 deg/s against 0.5490 deg/s to port (1200 s, to the digits printed)
+    assert math.degrees(r_stbd) == pytest.approx(0.5356, abs=5e-5)
+    assert math.degrees(r_port) == pytest.approx(0.5490, abs=5e-5)
     # The port turn (v > 0) sees gamma = 0.088, exactly the MSS constant-gamma ship.
-    mss_port = turn(jaxship.load_ship("sr108-mss"), -10.0)
+    mss_port = turn(jaxship.load_ship("sr108-mss"), -10.0, steps=3000, dt=0.4)
     np.testing.assert_allclose(port.r, mss_port.r, rtol=1e-10, atol=1e-12)
 
 
 def test_heel_is_first_inward_then_outward(sr108_mss):
     """Non-minimum-phase roll: the rudder force (low, aft) first heels the ship into a
-    starboard turn (phi > 0), then the centrifugal moment heels it outward (phi < 0)."""
-    traj = turn(sr108_mss, 10.0, steps=3000)
+    starboard turn (phi > 0), then the centrifugal moment heels it outward (phi < 0).
+    README: +0.37 deg, then a steady -5.04 deg, in a 10 deg starboard turn."""
+    traj = turn(sr108_mss, 10.0, steps=3000, dt=0.4)
     phi = np.asarray(traj.phi)
     t = np.asarray(traj.t)
     first_peak = np.argmax(phi[t < 30.0])
-    assert phi[first_peak] > math.radians(0.1)
+    assert math.degrees(phi[first_peak]) == pytest.approx(0.37, abs=0.005)
     assert np.argmin(phi) > first_peak
-    assert phi[-1] < -math.radians(2.0)
-    assert abs(phi[-1] - phi[-50]) < math.radians(0.05), "heel not steady"
+    assert math.degrees(phi[-1]) == pytest.approx(-5.04, abs=0.005)
+    assert abs(phi[-1] - phi[-50]) < math.radians(0.005), "heel not steady"
+
+
+@pytest.mark.slow
+def test_readme_turning_table_for_the_mss_preset(sr108_mss):
+    """README / docs/manoeuvres.md, sr108-mss, 10 deg turn from 8 m/s and 80 rpm (measured
+    there with RK4 at dt 0.1 s over 1200 s), each figure to its last printed digit. The
+    track figures are interpolated between samples, so they come from 600 s at dt 0.2 s;
+    the steady ones from 1200 s at dt 0.4 s (both agree with dt 0.1 s to 1e-3 of the last digit)."""
+    from jaxship.manoeuvres import metrics
+
+    track = metrics.turning_metrics(turn(sr108_mss, 10.0, steps=3000, dt=0.2), sr108_mss)
+    m = metrics.turning_metrics(turn(sr108_mss, 10.0, steps=3000, dt=0.4), sr108_mss)
+    assert float(track["advance_m"]) == pytest.approx(971.23, abs=0.005)
+    assert float(track["transfer_m"]) == pytest.approx(650.53, abs=0.005)
+    assert float(track["tactical_diameter_m"]) == pytest.approx(1431.41, abs=0.005)
+    assert float(m["steady_diameter_m"]) == pytest.approx(1390.22, abs=0.005)
+    assert float(m["steady_rate_deg_s"]) == pytest.approx(0.5490, abs=5e-5)
+    assert 100 * float(m["speed_loss_frac"]) == pytest.approx(16.74, abs=0.005)
+    assert float(m["steady_heel_deg"]) == pytest.approx(-5.04, abs=0.005)
+    assert float(m["peak_inward_heel_deg"]) == pytest.approx(0.37, abs=0.005)
 
 
 @pytest.mark.slow
