@@ -391,7 +391,7 @@ def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=
         if max_chunks is not None and len(computed) >= max_chunks:
             continue
         if evaluate is None:
-            evaluate = batched(fn, sampler, devices)
+            evaluate = _compiled(fn, sampler, devices, mesh, n, chunk_size, out_struct, label)
         idx = jnp.arange(c * chunk_size, (c + 1) * chunk_size)  # the last chunk is padded, then cut
         drawn, out = evaluate(idx)
         drawn = {k: np.asarray(v)[:count] for k, v in drawn.items()}
@@ -427,6 +427,24 @@ def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=
               for i, s in enumerate(leaves_struct)]
     return Result(outputs=jax.tree.unflatten(treedef, leaves), samples=samples, computed=computed,
                   n_chunks=n_chunks, recomputed=recomputed, key=key)
+
+
+_COMPILED = {}     # settings key -> the chunk function, for functions with a full mc_spec
+_COMPILED_MAX = 8
+
+
+def _compiled(fn, sampler, devices, mesh, n, chunk_size, out_struct, label):
+    """batched(fn, sampler, devices), reused across run() calls with the same
+    settings key when fn states everything that determines it (mc_spec): a
+    rerun, a resume or a repair then needs no new compilation."""
+    if getattr(fn, "mc_spec", None) is None:
+        return batched(fn, sampler, devices)
+    key = (_manifest(sampler, fn, n, chunk_size, out_struct, label)["key"], tuple(d.id for d in mesh.devices.flat))
+    if key not in _COMPILED:
+        if len(_COMPILED) >= _COMPILED_MAX:
+            _COMPILED.pop(next(iter(_COMPILED)))
+        _COMPILED[key] = batched(fn, sampler, devices)
+    return _COMPILED[key]
 
 
 def _wait(ready, timeout, poll_s, what):
