@@ -2,6 +2,7 @@
 
 import functools
 import math
+import re
 import subprocess
 import sys
 
@@ -77,9 +78,15 @@ def test_vmap_over_a_batch_of_ships(sr108_mss):
     ships = jax.tree.map(lambda a: jnp.stack([a, a]), sr108_mss)
     ships = ships.replace(Y_v=jnp.array([-0.0116, -0.0130]))
     x0 = sr108_mss.initial_state(u=8.0, n=80.0)
-    traj = jax.vmap(lambda s: jaxship.simulate(s, x0, jaxship.Control(0.1, 80.0), dt=0.2, steps=100))(ships)
+    run = lambda s: jaxship.simulate(s, x0, jaxship.Control(0.1, 80.0), dt=0.2, steps=100)
+    traj = jax.vmap(run)(ships)
     assert traj.r.shape == (2, 101)
     assert not np.allclose(traj.r[0], traj.r[1])
+    # each member of the batch is the single run of its ship
+    for i, y_v in enumerate((-0.0116, -0.0130)):
+        one = run(sr108_mss.replace(Y_v=y_v))
+        np.testing.assert_allclose(np.asarray(traj.state.to_vector())[i], np.asarray(one.state.to_vector()),
+                                   rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.slow
@@ -172,6 +179,15 @@ def test_non_numeric_coefficient_is_named(tmp_path):
         jaxship.load_ship(path)
 
 
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_non_finite_coefficient_names_file_section_and_key(tmp_path, value):
+    """README: a non-finite value is an error naming the file, section and key (TOML spells nan, inf)."""
+    path = write_ship(tmp_path, add=f"N_rrr = {value}")
+    with pytest.raises(jaxship.ShipFileError, match=r"\[hull\] N_rrr is not finite") as err:
+        jaxship.load_ship(path)
+    assert str(path) in str(err.value)
+
+
 def test_unknown_ship_lists_builtins():
     with pytest.raises(jaxship.ShipFileError, match="sr108-mss"):
         jaxship.load_ship("titanic")
@@ -204,6 +220,12 @@ def test_non_finite_rollout_reports_the_step(sr108_mss):
     traj = jaxship.simulate(ship, x0, jaxship.Control(0.0, 80.0), dt=0.5, steps=2000, check=False)
     vec = np.asarray(traj.state.to_vector())
     assert np.all(np.isfinite(vec[:k])) and not np.all(np.isfinite(vec[k]))
+    # README: the error names the field(s): exactly those non-finite at that step, in the message too
+    from jaxship.state import STATE_FIELDS
+    bad = [f for f, v in zip(STATE_FIELDS, vec[k]) if not np.isfinite(v)]
+    assert bad and list(err.value.fields) == bad
+    for f in bad:
+        assert re.search(rf"\b{f}\b", str(err.value)), (f, str(err.value))
 
 
 # --- rigid body and kinematics (seed eq. 4-6, 9-10, 14-19) ----------------------------------
@@ -267,6 +289,15 @@ def test_cli_simulate_writes_csv_and_png(tmp_path):
     assert rows.shape == (121, 13)
     assert rows[-1, 9] == pytest.approx(math.radians(10.0), rel=1e-6)  # radians in the file
     assert png.stat().st_size > 10_000
+    # the numbers are the run's: the same rollout through the API (8 m/s, 80 rpm, 10 deg from t = 0)
+    ship = jaxship.load_ship("sr108-mss")
+    ref = jaxship.simulate(ship, ship.initial_state(u=8.0, n=80.0), jaxship.Control(math.radians(10.0), 80.0),
+                           dt=0.5, steps=120)
+    names = [h.split(" [")[0] for h in header]
+    for name in ("t", "u", "v", "r", "p", "phi", "psi", "x", "y", "delta", "n"):
+        want = np.asarray(getattr(ref, name))
+        np.testing.assert_allclose(rows[:, names.index(name)], want, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(want).max()),
+                                   err_msg=name)
 
 
 @pytest.mark.slow
