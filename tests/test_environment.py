@@ -47,6 +47,7 @@ def test_turning_circle_in_current_drifts_by_current_times_time(sr108):
     assert abs(float(calm.psi[-1])) > math.radians(300)   # it did turn a circle's worth
 
 
+@pytest.mark.slow
 def test_straight_running_over_ground_is_U_plus_c(sr108):
     """Claim: running straight, the speed over ground is U + c (following current) and U - c (head)."""
     from jaxship.linear import speed_at_rpm
@@ -63,6 +64,7 @@ def test_straight_running_over_ground_is_U_plus_c(sr108):
         np.testing.assert_allclose(np.asarray(x_dot), U + c, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_current_batch_matches_single_runs(sr108):
     """Claim: a batch of currents (vmap over the environment) equals the single runs."""
     x0 = sr108.initial_state(u=8.0, n=80.0)
@@ -75,3 +77,154 @@ def test_current_batch_matches_single_runs(sr108):
         one = jaxship.simulate(sr108, x0, ctl, dt=DT, steps=60, env=_env_current(float(c), math.degrees(1.0)))
         np.testing.assert_allclose(np.asarray(batch.x[i]), np.asarray(one.x), atol=1e-9)
         np.testing.assert_allclose(np.asarray(batch.psi[i]), np.asarray(one.psi), atol=1e-12)
+
+
+# ---------------------------------------------------------------- wind
+
+# Isherwood (1972), typed in again from the published table at five angles (deg):
+# A0..A6 (C_X), B0..B6 (C_Y), C0..C5 (C_N)
+ISHERWOOD_ROWS = {
+    0: ([2.152, -5.00, 0.243, -0.164, 0, 0, 0], [0, 0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0]),
+    30: ([1.965, -4.81, 0.243, -0.154, 0, 0, 0.041], [0.225, 1.38, 0, 0.023, 0, -0.29, 0],
+         [0.2258, 0.245, 0, 0, 0, -0.380]),
+    90: ([0.355, 0, 0, 0, -0.247, 0, 0.018], [0.889, 0, 0.138, 0, 0, -0.66, 0], [0.2627, 0, 0, 0, 0, -0.508]),
+    130: ([-0.142, 3.58, 0, 0.047, -0.700, 0, -0.028], [1.014, 0, 0.191, 0, -0.280, -0.69, 0.44],
+          [-0.0189, 0, -0.0488, 0.0101, 0.1128, -0.420]),
+    170: ([-2.707, 3.97, -0.175, 0.126, 0, 1.81, 0], [0.125, 0, 0.046, -0.012, 0, 0, 0],
+          [0.0851, 0, -0.0122, 0.0025, 0, -0.220]),
+}
+
+
+@pytest.mark.slow
+def test_isherwood_loads_match_the_published_table_at_5_angles(sr108):
+    """Claim: the wind coefficients are Isherwood's regression evaluated with his table
+    (5 angles, both sides: C_Y, C_N odd, C_X even), and the loads are 1/2 rho V^2 A C."""
+    sd = jaxship.environment.for_ship(sr108)
+    L, B, A_L, A_F = float(sd.L_oa), float(sd.B), float(sd.A_L), float(sd.A_F)
+    geo = np.array([1, 2 * A_L / L**2, 2 * A_F / B**2, L / B, float(sd.S) / L, float(sd.C) / L])
+    for deg, (a, b, c) in ISHERWOOD_ROWS.items():
+        c_x = -np.dot(a, np.append(geo, float(sd.M)))
+        c_y = -np.dot(b, np.append(geo, float(sd.A_SS) / A_L))    # from starboard: pushed to port
+        c_n = -np.dot(c, geo)
+        for side in (+1, -1):
+            got = wind.coefficients(jnp.asarray(side * math.radians(deg)), sd)
+            np.testing.assert_allclose([float(g) for g in got], [c_x, side * c_y if deg not in (0,) else 0.0,
+                                                                 side * c_n if deg not in (0,) else 0.0],
+                                       rtol=1e-12, atol=1e-12, err_msg=f"{deg} deg side {side}")
+        X, Y, K, N = (float(v) for v in wind.loads(jnp.asarray(15.0), jnp.asarray(math.radians(deg)), sd))
+        q = 0.5 * wind.RHO_AIR * 15.0**2
+        np.testing.assert_allclose([X, Y, K, N], [q * A_F * c_x, q * A_L * c_y, q * A_L * c_y * float(sd.h_wind),
+                                                  q * A_L * L * c_n], rtol=1e-12, atol=1e-9)
+    # head wind on a ship at rest: pure drag astern; beam wind from starboard: pushed to port
+    assert float(wind.coefficients(jnp.asarray(0.0), sd)[0]) < 0
+    assert float(wind.loads(jnp.asarray(15.0), jnp.asarray(math.pi / 2), sd)[1]) < 0
+
+
+def test_relative_wind_angle_and_speed():
+    """Claim: the relative wind is the air's velocity minus the ship's, and its angle is where it comes from."""
+    # ship heading north at 5 m/s, wind 10 m/s from the east (starboard beam)
+    V_r, gamma = wind.relative_wind(jnp.asarray(5.0), jnp.asarray(0.0), jnp.asarray(0.0), *wind.wind_velocity(
+        Wind(jnp.asarray(10.0), jnp.asarray(math.pi / 2)), 0.0))
+    assert float(V_r) == pytest.approx(math.hypot(5.0, 10.0), rel=1e-12)
+    assert float(gamma) == pytest.approx(math.atan2(10.0, 5.0), rel=1e-12)
+
+
+@pytest.mark.slow
+def test_side_wind_drift_and_heel_match_the_hand_equilibrium(sr108):
+    """Claim: under a steady beam wind, the autopilot holding course, the ship settles where the
+    model's own hydrodynamic forces (son_nomoto.forces) balance the Isherwood loads: the
+    equilibrium (u, v, phi, delta) solved by SciPy from the force balance alone."""
+    from scipy.optimize import fsolve
+
+    from jaxship import control
+    from jaxship.models import son_nomoto
+
+    P = {k: float(v) for k, v in sr108.params.items()}
+    sd = jaxship.environment.for_ship(sr108)
+    n, V = 80.0, 25.0
+    env = Environment(wind=Wind(jnp.asarray(V), jnp.asarray(math.pi / 2)))   # from the east: starboard beam
+
+    def balance(z):
+        u, v, phi, delta = z
+        s = jaxship.State(u=u, v=v, r=0.0, x=0.0, y=0.0, psi=0.0, p=0.0, phi=phi, delta=delta, n=n)
+        tau, U = son_nomoto.forces(P, s)
+        V_r, gamma = wind.relative_wind(u, v, 0.0, 0.0, -V)
+        X, Y, K, N = (float(a) for a in wind.loads(V_r, gamma, sd))
+        f, m = 0.5 * P["rho"] * P["L"] ** 2 * float(U) ** 2, 0.5 * P["rho"] * P["L"] ** 3 * float(U) ** 2
+        return np.asarray(tau, float) + np.array([X / f, Y / f, K / m, N / m])
+
+    u, v, phi, delta = fsolve(balance, [8.0, -0.1, 0.01, 0.0], xtol=1e-13)
+    assert np.max(np.abs(balance([u, v, phi, delta]))) < 1e-10
+    gains = control.tune_autopilot(sr108)
+    dmax, ddmax = control.steering_limits(sr108)
+    ctl, cs = control.heading_autopilot(gains, 0.0, n, 1.0, dmax, ddmax)
+    x0 = sr108.initial_state(u=8.0, n=n)
+    end = jaxship.simulate(sr108, x0, ctl, dt=1.0, steps=2500, controller_state=cs, env=env, save="final")
+    assert abs(float(end.psi)) < 1e-5                       # the course is held
+    np.testing.assert_allclose([float(end.u), float(end.v), float(end.phi), float(end.delta)],
+                               [u, v, phi, delta], rtol=1e-4, atol=1e-7)
+    assert v < 0 and phi < 0     # drifts to port (downwind), heels to port (downwind)
+
+
+# ---------------------------------------------------------------- waves and gusts
+
+@pytest.mark.slow
+def test_spectrum_moments():
+    """Claim: m0 = Hs^2/16 (PM exactly, JONSWAP within its A_gamma normalisation), and the
+    mean and zero-crossing periods are DNV-RP-C205's ratios to Tp (PM: T1 = 0.772 Tp, Tz = 0.710 Tp;
+    JONSWAP gamma = 3.3: T1/Tp = 0.834, Tz/Tp = 0.777 by DNV's polynomials)."""
+    Hs, Tp = 3.0, 9.0
+    omega = jnp.linspace(0.05, 40.0, 400001)
+    for gamma, m0_rtol, t1_ratio, tz_ratio in ((1.0, 1e-4, 0.7713, 0.7104), (3.3, 0.02, None, None)):
+        S = spectra.jonswap(omega, Hs, Tp, gamma)
+        m0, m1, m2 = (float(m) for m in spectra.moments(S, omega))
+        assert m0 == pytest.approx(Hs**2 / 16, rel=m0_rtol)
+        if t1_ratio is None:   # DNV-RP-C205 eq. 3.5.5: polynomials in gamma
+            t1_ratio = 0.7303 + 0.04936 * gamma - 0.006556 * gamma**2 + 0.000361 * gamma**3
+            tz_ratio = 0.6673 + 0.05037 * gamma - 0.006230 * gamma**2 + 0.0003341 * gamma**3
+        assert 2 * math.pi * m0 / m1 == pytest.approx(t1_ratio * Tp, rel=2e-3)
+        assert 2 * math.pi * math.sqrt(m0 / m2) == pytest.approx(tz_ratio * Tp, rel=2e-3)
+    assert spectra.pierson_moskowitz(jnp.asarray(2 * math.pi / Tp), Hs, Tp) == pytest.approx(
+        5 / 16 * Hs**2 * (2 * math.pi / Tp) ** -1 * math.exp(-1.25), rel=1e-12)
+
+
+@pytest.mark.slow
+def test_realisation_energy_within_5_percent_of_the_spectrum():
+    """Claim: the variance of a generated elevation record is the spectrum's m0 within 5 %,
+    and a gust record's variance is the NORSOK spectrum's integral over its band within 5 %."""
+    Hs, Tp = 4.0, 10.0
+    env_waves = jaxship.environment.sea_state(Hs, Tp, 0.0, seed=3, n=80)
+    comp = env_waves.components
+    repeat = 2 * math.pi / float(comp.omega[1] - comp.omega[0])
+    t = jnp.arange(0.0, 4 * repeat, 0.25)
+    zeta = waves.elevation(env_waves, t)
+    assert float(jnp.var(zeta)) == pytest.approx(Hs**2 / 16, rel=0.05)
+    gust = spectra.norsok_gust(15.0, seed=1, n=60)
+    t = jnp.arange(0.0, 4 * 2 * math.pi / float(gust.omega[1] - gust.omega[0]), 0.5)
+    f = jnp.linspace(1 / 600, 0.2, 20001)
+    assert float(jnp.var(spectra.evaluate(gust, t))) == pytest.approx(
+        float(jnp.trapezoid(spectra.norsok_wind(f, 15.0), f)), rel=0.05)
+    # seeded: the same seed gives the same record, another seed another one
+    again = jaxship.environment.sea_state(Hs, Tp, 0.0, seed=3, n=80).components
+    other = jaxship.environment.sea_state(Hs, Tp, 0.0, seed=4, n=80).components
+    assert np.array_equal(np.asarray(again.phase), np.asarray(comp.phase))
+    assert not np.allclose(np.asarray(other.phase), np.asarray(comp.phase))
+
+
+def test_drift_force_scales_with_Hs_squared(sr108):
+    """Claim: the mean drift (wall formula and a user table) scales with Hs^2, pushes down-wave,
+    and equals rho g (Hs^2/16) L in a beam sea (the wall asymptote)."""
+    from jaxship.environment import DriftTable
+
+    sd = jaxship.environment.for_ship(sr108)
+    table = sd.replace(drift=DriftTable(jnp.linspace(0, math.pi, 5), jnp.array([-0.01, -0.005, 0.0, 0.002, 0.004]),
+                                        jnp.array([0.0, -0.2, -0.3, -0.2, 0.0]), jnp.array([0.0, 0.01, 0.0, -0.01, 0.0])))
+    L, rho, g = 175.0, 1025.0, 9.81
+    for data in (sd, table):
+        for gamma in (0.3, 1.2, -2.0):
+            f2 = np.array([float(a) for a in waves.mean_drift(2.0, jnp.asarray(gamma), L, data, rho, g)])
+            f4 = np.array([float(a) for a in waves.mean_drift(4.0, jnp.asarray(gamma), L, data, rho, g)])
+            np.testing.assert_allclose(f4, 4.0 * f2, rtol=1e-12, atol=1e-9)
+    beam = waves.mean_drift(3.0, jnp.asarray(math.pi / 2), L, sd, rho, g)
+    assert float(beam[1]) == pytest.approx(-rho * g * 9.0 / 16.0 * L, rel=1e-12)
+    assert float(waves.mean_drift(3.0, jnp.asarray(-math.pi / 2), L, sd, rho, g)[1]) > 0
