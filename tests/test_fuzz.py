@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis.configuration import set_hypothesis_home_dir
 
 import jaxship
 from jaxship import csvio, ships
@@ -27,6 +28,7 @@ from jaxship.errors import JaxshipError, ParameterError, ShipFileError
 from tests import fuzz_readers
 
 simulate_module = importlib.import_module("jaxship.simulate")
+set_hypothesis_home_dir(tempfile.mkdtemp(prefix="jaxship-hypothesis-"))   # no .hypothesis folder in the tree
 SETTINGS = settings(max_examples=150, deadline=None, database=None,   # no .hypothesis folder in the tree
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 floats64 = st.floats(allow_nan=False, allow_infinity=True, width=64)
