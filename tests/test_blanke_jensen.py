@@ -229,6 +229,13 @@ def test_runs_manoeuvres_batched_and_differentiates(symmetric_ship):
                            x0=op.state, n=float(op.state.n), dt=0.5, duration=300.0)
     assert np.all(np.isfinite(np.asarray(zz.psi)))
     assert np.max(np.asarray(zz.psi[0])) > math.radians(10.0)
+    # a member of the batch is the single run (the 20/20 one: a different rule and amplitude)
+    one = manoeuvres.zigzag(ship, rudder_deg=20.0, switch_deg=20.0, x0=op.state, n=float(op.state.n), dt=0.5,
+                            duration=300.0)
+    np.testing.assert_allclose(np.asarray(zz.state.to_vector())[1], np.asarray(one.state.to_vector()),
+                               rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(np.asarray(zz.delta_c)[1], np.asarray(one.delta_c))
+    assert np.ptp(np.asarray(one.delta_c)) == pytest.approx(math.radians(40.0))   # it did zigzag
 
     def heading(N_delta):
         s = ship.replace(N_delta=N_delta)

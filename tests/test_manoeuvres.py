@@ -109,9 +109,17 @@ def test_rudder_saturation_is_reported(sr108_mss):
 
 @pytest.mark.slow
 def test_turning_steady_values_are_consistent(sr108):
-    m = metrics.turning_metrics(M.turning(sr108, 35.0, **TURN), sr108)
+    tr35 = M.turning(sr108, 35.0, **TURN)
+    m = metrics.turning_metrics(tr35, sr108)
     assert float(m["steady_rate_variation_frac"]) < 1e-3
-    assert 0.0 < float(m["speed_loss_frac"]) < 0.8
+    # speed loss is 1 - U_steady / U_approach of this run (the README's figure for sr108-mss,
+    # 16.74%, is held to its digits in test_core_model.py::test_readme_turning_table_for_the_mss_preset)
+    loss = float(m["speed_loss_frac"])
+    assert loss == pytest.approx(1.0 - float(m["steady_speed_m_s"]) / float(m["approach_speed_m_s"]), rel=1e-12)
+    U = np.hypot(np.asarray(tr35.u), np.asarray(tr35.v))
+    assert float(m["approach_speed_m_s"]) == pytest.approx(float(U[0]), rel=1e-12)
+    assert U[-1] <= float(m["steady_speed_m_s"]) * 1.01 and float(m["steady_speed_m_s"]) <= U[-200:].max() * 1.01
+    assert 0.4 < loss < 0.6   # a 35 deg turn: far more than the 10 deg turn's 16.7%
     assert float(m["steady_heel_deg"]) < 0.0 < float(m["peak_inward_heel_deg"])  # outward heel to port
     assert float(m["tactical_diameter_m"]) > float(m["steady_diameter_m"])
 
@@ -188,6 +196,11 @@ def test_controllers_trace_under_jit_and_vmap(sr108_mss):
 
     out = jax.jit(jax.vmap(run))(jnp.deg2rad(jnp.array([5.0, 10.0])))
     assert out.shape == (2,) and np.all(np.isfinite(np.asarray(out)))
+    # the traced, vmapped controller gives the runner's zigzag (same rule, same start), run by run
+    for i, rudder in enumerate((5.0, 10.0)):
+        one = M.zigzag(sr108_mss, rudder, 10.0, u0=8.0, n=80.0, dt=0.5, duration=50.0)
+        assert float(out[i]) == pytest.approx(float(one.psi[-1]), rel=1e-10, abs=1e-12)
+    assert abs(float(out[1])) > math.radians(5.0)   # 50 s in: the 10/10 zigzag has turned
 
 
 @pytest.mark.slow
