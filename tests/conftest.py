@@ -27,9 +27,35 @@ def sr108_mss():
     return jaxship.load_ship("sr108-mss")
 
 
+KVLCC2_SKIP = "KVLCC2 trial data not found"
+
+
 @pytest.fixture(scope="session")
 def kvlcc2_dir():
     if not KVLCC2_DIR.is_dir():
-        pytest.skip(f"KVLCC2 trial data not found at {KVLCC2_DIR} (set JAXSHIP_KVLCC2_DIR); "
+        pytest.skip(f"{KVLCC2_SKIP} at {KVLCC2_DIR} (set JAXSHIP_KVLCC2_DIR); "
                     "the real-data tests need ../shared/datasets/kvlcc2_marin")
     return KVLCC2_DIR
+
+
+def _skip_reason(report):
+    longrepr = report.longrepr
+    if isinstance(longrepr, tuple) and len(longrepr) == 3:
+        return str(longrepr[2])
+    return str(longrepr)
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """Say loudly, at the end of every run (also under xdist), how many real-data
+    tests did not run and why: a green run without the MARIN data has not
+    checked the KVLCC2 reader or fit."""
+    skipped = [r for r in terminalreporter.stats.get("skipped", []) if KVLCC2_SKIP in _skip_reason(r)]
+    if not skipped:
+        return
+    terminalreporter.section("MARIN KVLCC2 real-data tests SKIPPED", sep="=", yellow=True, bold=True)
+    terminalreporter.write_line(
+        f"{len(skipped)} test(s) skipped: {KVLCC2_SKIP} at {KVLCC2_DIR}. This run did NOT check the KVLCC2 "
+        "reader, fit or predictions; set JAXSHIP_KVLCC2_DIR to the folder of the MARIN free-running "
+        "zigzag .dat files (SIMMAN 2008) to run them.", yellow=True)
+    for r in skipped:
+        terminalreporter.write_line(f"  skipped: {r.nodeid}")
