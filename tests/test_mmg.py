@@ -185,3 +185,32 @@ def test_redundant_products_are_exact():
     np.testing.assert_allclose(np.asarray(ACC(Q, st)), a, rtol=1e-12)
     red = jaxship.models.redundant_terms(SHIP, jaxship.models.default_free(SHIP) + ["f_alpha", "t_R", "a_H", "x_H"])
     assert set(red) == {"epsilon", "a_H"}
+
+
+def test_turning_metrics_end_at_the_pull_out():
+    """A measured turning log that ends with a pull-out (rudder to 0, the turn dies out): the steady
+    values come from the turn, not from the straight track after it. A circle of radius 500 m at
+    5 m/s (hand-worked: steady diameter 1000 m, r = 0.01 rad/s) for 800 s, then the rudder to 0
+    and r decaying to 0: auto-detected end gives 1000 m; end_time=None (the old behaviour) is far off."""
+    from jaxship.metrics import turning_metrics
+    from jaxship.state import Control, Trajectory
+
+    dt, U, R = 0.5, 5.0, 500.0
+    t = np.arange(0.0, 1400.0 + dt / 2, dt)
+    r = np.where(t < 800.0, U / R, U / R * np.exp(-(t - 800.0) / 30.0))
+    r[t < 20.0] = 0.0
+    psi = np.concatenate([[0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * dt)])
+    x = np.concatenate([[0.0], np.cumsum(U * np.cos(psi[1:]) * dt)])
+    y = np.concatenate([[0.0], np.cumsum(U * np.sin(psi[1:]) * dt)])
+    delta = np.where((t >= 20.0) & (t < 800.0), 35 * DEG, 0.0)
+    z = np.zeros_like(t)
+    st = State(u=U + z, v=z, r=r, x=x, y=y, psi=psi, p=z, phi=z, delta=delta, n=z + 90.0)
+    traj = Trajectory(t, st, Control(delta, st.n))
+    auto = turning_metrics(traj, execute_time=20.0)
+    assert float(auto["end_time_s"]) == pytest.approx(800.0 - dt, abs=1e-9)
+    assert float(auto["steady_diameter_m"]) == pytest.approx(2 * R, rel=1e-9)
+    assert float(auto["tactical_diameter_m"]) == pytest.approx(2 * R, rel=2e-3)
+    given = turning_metrics(traj, execute_time=20.0, end_time=700.0)
+    assert float(given["end_time_s"]) == pytest.approx(700.0) and float(given["steady_diameter_m"]) == pytest.approx(2 * R)
+    old = turning_metrics(traj, execute_time=20.0, end_time=None)
+    assert float(old["steady_diameter_m"]) > 20 * 2 * R

@@ -170,31 +170,57 @@ def _ship_dmax(ship, delta_max):
 # Turning circle
 # --------------------------------------------------------------------------
 
-def turning_metrics(traj, ship=None, execute_time=0.0, steady_window=60.0, L=None, delta_max=None):
+def turning_metrics(traj, ship=None, execute_time=0.0, steady_window=60.0, L=None, delta_max=None,
+                    end_time="auto", end_tolerance_deg=1.0):
     """Turning-circle metrics (see the module docstring for the frame).
 
     advance_m / transfer_m at 90 deg heading change, tactical_diameter_m
     (transfer at 180 deg), times to 90/180/360 deg; steady values are means over
-    the last `steady_window` s: steady_diameter_m = 2 U/|r|, steady_rate_deg_s,
+    the last `steady_window` s of the turn, which ends at `end_time` (s,
+    absolute; "auto": the last sample before the actual rudder first leaves
+    the angle it held at the 90 deg crossing by more than end_tolerance_deg,
+    e.g. a pull-out that ends a measured turning log; the trajectory's end if
+    it never does; None: the trajectory's end). end_time_s reports it, and
+    no crossing after it counts: steady_diameter_m = 2 U/|r|, steady_rate_deg_s,
     steady_speed_m_s, speed_loss_frac = 1 - U_steady/U_e, steady_heel_deg,
     peak_heel_deg (signed; + starboard down), steady_drift_deg; and the rudder
     commanded/actual maxima with `rudder_capped`. With a ship (or L) the lengths
     are also given in ship lengths (_L)."""
+    if end_time not in ("auto", None):
+        end_time = float(end_time)
     return _turning(traj, {"L": _ship_L(ship, L), "delta_max": _ship_dmax(ship, delta_max)},
-                    float(execute_time), float(steady_window))
+                    float(execute_time), float(steady_window), end_time, math.radians(float(end_tolerance_deg)))
+
+
+def _turn_end_index(t, traj, psi, ke, end_time, tolerance):
+    """The last sample of the turn (see turning_metrics' end_time)."""
+    n = t.shape[-1]
+    if end_time is None:
+        return jnp.asarray(n - 1)
+    if end_time != "auto":
+        return jnp.clip(jnp.sum(t <= end_time + _T_EPS) - 1, 0, n - 1)
+    side = jnp.where(psi[-1] >= psi[ke], 1.0, -1.0)
+    change = jnp.where(jnp.arange(n) >= ke, side * (psi - psi[ke]), -jnp.inf)
+    k90, _, found = first_crossing(change, math.radians(90.0), ke)
+    k90 = jnp.where(found, k90 + 1, n - 1)
+    held = traj.delta[k90]
+    left = (jnp.arange(n) > k90) & (jnp.abs(traj.delta - held) > tolerance)
+    return jnp.where(jnp.any(left), jnp.argmax(left) - 1, n - 1)
 
 
 @_batched
-def _turning(traj, dyn, execute_time, steady_window):
+def _turning(traj, dyn, execute_time, steady_window, end_time="auto", tolerance=math.radians(1.0)):
     L, delta_max = dyn.get("L"), dyn.get("delta_max")
     t = traj.t
     ke = _execute_index(t, execute_time)
     psi = jnp.unwrap(traj.psi)
+    kend = _turn_end_index(t, traj, psi, ke, end_time, tolerance)
     psi_e, x_e, y_e = psi[ke], traj.x[ke], traj.y[ke]
     U = _speed(traj)
     U_e = U[ke]
-    side = jnp.where(psi[-1] >= psi_e, 1.0, -1.0)
-    after = jnp.arange(t.shape[-1]) >= ke
+    in_turn = jnp.arange(t.shape[-1]) <= kend
+    side = jnp.where(psi[kend] >= psi_e, 1.0, -1.0)
+    after = (jnp.arange(t.shape[-1]) >= ke) & in_turn
     change = jnp.where(after, side * (psi - psi_e), -jnp.inf)
     dx, dy = traj.x - x_e, traj.y - y_e
     along = dx * jnp.cos(psi_e) + dy * jnp.sin(psi_e)
@@ -214,7 +240,8 @@ def _turning(traj, dyn, execute_time, steady_window):
             out["advance_at_180_m"] = _nan_unless(found, at(along, k, w))
             out["found_180"] = found
 
-    t_end = t[-1]
+    t_end = t[kend]
+    out["end_time_s"] = t_end
     t_from = jnp.maximum(t_end - steady_window, t[ke])
     r_s = _window_mean(t, traj.r, t_from, t_end)
     U_s = _window_mean(t, U, t_from, t_end)

@@ -1,0 +1,266 @@
+"""Identify the MMG model of the KVLCC2 (kvlcc2-mmg-fit) from the MARIN
+free-running zigzags, starting from the published captive-test set
+(kvlcc2-mmg), and predict the zigzags the fit did not see.
+
+    .venv/bin/python datasets/fit_kvlcc2_mmg.py [--data DIR] [--train zz_10,zz_20] [--out FILE]
+    .venv/bin/python datasets/fit_kvlcc2_mmg.py --loo        # leave-one-out over the four zigzags
+    .venv/bin/python datasets/fit_kvlcc2_mmg.py --published  # kvlcc2-mmg's own predictions, no fit
+
+Data: ../shared/datasets/kvlcc2_marin (or $JAXSHIP_KVLCC2_DIR, or --data);
+nothing of it is copied into the repository. The logs' preparation is
+fit_kvlcc2.py's (the same reader, offsets, averaged approach, channels and
+weights), so kvlcc2-bj and kvlcc2-mmg-fit are fitted to the same data.
+
+The start (every change from kvlcc2-mmg is listed in the written file):
+  * the propeller of the MARIN model, not the captive model's: D_P 0.204 m x
+    45.7 (model_scale_ship_data.yml) and K_T(J) the least-squares quadratic
+    through MARIN's open-water curve (open_water_characteristics.csv);
+  * the self-propulsion point calibrated: R'_0 set so that the surge force is 0
+    at the logs' approach speed and shaft speed (straight, rudder at the
+    logs' mean approach angle). The published R'_0 (0.022) with either
+    propeller leaves the ship 13-15% slow at the logged rpm (the captive tests
+    used another model and propeller); R'_0 then stays free in the fit, held
+    by the u channel;
+  * delta_0 (a static inflow-angle offset at the rudder, the propeller's
+    asymmetry) starts at minus the mean approach rudder of the training logs
+    (so that the start runs straight as the logs do) and is fitted.
+Priors: the captive-test values are real prior information. The fit puts
+relative priors (sd 30%, centred on the published values) on the coefficients
+identification.minimal_priors selects at the start: those without which some
+other coefficient is not identified (relative se > 10%).
+Free: the model's default free set (hull; wake and thrust deduction; rudder
+inflow epsilon, kappa, l'_R, gamma_R; roll lever arms and damping) plus
+delta_0; the exact products (jaxship.models.mmg.IDENTIFICATION) stay fixed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import identification  # noqa: E402,F401  (float64)
+import jaxship  # noqa: E402
+from datasets import fit_kvlcc2 as bj  # noqa: E402
+from identification import starting_values as sv, validation, workflow  # noqa: E402
+from identification.trials import prepare_log, read_kvlcc2_dat  # noqa: E402
+from jaxship import models  # noqa: E402
+
+DEG = math.pi / 180.0
+COMMAND = ".venv/bin/python datasets/fit_kvlcc2_mmg.py"
+OUT = ROOT / "jaxship" / "ships" / "kvlcc2-mmg-fit.toml"
+IMG = ROOT / "docs" / "img"
+ZIGZAGS = {"zz_10": "MARIN_FREE_KVLCC2_zz_10_m.dat", "zz_20": "MARIN_FREE_KVLCC2_zz_20_m.dat",
+           "zz_-10": "MARIN_FREE_KVLCC2_zz_-10_m.dat", "zz_-20": "MARIN_FREE_KVLCC2_zz_-20_m.dat"}
+EXTRA_FREE = ("delta_0",)
+
+
+def read_logs(d, keys):
+    return [prepare_log(read_kvlcc2_dat(Path(d) / ZIGZAGS[k]), channels=bj.CHANNELS, sigmas=bj.FIT_SIGMAS,
+                        remove_offsets=("r",), average_initial_s=1.0) for k in keys]
+
+
+def marin_propeller(d):
+    """D_P (m, full scale) and K_T coefficients of MARIN's propeller (quadratic through the open-water curve)."""
+    yml = bj.read_yml(Path(d) / "model_scale_ship_data.yml")
+    ow = np.loadtxt(Path(d) / "open_water_characteristics.csv", delimiter=",", skiprows=1)
+    k2, k1, k0 = np.polyfit(ow[:, 0], ow[:, 1], 2)
+    fit_err = float(np.max(np.abs(np.polyval([k2, k1, k0], ow[:, 0]) - ow[:, 1])))
+    return {"D_P": yml["D"] * yml["scale_factor"], "k_0": float(k0), "k_1": float(k1), "k_2": float(k2)}, fit_err
+
+
+def surge_force(ship, u, n, delta):
+    P = ship.params
+    s = ship.initial_state(u=u, n=n, delta=delta)
+    return float(ship.model.body_accelerations(P, s)[0])
+
+
+def straight_speed(ship, n, delta=0.0, lo=1.0, hi=15.0):
+    """The straight-running speed (m/s) at shaft speed n (rpm): bisection on u_dot(u) = 0."""
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if surge_force(ship, mid, n, delta) > 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def balanced_R0(ship, u, n, delta):
+    """R'_0 that makes the surge force 0 at (u, n, delta), straight (X'_H is linear in R'_0)."""
+    P = ship.params
+    m, m_x = float(P["rho"] * P["nabla"]), float(P["m_x"]) * 0.5 * float(P["rho"] * P["L"] ** 2 * P["d"])
+    X = surge_force(ship, u, n, delta) * (m + m_x)
+    return float(P["R_0"]) + X / (0.5 * float(P["rho"] * P["L"] * P["d"]) * u**2)
+
+
+def approach_rudder(logs):
+    """The mean rudder angle (rad) of the logs' approaches: the samples before each log's execute."""
+    return float(np.mean([np.mean(workflow.rudder(lg)[lg.t <= workflow.execute_time(lg)]) for lg in logs]))
+
+
+def start_ship(d, train):
+    """kvlcc2-mmg with the MARIN propeller, R'_0 balanced at the approach, delta_0 and the logged rudder rate."""
+    pub = jaxship.load_ship("kvlcc2-mmg")
+    prop, kt_err = marin_propeller(d)
+    U0, n0 = sv.approach(train)
+    trim = approach_rudder(train)
+    ship = pub.replace(**{k: np.float64(v) for k, v in prop.items()}, delta_0=np.float64(-trim),
+                       delta_dot_max=np.float64(sv.rudder_rate(train) * DEG))
+    R0 = balanced_R0(ship, U0, n0, trim)
+    ship = ship.replace(R_0=np.float64(R0))
+    info = {"U0_m_s": U0, "n0_rpm": n0, "approach_rudder_deg": trim / DEG, "R_0_balanced": R0, "kt_fit_max_err": kt_err,
+            "published_speed_m_s": straight_speed(pub, n0), "marin_prop_published_R0_speed_m_s":
+            straight_speed(ship.replace(R_0=pub.params["R_0"]), n0, trim), **prop}
+    return pub, ship, info
+
+
+TURN_KEYS = ("advance_m", "transfer_m", "tactical_diameter_m", "steady_diameter_m", "speed_loss_frac",
+             "steady_drift_deg", "steady_rate_prime", "steady_heel_deg", "peak_outward_heel_deg")
+
+
+def turning_predictions(ship, n0, trim, duration=1500.0, dt=0.5):
+    """35 deg turning circles to starboard and port from straight running at n0 rpm (the ship's own
+    approach speed, rudder at the approach angle trim): the IMO/ITTC figures in metres and L."""
+    from jaxship.manoeuvres import runners
+    from jaxship.metrics import turning_metrics
+
+    u0 = straight_speed(ship, n0, trim)
+    x0 = ship.initial_state(u=u0, n=n0, delta=trim)
+    out = {"approach_speed_m_s": u0, "n_rpm": n0, "approach_rudder_deg": trim / DEG}
+    L = float(ship.params["L"])
+    for side, name in ((1, "starboard"), (-1, "port")):
+        traj = runners.turning(ship, rudder_deg=35.0, side=side, n=n0, dt=dt, duration=duration, x0=x0)
+        m = turning_metrics(traj, ship=ship, execute_time=0.0)
+        out[name] = {k: float(m[k]) for k in TURN_KEYS}
+        for k in ("advance_m", "tactical_diameter_m", "steady_diameter_m"):
+            out[name][k[:-2] + "_L"] = float(m[k]) / L
+    return out
+
+
+FIXED = ("w_P0",)
+
+
+def free_names(ship):
+    return [n for n in models.default_free(ship) if n not in FIXED] + list(EXTRA_FREE)
+
+
+def comments(res, train, test, info):
+    return [
+        "KVLCC2 tanker, MMG standard method (jaxship/models/mmg.py), IDENTIFIED from the MARIN SIMMAN 2008",
+        "free-running zigzags by jaxship's tools (OutputError + Levenberg-Marquardt), starting from kvlcc2-mmg (the",
+        "published captive-test set, whose file gives the source of every starting value):",
+        f"    {COMMAND}   (regenerates this file; needs ../shared/datasets/kvlcc2_marin)",
+        f"Fitted on: {', '.join(ZIGZAGS[k] for k in train)}. Not used (predicted): "
+        f"{', '.join(ZIGZAGS[k] for k in test) or 'none'}.",
+        "Changed from kvlcc2-mmg before the fit: the MARIN model's propeller (D_P 0.204 m x 45.7, K_T the quadratic",
+        f"through MARIN's open-water curve: k_0 {info['k_0']:.4f}, k_1 {info['k_1']:.4f}, k_2 {info['k_2']:.4f});",
+        f"R_0 balanced at the logs' approach ({info['U0_m_s']:.3f} m/s at {info['n0_rpm']:.1f} rpm): "
+        f"{info['R_0_balanced']:.4f} (published 0.022 gives {info['published_speed_m_s']:.3f} m/s);",
+        f"delta_0 = -(mean approach rudder {info['approach_rudder_deg']:.2f} deg); the logged rudder rate.",
+        f"Free ({len(res.free)}): {', '.join(res.free)}.",
+        f"Fit: {res.status} after {res.result.iterations} LM iterations; weighted residual RMS {res.rms_start:.3g} -> "
+        f"{res.rms_end:.3g}.",
+        "Priors (MAP; 30% relative sd centred on the captive-test / start values; identification.minimal_priors): "
+        + (", ".join(res.priors) or "none") + ".",
+        "Poorly identified (relative se > 10%): " + (", ".join(res.ident.poorly) or "none") + ".",
+        "Fixed (exact products, jaxship.models.mmg.IDENTIFICATION): A_R (x f_alpha), epsilon (x gamma_R, f_alpha), a_H",
+        "(x f_alpha, t_R, x_H) are fixed anyway with f_alpha, t_R, x_H: the rudder and interaction stay the captive values.",
+        "Roll: GM, k_xx (HSVA), KG (assumed) fixed; lever-arm depths z_H, z_R and zeta_roll fitted. docs/kvlcc2.md.",
+    ]
+
+
+def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, prior_sd=0.3, priors="relative"):
+    train_logs, test_logs = read_logs(d, train), read_logs(d, test)
+    pub, start, info = start_ship(d, train_logs)
+    t0 = time.perf_counter()
+    res = workflow.run(start, train_logs, test_logs, workflow.Options(
+        free=free_names(start), priors=priors, prior_sd=prior_sd, threshold=0.1, dt=dt, max_iter=max_iter,
+        tol=tol, progress=progress, out=out, out_comments=(lambda r: comments(r, train, test, info)) if out else None,
+        meta={"name": "kvlcc2-mmg-fit", "model": "mmg",
+              "description": "KVLCC2 tanker (full scale, Froude-scaled 1:45.7), MMG standard method identified from "
+                             "the MARIN SIMMAN 2008 free-running zigzags, starting from the captive-test set",
+              "source": f"identified by `{COMMAND}` from MARIN {', '.join(train)} (kvlcc2-mmg as the start and prior)"}))
+    info["fit_s"] = time.perf_counter() - t0
+    fitted = res.ship
+    U0, n0 = info["U0_m_s"], info["n0_rpm"]
+    info["fitted_speed_m_s"] = straight_speed(fitted, n0, info["approach_rudder_deg"] * DEG)
+    info["fitted_speed_error_frac"] = info["fitted_speed_m_s"] / U0 - 1.0
+    return res, info, train_logs, test_logs
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", default=None)
+    ap.add_argument("--train", default="zz_10,zz_20")
+    ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--img", default=str(IMG))
+    ap.add_argument("--max-iter", type=int, default=60)
+    ap.add_argument("--loo", action="store_true", help="leave-one-out over the four zigzags (no ship file written)")
+    ap.add_argument("--published", action="store_true", help="predict all four with kvlcc2-mmg and kvlcc2-bj, no fit")
+    ap.add_argument("--priors", default="relative", choices=("relative", "minimal", "none"),
+                    help="relative: every free coefficient (the default; the captive values are prior "
+                         "information); minimal: identification.minimal_priors")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    d = bj.data_dir(args.data)
+    img = Path(args.img)
+    img.mkdir(parents=True, exist_ok=True)
+    results = {"command": COMMAND + " " + " ".join(argv if argv is not None else sys.argv[1:])}
+    if args.published:
+        logs = read_logs(d, list(ZIGZAGS))
+        pub, start, info = start_ship(d, read_logs(d, ["zz_10", "zz_20"]))
+        results["approach"] = info
+        for name, ship in (("kvlcc2-mmg", pub), ("kvlcc2-bj", jaxship.load_ship("kvlcc2-bj"))):
+            results[name] = validation.validate(ship, logs, plot=img / f"kvlcc2_published_{name}.png")
+            print(validation.text(results[name], name))
+        results["turning_kvlcc2-mmg"] = turning_predictions(pub, info["n0_rpm"], 0.0)
+        results["turning_kvlcc2-bj"] = turning_predictions(jaxship.load_ship("kvlcc2-bj"), info["n0_rpm"], 0.0)
+        print(json.dumps({k: results[k] for k in ("approach", "turning_kvlcc2-mmg", "turning_kvlcc2-bj")}, indent=1))
+        validation.write_json(results, img / "kvlcc2_mmg_published.json")
+        return 0
+    if args.loo:
+        rows = []
+        for held in ZIGZAGS:
+            train = [k for k in ZIGZAGS if k != held]
+            res, info, _, test_logs = fit(d, train, [held], out=None, max_iter=args.max_iter,
+                                          progress=not args.no_progress, priors=args.priors)
+            v = validation.validate(res.ship, test_logs)
+            rows.append({"held_out": held, "train": train, "fit_s": info["fit_s"], "status": res.status,
+                         "iterations": res.result.iterations, "validation": v})
+            print(f"held out {held}: {res.status}, {info['fit_s']:.0f} s; " + validation.text(v, "prediction"))
+        results["leave_one_out"] = rows
+        validation.write_json(results, img / "kvlcc2_mmg_loo.json")
+        return 0
+    train = [s.strip() for s in args.train.split(",")]
+    test = [k for k in ZIGZAGS if k not in train]
+    res, info, train_logs, test_logs = fit(d, train, test, out=args.out, max_iter=args.max_iter,
+                                           progress=not args.no_progress, priors=args.priors)
+    results.update({"approach": info, "free": res.free, "priors": list(res.priors), "status": res.status,
+                    "iterations": res.result.iterations, "poorly_identified": list(res.ident.poorly),
+                    "weighted_rms_start": res.rms_start, "weighted_rms_end": res.rms_end,
+                    "values": {n: float(res.ship.params[n]) for n in res.free},
+                    "start_values": {n: float(res.start.params[n]) for n in res.free},
+                    "rel_se": dict(zip(res.ident.names, map(float, res.ident.rel_se)))
+                    if hasattr(res.ident, "names") else None})
+    results["fitted"] = validation.validate(res.ship, train_logs, plot=img / "kvlcc2_mmg_fit.png")
+    results["predicted"] = validation.validate(res.ship, test_logs, plot=img / "kvlcc2_mmg_prediction.png")
+    print(f"{res.status} after {res.result.iterations} iterations in {info['fit_s']:.1f} s; straight speed at "
+          f"{info['n0_rpm']:.1f} rpm {info['fitted_speed_m_s']:.4f} vs approach {info['U0_m_s']:.4f} m/s "
+          f"({100 * info['fitted_speed_error_frac']:+.2f}%); priors on {list(res.priors)}; poorly {res.ident.poorly}")
+    results["turning"] = turning_predictions(res.ship, info["n0_rpm"], info["approach_rudder_deg"] * DEG)
+    print(json.dumps(results["turning"], indent=1))
+    print(validation.text(results["fitted"], "fitted"))
+    print(validation.text(results["predicted"], "predicted"))
+    validation.write_json(results, img / "kvlcc2_mmg_fit.json")
+    return 0 if res.status == "converged" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
