@@ -38,3 +38,11 @@ class NonFiniteRolloutError(JaxshipError, FloatingPointError):
 
 class TrialLogError(JaxshipError, ValueError):
     """A trial log is malformed: names the file, column and row."""
+
+
+class StabilityWarning(UserWarning):
+    """The time step is beyond the explicit integrator's stability limit for the run's fastest mode."""
+
+
+class EnvelopeWarning(UserWarning):
+    """A request lies outside the model's envelope (e.g. a shaft speed above n_max): names the limit."""

@@ -55,7 +55,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxship import backends
+from jaxship import backends, checks
 from jaxship.adjoint import parallel_rows
 from jaxship.errors import NonFiniteRolloutError, ParameterError
 from jaxship.integrate import get_stepper
@@ -88,6 +88,9 @@ def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_st
         _check_given(ship, given)
     if save == "trajectory":
         _check_memory(steps, _batch_shape(x0, given), dtype)
+    if check and _concrete(dt) and all(_concrete(a) for a in x0) and checks.needs_check(ship, dt):
+        n_c = None if given is None or not _concrete(given.n_c) else float(np.ravel(np.asarray(given.n_c))[0])
+        checks.check_step(ship, x0, dt, method, n_c=n_c, stacklevel=3)   # warns above the stability limit
     if adjoint == "parallel" and controller is not None:
         raise ValueError("adjoint='parallel' needs given controls (held or series), not a controller; "
                          "use adjoint='scan' or 'checkpoint'")

@@ -3,6 +3,7 @@ parameter, never a silent wrong result or a raw traceback: dt, steps, huge
 runs, NaN or impossible controls, and the CLI's own options."""
 
 import importlib
+import math
 import re
 import sys
 
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 
 import jaxship
+import jaxship.errors
 from jaxship.cli import main
 from jaxship.errors import JaxshipError, NonFiniteRolloutError, ParameterError
 
@@ -144,3 +146,54 @@ def test_cli_broken_pipe_exits_quietly(monkeypatch, capsys):
     monkeypatch.setattr(sys, "stdout", _ClosedPipe())
     assert main(["ships"]) == 141
     assert capsys.readouterr().err == ""
+
+
+# --- time-step stability and the envelope ----------------------------------------------------------
+
+def test_stability_limits_of_the_methods():
+    from jaxship import checks
+
+    # the textbook limits: RK4 2.7853 on the negative real axis and 2*sqrt(2) on the imaginary axis; Euler 2
+    assert checks.stable_dt(-1.0, "rk4") == pytest.approx(2.785293563, abs=1e-8)
+    assert checks.stable_dt(-4.0, "rk4") == pytest.approx(2.785293563 / 4, abs=1e-8)
+    assert checks.stable_dt(-1e-9 + 1j, "rk4") == pytest.approx(2 * math.sqrt(2), rel=1e-6)
+    assert checks.stable_dt(-1.0, "euler") == pytest.approx(2.0, abs=1e-9)
+    assert checks.stable_dt(-0.5 + 0.5j, "euler") == pytest.approx(2.0, abs=1e-9)   # |1 + z| = 1 at dt = -2Re/|l|^2
+    assert checks.stable_dt(0.1, "rk4") == math.inf       # a growing mode: nothing for the step to keep
+
+
+@pytest.mark.slow   # the jacobian's compilation
+def test_fastest_modes_are_the_steering_and_shaft_lags(start):
+    from jaxship import checks
+
+    ship, x0 = start
+    lams = checks.eigenvalues(ship, x0)
+    T_m = float(ship.params["T_m_coeff"]) / (80.0 / 60.0)          # shaft lag at 80 rpm (actuators.py)
+    for expected in (-1.0 / float(ship.params["T_rudder"]), -1.0 / T_m):
+        assert np.min(np.abs(lams - expected)) < 1e-9, (expected, lams)
+    st = checks.stability(ship, x0, 1.0, "rk4")
+    assert st.fastest == pytest.approx(-1.0) and st.dt_max == pytest.approx(2.785293563, abs=1e-8)
+
+
+@pytest.mark.slow   # compiles a 600 s run at dt 5 s and the jacobian
+def test_simulate_warns_above_the_stability_limit_only(start):
+    import warnings
+
+    ship, x0 = start
+    with pytest.warns(jaxship.errors.StabilityWarning, match=r"dt = 5 s is above the rk4 stability limit.*dt <= 2.79 s"):
+        coarse = jaxship.simulate(ship, x0, jaxship.Control(0.1, 80.0), dt=5.0, steps=120)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", jaxship.errors.StabilityWarning)
+        fine = jaxship.simulate(ship, x0, jaxship.Control(0.1, 80.0), dt=1.0, steps=600)   # checked, stable
+    # the warned run really is wrong: it ends far (hundreds of m) from the stable one at the same time
+    assert math.hypot(float(coarse.x[-1] - fine.x[-1]), float(coarse.y[-1] - fine.y[-1])) > 100.0
+
+
+def test_envelope_warnings_name_the_limit(sr108):
+    from jaxship import checks
+
+    with pytest.warns(jaxship.errors.EnvelopeWarning, match=r"791.4 rpm is above sr108's n_max = 160 rpm"):
+        assert not checks.check_rpm(sr108, 791.4, "the straight-running shaft speed")
+    with pytest.warns(jaxship.errors.EnvelopeWarning, match=r"40 deg is beyond sr108's delta_max = 35 deg"):
+        assert not checks.check_rudder(sr108, math.radians(40.0))
+    assert checks.check_rpm(sr108, 160.0) and checks.check_rudder(sr108, math.radians(-35.0))

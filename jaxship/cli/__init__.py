@@ -17,7 +17,7 @@ import argparse
 import os
 import sys
 
-from jaxship.cli import fit, linearize, manoeuvre, montecarlo, ships, simulate
+from jaxship.cli import fit, linearize, log, manoeuvre, montecarlo, ships, simulate
 
 CONVENTIONS = """\
 units and signs: SI units; angles in radians in files and the API (degrees
@@ -56,7 +56,7 @@ def build_parser():
 
 def commands():
     """The subcommand modules, in the order `jaxship --help` lists them."""
-    return (simulate, ships, linearize, manoeuvre, montecarlo, fit)
+    return (simulate, ships, linearize, manoeuvre, montecarlo, fit, log)
 
 
 def cache_dir():
@@ -104,9 +104,37 @@ def main(argv=None):
         return 141   # 128 + SIGPIPE, as a shell tool that was cut off
 
 
+def _warnings_as_lines(command):
+    """Show jaxship's own warnings as one line each: `jaxship linearize: warning: ...`."""
+    import warnings
+
+    from jaxship.errors import EnvelopeWarning, StabilityWarning
+
+    plain = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, (EnvelopeWarning, StabilityWarning)):
+            print(f"jaxship {command}: warning: {message}", file=sys.stderr)
+        else:
+            plain(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    return plain
+
+
 def _main(argv):
     parser = build_parser()
     args = parser.parse_args(argv)
+    import warnings
+
+    plain_show = _warnings_as_lines(args.command)
+    try:
+        return _run(args, argv)
+    finally:
+        warnings.showwarning = plain_show
+
+
+def _run(args, argv):
     import jaxship
 
     jaxship.enable_x64()

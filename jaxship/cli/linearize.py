@@ -39,7 +39,7 @@ def run(args):
     import numpy as np
 
     import jaxship
-    from jaxship import linear
+    from jaxship import checks, linear
 
     ship = jaxship.load_ship(args.ship)
     if args.speed is not None:
@@ -49,7 +49,9 @@ def run(args):
     else:
         op = linear.straight_running(ship, froude=0.2 if args.froude is None else args.froude)
     where = "straight running"
+    checks.check_rpm(ship, float(op.state.n), "the straight-running shaft speed")
     if args.turn is not None:
+        checks.check_rudder(ship, math.radians(args.turn), "--turn")
         op = linear.steady_turn(ship, math.radians(args.turn), float(op.state.n))
         where = f"steady turn, rudder {args.turn:g} deg"
     res = float(linear.residual(ship, op))

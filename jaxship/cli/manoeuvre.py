@@ -135,6 +135,9 @@ def run(args):
         return 3
 
     x0, rpm = _approach(ship, args, default_steady=False)
+    from jaxship import checks
+
+    checks.check_rpm(ship, rpm, "--rpm")
     dt = args.dt or (0.5 if "spiral" in args.kind else M.DEFAULT_DT)
     common = dict(x0=x0, n=rpm, dt=dt, execute_time=args.execute, method=args.method)
     U0 = float(x0.u)

@@ -41,6 +41,7 @@ def run(args):
     import importlib
 
     import jaxship
+    from jaxship import checks
 
     simulate_module = importlib.import_module("jaxship.simulate")
 
@@ -53,6 +54,8 @@ def run(args):
         raise ParameterError(
             f"--duration {args.duration:g} s at --dt {args.dt:g} s is {steps:,} steps (about {need / 1e9:.3g} GB "
             f"to hold and write); the limit is {MAX_STEPS:,} steps: give a larger --dt or a shorter --duration")
+    checks.check_rpm(ship, args.rpm, "--rpm")
+    checks.check_rudder(ship, math.radians(args.rudder), "--rudder")
     t = jnp.arange(steps) * args.dt
     delta_c = jnp.where(t >= args.execute, math.radians(args.rudder), 0.0)
     controls = jaxship.Control(delta_c, jnp.full_like(t, args.rpm))
