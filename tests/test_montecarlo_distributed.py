@@ -21,9 +21,13 @@ def _free_port():
         return s.getsockname()[1]
 
 
-def _env():
-    env = dict(os.environ, JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT))
-    env.pop("XLA_FLAGS", None)      # one local device per process, as the one-process run has
+def _env(cache):
+    # One local device per process, as the one-process run has. A compilation cache shared by the four
+    # processes: the executable is the same either way (one machine, one XLA), the test is about which
+    # process computes which chunk and how they are merged; it saves three compilations.
+    env = dict(os.environ, JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT), JAX_COMPILATION_CACHE_DIR=str(cache),
+               JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS="0", JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES="0")
+    env.pop("XLA_FLAGS", None)
     return env
 
 
@@ -34,14 +38,14 @@ def _cmd(extra):
 @pytest.mark.slow
 def test_two_processes_give_the_bytes_of_one(tmp_path):
     one = subprocess.run(_cmd(["--out-dir", str(tmp_path / "one"), "--out", str(tmp_path / "one.csv")]),
-                         capture_output=True, text=True, timeout=300, env=_env(), cwd=ROOT)
+                         capture_output=True, text=True, timeout=300, env=_env(tmp_path / "xla_cache"), cwd=ROOT)
     assert one.returncode == 0, one.stderr[-2000:]
     port = _free_port()
     shared = tmp_path / "shared"
     procs = [subprocess.Popen(_cmd(["--out-dir", str(shared), "--out", str(tmp_path / "two.csv"),
                                     "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2",
                                     "--process-id", str(i)]),
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=ROOT)
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(tmp_path / "xla_cache"), cwd=ROOT)
              for i in range(2)]
     outs = [p.communicate(timeout=300) for p in procs]
     for p, (out, err) in zip(procs, outs):
@@ -57,7 +61,7 @@ def test_two_processes_give_the_bytes_of_one(tmp_path):
                 assert a[k].tobytes() == b[k].tobytes(), (name, k)
     # a rerun of one process on the two-process folder resumes from it: nothing to compute
     again = subprocess.run(_cmd(["--out-dir", str(shared), "--out", str(tmp_path / "again.csv")]),
-                           capture_output=True, text=True, timeout=300, env=_env(), cwd=ROOT)
+                           capture_output=True, text=True, timeout=300, env=_env(tmp_path / "xla_cache"), cwd=ROOT)
     assert again.returncode == 0 and "(0 of 4 chunks computed now)" in again.stdout, again.stderr[-2000:]
     assert (tmp_path / "again.csv").read_bytes() == (tmp_path / "one.csv").read_bytes()
 
