@@ -146,3 +146,49 @@ def test_help_lists_every_builtin_ship(command):
 def test_every_subcommand_is_there():
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     assert set(sub.choices) == {"simulate", "ships", "linearize", "manoeuvre", "montecarlo", "fit"}
+
+
+# --- jaxship fit: --initial-guess and --prior-unidentified ------------------------------------
+
+@pytest.mark.slow
+def test_fit_initial_guess_and_prior_unidentified(tmp_path, capsys):
+    """README / docs/identification.md: --initial-guess starts the output-error fit from an
+    equation-error regression, --prior-unidentified SD puts priors only on the coefficients
+    that need one (identification.minimal_priors). Checked against the same steps through the
+    API: the start column equals an EquationError fit from the perturbed start, the priors
+    sit exactly on the coefficients the trial cannot identify (relative se > 10% at the
+    optimum), with the sd asked for, centred on the start, and the estimate is a MAP one."""
+    import json
+
+    import identification as idf
+    from identification import losses, workflow
+    from identification.trials import read_trial
+    from pathlib import Path
+
+    log_path = Path(__file__).resolve().parents[1] / "datasets" / "sr108" / "zigzag_10_10.csv"
+    free = ["Y_v", "Y_r", "N_v", "N_r", "Y_rphiphi", "K_phi"]
+    report = tmp_path / "r.json"
+    assert main(["fit", "sr108", str(log_path), "--free", ",".join(free), "--initial-guess",
+                 "--prior-unidentified", "0.3", "--start-offset", "0.2", "--seed", "0", "--duration", "100",
+                 "--dt", "1.0", "--max-iter", "20", "--report", str(report), "--no-progress"]) == 0
+    capsys.readouterr()
+    rep = json.loads(report.read_text())
+    coeffs = rep["coefficients"]
+    assert rep["converged"] and rep["map"] is True
+
+    start = workflow.perturbed_start(jaxship.load_ship("sr108"), free, 0.2, 0)
+    priors = rep["priors"]
+    unidentified = sorted(n for n in free if coeffs[n]["rel_se"] > 0.1)
+    assert unidentified and sorted(priors) == unidentified, (priors, {n: coeffs[n]["rel_se"] for n in free})
+    for n, (mean, sd) in priors.items():
+        assert mean == pytest.approx(float(start.params[n]), rel=1e-12)      # centred on the start
+        assert sd == pytest.approx(0.3 * abs(float(start.params[n])), rel=1e-12)
+
+    log = read_trial(log_path)
+    log = log.subset(t_max=log.t[0] + 100.0)
+    oe = losses.OutputError(start, [log], free=free, dt=1.0)
+    ee = losses.EquationError(start, [log], free=free, priors=losses.relative_prior(oe.params, list(priors), 0.3))
+    guess = idf.fit(ee, method="lm", max_iter=10, progress=False)
+    for n in free:
+        assert coeffs[n]["start"] == pytest.approx(guess.values[n], rel=1e-8), n
+    assert any(abs(guess.values[n] / float(start.params[n]) - 1) > 1e-3 for n in free)   # the guess moved
