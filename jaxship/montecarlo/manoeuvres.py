@@ -224,7 +224,7 @@ def manoeuvre_metric(kind, ship, *, rudder=None, spec=None, side=1, rpm=None, st
                      f(imo_rules.ZIGZAG20_FIRST_LIMIT_DEG))]
             for name, measured, limit in rows:
                 imo[name] = {"measured": measured, "limit": limit}
-            short = s[:4] if s == "starboard" else s
+            short = "stbd" if s == "starboard" else "port"
             m[f"advance_L_{short}"] = tm["advance_L"][i]
             m[f"tactical_diameter_L_{short}"] = tm["tactical_diameter_L"][i]
             m[f"initial_track_reach_L_{short}"] = im["track_reach_L"][i]
