@@ -456,7 +456,7 @@ class OutputError(_Loss):
                 ok = np.isfinite(np.asarray(p.log.columns[c["name"]], dtype=float))
                 y[ok] = pred[c["name"]] + (rng.normal(0.0, c["sigma"], ok.sum()) if rng is not None else 0.0)
                 cols[c["name"]] = y
-            logs.append(TrialLog(p.log.t, cols, dict(p.log.meta), p.log.path))
+            logs.append(TrialLog(p.log.t, cols, dict(p.log.meta), p.log.path, dict(p.log.fine_inputs)))
         return logs
 
     def simulate_all(self, z):

@@ -93,7 +93,7 @@ class Options:
     predict_start: bool = False       # also predict the validation logs with the starting ship
     echo: object = None               # print-like callable for progress lines; None = quiet
     initial_state: str = "auto"       # "auto" (estimate where the sidecar gives none) | "estimate" | "given"
-    rudder_input: str = "auto"        # "auto" | "command" | "measured" (identification.trials.inputs)
+    rudder_input: str = "auto"        # "auto" | "command" | "measured" | "retimed" (identification.trials.inputs)
 
 
 @dataclass

@@ -10,11 +10,15 @@ bypassing the steering machine), or both. The choice, per log:
     "command"   delta_c through the steering machine (delta, if logged, is
                 then a measured channel that the fit compares)
     "measured"  the measured delta, prescribed (delta_c is ignored)
+    "retimed"   delta_c with its switch instants estimated from the measured
+                rudder (a command that changed between samples), replayed
+                through the steering machine on a fine grid and prescribed:
+                the measured rudder's timing without its noise
     "auto"      the sidecar's "rudder_input" when it declares one; else
                 "command", unless the log has both and the measured rudder
                 moves before the logged command does (a command that
                 switched between samples, which a sample-and-hold replay
-                simulates up to one sample late): then "measured"
+                simulates up to one sample late): then "retimed"
 
 The sidecar key is ``"rudder_input": "command" | "measured"``; the CLI option
 ``jaxship fit --rudder-input`` overrides it for every log.
@@ -36,7 +40,8 @@ import numpy as np
 
 from identification.trials.log import TrialLog
 
-CHOICES = ("auto", "command", "measured")
+CHOICES = ("auto", "command", "measured", "retimed")
+FINE_STEP = 0.01        # s: the grid of a retimed rudder
 MIN_EXCESS = math.radians(0.05)
 
 
@@ -66,26 +71,55 @@ def early_switches(log: TrialLog, ship) -> dict:
     t = np.asarray(log.t, dtype=float)
     dc = np.asarray(log.columns["delta_c"], dtype=float)
     dm = np.asarray(log.columns["delta"], dtype=float)
-    d0 = float(dm[0]) if np.isfinite(dm[0]) else 0.0
+    first = dm[:5][np.isfinite(dm[:5])]
+    d0 = float(np.mean(first)) if first.size else 0.0
     replay = replay_steering(t, dc, ship, d0)
     sigma = float((log.meta.get("sigmas") or {}).get("delta", 0.0))
     threshold = max(3.0 * sigma, MIN_EXCESS)
     rate = float(np.asarray(ship.params["delta_dot_max"]))
     changes = np.flatnonzero(np.diff(dc) != 0.0) + 1     # sample k holds the new command
-    for k in changes:
+    out["index"], out["lead_all_s"] = [], []
+    for n_k, k in enumerate(changes):
         out["switches"] += 1
         direction = np.sign(dc[k] - dc[k - 1])
-        if not np.isfinite(dm[k]):
+        # on the rate-limited ramp both rudders move at the same rate, so their
+        # gap is lead x rate at every ramp sample: average it (up to 6 samples,
+        # before the next change)
+        stop = changes[n_k + 1] if n_k + 1 < len(changes) else len(t)
+        # rate-limited only while the error exceeds delta_dot_max * T_rudder (then the lag is exponential)
+        linear = rate * float(np.asarray(ship.params["T_rudder"])) + 3.0 * sigma
+        ramp = [i for i in range(k, min(k + 6, stop))
+                if np.isfinite(dm[i]) and direction * (dc[k] - dm[i]) > linear]
+        if not ramp:
+            out["lead_all_s"].append(0.0)
             continue
-        # at sample k the replay has held the old command; a measured rudder
-        # already moved towards the new one means the switch came earlier
-        excess = direction * (dm[k] - replay[k])
+        excess = float(np.mean([direction * (dm[i] - replay[i]) for i in ramp]))
+        lead = float(np.clip(excess / rate, 0.0, t[k] - t[k - 1]))
+        out["lead_all_s"].append(lead)
         if excess > threshold:
             out["early"] += 1
-            out["lead_s"].append(float(min(excess / rate, t[k] - t[k - 1])))
+            out["lead_s"].append(lead)
             out["times_s"].append(float(t[k]))
+    out["index"] = [int(k) for k in changes]
     out["detected"] = out["switches"] > 0 and out["early"] >= max(1, out["switches"] // 2)
     return out
+
+
+def retimed_rudder(log: TrialLog, ship, check=None, step=FINE_STEP):
+    """(t_fine, delta_fine): the logged command with each change moved earlier
+    by its estimated lead (early_switches), through the steering machine on a
+    `step` grid."""
+    check = check or early_switches(log, ship)
+    t = np.asarray(log.t, dtype=float)
+    dc = np.asarray(log.columns["delta_c"], dtype=float)
+    times = [t[0]] + [t[k] - lead for k, lead in zip(check["index"], check["lead_all_s"])]
+    values = [dc[0]] + [dc[k] for k in check["index"]]
+    tf = np.arange(t[0], t[-1] + step / 2, step)
+    k = np.searchsorted(np.asarray(times), tf + 1e-12, side="right") - 1
+    cmd = np.asarray(values)[np.clip(k, 0, len(values) - 1)]
+    dm = np.asarray(log.columns["delta"], dtype=float)[:5]
+    d0 = float(np.mean(dm[np.isfinite(dm)])) if np.isfinite(dm).any() else 0.0
+    return tf, replay_steering(tf, cmd, ship, d0, substeps=2)
 
 
 def choose_rudder(log: TrialLog, choice="auto", ship=None):
@@ -102,26 +136,37 @@ def choose_rudder(log: TrialLog, choice="auto", ship=None):
         if declared is not None:
             chosen, why = declared, "declared in the sidecar"
         elif check is not None and check["detected"]:
-            chosen = "measured"
+            chosen = "retimed"
             why = (f"the measured rudder moves before the logged command at {check['early']} of "
                    f"{check['switches']} command changes (commands switched between samples, by up to "
-                   f"{max(check['lead_s']):.2f} s): prescribing the measured rudder")
+                   f"{max(check['lead_s']):.2f} s): switch instants estimated from the measured rudder")
         else:
             chosen, why = ("command" if has_c else "measured"), "default"
     else:
         chosen, why = choice, "chosen (--rudder-input)"
-    if chosen == "measured" and not has_m:
-        raise ValueError(f"{name}: rudder input 'measured' needs a measured rudder column 'delta'")
+    if chosen in ("measured", "retimed") and not has_m:
+        raise ValueError(f"{name}: rudder input {chosen!r} needs a measured rudder column 'delta'")
+    if chosen == "retimed" and (not has_c or ship is None):
+        raise ValueError(f"{name}: rudder input 'retimed' needs the commanded rudder 'delta_c' and the ship")
     if chosen == "command" and not has_c:
         raise ValueError(f"{name}: rudder input 'command' needs a commanded rudder column 'delta_c'")
     meta = dict(log.meta)
     meta["rudder_input"] = chosen
     cols = dict(log.columns)
+    fine = dict(getattr(log, "fine_inputs", {}))
     if chosen == "measured":
         cols.pop("delta_c", None)   # the prescribed rudder is the input; delta is no longer compared
-    note = {"log": log.name, "rudder_input": chosen, "why": why, "early_switches": check}
+        fine.pop("delta", None)
+    if chosen == "retimed":
+        check = check if check is not None else early_switches(log, ship)
+        fine["delta"] = retimed_rudder(log, ship, check)
+    note = {"log": log.name, "rudder_input": chosen, "why": why,
+            "early_switches": None if check is None else {k: v for k, v in check.items()
+                                                          if k not in ("index", "lead_all_s")}}
+    if chosen == "retimed":
+        note["switch_leads_s"] = [round(x, 4) for x in check["lead_all_s"]]
     if chosen == "command" and check is not None and check["detected"]:
         note["warning"] = (f"{log.name}: the measured rudder moves before the logged command at {check['early']} "
                            f"of {check['switches']} changes (commands switched between samples); the "
                            "sample-and-hold replay simulates them late. Use --rudder-input measured")
-    return TrialLog(log.t, cols, meta, log.path), note
+    return TrialLog(log.t, cols, meta, log.path, fine), note

@@ -49,6 +49,9 @@ class TrialLog:
     columns: dict
     meta: dict = field(default_factory=dict)
     path: str | None = None
+    # prescribed inputs on a finer time grid than the log, {name: (t, values)}
+    # (identification.trials.inputs: a rudder rebuilt with estimated switch instants)
+    fine_inputs: dict = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -59,7 +62,7 @@ class TrialLog:
         """'delta_c' (commanded, through the steering machine) or 'delta' (prescribed).
         The sidecar's "rudder_input": "measured" picks the logged delta even when
         delta_c is logged too (identification.trials.inputs)."""
-        if self.meta.get("rudder_input") == "measured" and "delta" in self.columns:
+        if self.meta.get("rudder_input") in ("measured", "retimed") and "delta" in self.columns:
             return "delta"
         return "delta_c" if "delta_c" in self.columns else "delta"
 
@@ -114,7 +117,10 @@ class TrialLog:
         for k, v in self.columns.items():
             if channels is None or k in channels or k in (self.rudder_input, self.shaft_input):
                 cols[k] = v[keep]
-        return TrialLog(self.t[keep], cols, dict(self.meta), self.path)
+        fine = {k: (tf[tf <= (t_max if t_max is not None else np.inf) + 1e-9], vf[tf <= (t_max if t_max is not None
+                                                                                       else np.inf) + 1e-9])
+                for k, (tf, vf) in self.fine_inputs.items()}
+        return TrialLog(self.t[keep], cols, dict(self.meta), self.path, fine)
 
 
 def _err(path, msg):
@@ -167,8 +173,10 @@ def validate(log: TrialLog, declared_units=None):
                 i = over[0]
                 raise _err(path, f"column {name!r}, row {i + 1}: {col[i]:g} {unit} is implausible for a ship "
                                  f"(limit {limit:.3g} {unit}); the values look like degrees where {unit} is declared")
-        if name == "psi":
-            _check_heading(path, t, col, log.columns.get("r"), declared_units.get("r"))
+    if "psi" in log.columns:
+        _check_heading(path, t, np.asarray(log.columns["psi"], dtype=float),
+                       None if "r" not in log.columns else np.asarray(log.columns["r"], dtype=float),
+                       declared_units.get("r"), declared_units.get("psi", "rad"))
     rate = log.meta.get("sample_rate")
     if rate is not None:
         rate = float(rate)
@@ -211,12 +219,12 @@ def heading_rates(t, psi, baseline=HEADING_BASELINE_S):
     return 0.5 * (tt[i] + tt[j]), (pp[j] - pp[i]) / (tt[j] - tt[i])
 
 
-def _check_heading(path, t, psi, r=None, r_unit=None):
-    """Unit plausibility of a heading declared in rad: its rate over >= 2 s
-    windows must be < HEADING_RATE_LIMIT, and where a yaw-rate channel is
-    logged, the heading's rate must agree with it (a factor 57 = degrees)."""
+def _check_heading(path, t, psi, r=None, r_unit=None, psi_unit="rad"):
+    """Unit plausibility of a heading (SI values): its rate over >= 2 s windows
+    must be < HEADING_RATE_LIMIT, and where a yaw-rate channel is logged, the
+    heading's rate must agree with it (a factor 57 = degrees declared rad)."""
     finite = np.where(np.isfinite(psi), psi, 0.0)
-    if np.abs(finite).max() > 100 * math.pi:
+    if psi_unit == "rad" and finite.size and np.abs(finite).max() > 100 * math.pi:
         i = int(np.argmax(np.abs(finite)))
         raise _err(path, f"column 'psi', row {i + 1}: {psi[i]:g} rad is implausible for a heading; "
                          "the values look like degrees where rad is declared")
@@ -239,9 +247,10 @@ def _check_heading(path, t, psi, r=None, r_unit=None):
     slope = float(np.dot(rate, rr) / np.dot(rr, rr))
     if abs(slope) > HEADING_RATE_VS_R or (abs(slope) < 1.0 / HEADING_RATE_VS_R
                                          and np.sqrt(np.mean(rate**2)) < signal / HEADING_RATE_VS_R):
-        raise _err(path, f"columns 'psi' and 'r': the heading changes {slope:.3g} times as fast as the yaw rate "
-                         "says (expected 1; 57.3 means psi holds degrees where rad is declared, 1/57.3 means r "
-                         f"holds deg/s where {r_unit or 'rad/s'} is declared)")
+        raise _err(path, f"columns 'psi' [{psi_unit}] and 'r' [{r_unit or 'rad/s'}]: the heading changes "
+                         f"{slope:.3g} times as fast as the yaw rate says (expected 1; about 57.3 means psi holds "
+                         "degrees where rad is declared, or r rad/s where deg/s is declared; about 1/57.3 the "
+                         "reverse)")
 
 
 def from_trajectory(traj, channels, every=1, sigmas=None, seed=None, inputs=("delta_c", "n_c"), meta=None,

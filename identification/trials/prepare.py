@@ -59,7 +59,7 @@ def prepare_log(log, channels=None, sigmas=None, remove_offsets=(), average_init
         meta["initial_state"] = init
     for rate, off in offsets.items():
         meta[f"{rate}_offset_rad_s"] = off
-    return TrialLog(t, keep, meta, log.path)
+    return TrialLog(t, keep, meta, log.path, dict(getattr(log, "fine_inputs", {})))
 
 
 @jax.tree_util.register_pytree_node_class
@@ -109,7 +109,8 @@ class PreparedLog:
                                 self._input(log, log.shaft_input, grid, t))
         x0 = log.initial_state()
         if self.prescribe_delta:
-            x0["delta"] = float(np.interp(grid[0], t, log.columns["delta"]))
+            tf, vf = getattr(log, "fine_inputs", {}).get("delta", (t, log.columns["delta"]))
+            x0["delta"] = float(np.interp(grid[0], tf, vf))
         if self.prescribe_n:
             x0["n"] = float(np.interp(grid[0], t, log.columns["n"]))
         self.x0 = x0
@@ -136,7 +137,9 @@ class PreparedLog:
             k = np.clip(np.searchsorted(t, grid + 1e-9, side="right") - 1, 0, len(t) - 1)
             return v[k][:-1]
         # prescribed actual signal: per-step rate of its linear interpolation
-        vals = np.interp(grid, t, v)
+        # (on the finer grid of log.fine_inputs when the log carries one)
+        tf, vf = getattr(log, "fine_inputs", {}).get(name, (t, v))
+        vals = np.interp(grid, tf, vf)
         return np.diff(vals) / (grid[1] - grid[0])
 
     def model(self, ship):

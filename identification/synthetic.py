@@ -1,0 +1,77 @@
+"""Synthetic trial logs the way a real logger records them, for tests and
+tutorials: the ship is simulated on a fine internal step while its rudder
+command switches at arbitrary instants (not at the log's samples); the log
+then samples every channel at a coarser rate, adds Gaussian sensor noise,
+and records the command as held at each sample (so a switch between samples
+appears one sample late in delta_c, while the measured rudder delta already
+moves). No initial state is written: the first samples are noisy.
+
+    logs = synthetic.logger_logs(true_ship, [synthetic.zigzag_schedule(...)], rate_hz=2.0, seed=1)
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+from identification.trials.log import TrialLog
+from jaxship.simulate import simulate
+from jaxship.state import STATE_FIELDS, Control
+
+DEG = math.pi / 180.0
+SIGMAS = {"x": 1.0, "y": 1.0, "psi": 0.1 * DEG, "r": 0.01 * DEG, "p": 0.02 * DEG, "phi": 0.02 * DEG,
+          "u": 0.02, "v": 0.02, "delta": 0.1 * DEG, "n": 0.1}
+
+
+def schedule(switches, duration):
+    """A command schedule: [(time_s, delta_c_rad), ...] (the first at t = 0) and its duration."""
+    return {"switches": [(float(t), float(d)) for t, d in switches], "duration": float(duration)}
+
+
+def zigzag_schedule(amplitude_deg=15.0, period_s=36.0, start_s=5.3, duration=200.0, jitter_s=0.37):
+    """Alternating +-amplitude commands every half period, starting off the sample grid."""
+    sw = [(0.0, 0.0)]
+    t, sign, k = start_s, 1.0, 0
+    while t < duration:
+        sw.append((t, sign * amplitude_deg * DEG))
+        k += 1
+        t = start_s + k * period_s / 2 + (jitter_s * k) % 0.5
+        sign = -sign
+    return schedule(sw, duration)
+
+
+def command_at(sched, t):
+    """The command in force at times t (switch instants included)."""
+    times = np.array([s[0] for s in sched["switches"]])
+    vals = np.array([s[1] for s in sched["switches"]])
+    k = np.searchsorted(times, np.asarray(t) + 1e-12, side="right") - 1
+    return vals[np.clip(k, 0, len(vals) - 1)]
+
+
+def logger_log(ship, sched, x0, rate_hz=2.0, fine_dt=0.01, seed=0, rpm=None, sigmas=None, name="trial",
+               channels=("u", "v", "r", "x", "y", "psi", "p", "phi", "delta")):
+    """One log: simulate `ship` from State `x0` on `fine_dt` with the schedule's
+    exact switch instants, sample at `rate_hz`, add noise (seeded)."""
+    sigmas = dict(SIGMAS if sigmas is None else sigmas)
+    steps = int(round(sched["duration"] / fine_dt))
+    t_fine = fine_dt * np.arange(steps)
+    rpm = float(x0.n) if rpm is None else float(rpm)
+    ctrl = Control(jnp.asarray(command_at(sched, t_fine)), jnp.full(steps, rpm))
+    traj = simulate(ship, x0, ctrl, dt=fine_dt, steps=steps, check=False)
+    cols = traj.columns()
+    every = int(round(1.0 / (rate_hz * fine_dt)))
+    idx = np.arange(0, steps + 1, every)
+    t = np.asarray(cols["t"])[idx]
+    rng = np.random.default_rng(seed)
+    out = {"delta_c": command_at(sched, t), "n_c": np.full(len(t), rpm)}
+    for ch in channels:
+        y = np.asarray(cols[ch], dtype=float)[idx]
+        out[ch] = y + rng.normal(0.0, sigmas[ch], len(y))
+    meta = {"name": name, "sigmas": {c: sigmas[c] for c in channels}, "sample_rate": rate_hz,
+            "manoeuvre": "synthetic logger trial (commands switch between samples)",
+            "generator": "identification.synthetic.logger_log", "seed": seed}
+    return TrialLog(t, out, meta, None)
+
+
