@@ -18,7 +18,6 @@ jax.distributed), resumable from a shared folder.
 from jaxship.montecarlo.core import (BadChunk, DesignSampler, Gaussian, Result, Sampler, Uniform, batched, exact,
                                      final_state_metric, function_spec, run, ship_fingerprint, state_fingerprint,
                                      versions, write_json_atomic)
-from jaxship.montecarlo.core import _load_chunk, _save_chunk, _manifest, _check_manifest  # noqa: F401
 from jaxship.montecarlo.fromfit import FitSampler, read_fit_report
 from jaxship.montecarlo.manoeuvres import KINDS, manoeuvre_metric
 from jaxship.montecarlo.summary import (DEFAULT_PERCENTILES, bands, imo_probabilities, metric_bands,
