@@ -41,3 +41,86 @@ def test_20_degree_course_change_overshoots_at_most_1_degree(ship_name):
     rudder_rate = np.abs(np.diff(np.asarray(traj.delta))) / DT
     assert command_rate.max() <= rate_limit * (1 + 1e-9)
     assert rudder_rate.max() <= rate_limit * (1 + 1e-9)
+
+
+@pytest.fixture(scope="module")
+def sr108():
+    return jaxship.load_ship("sr108")
+
+
+@pytest.mark.slow
+def test_los_follows_the_waypoints(sr108):
+    """Claim: LOS guidance switches legs at the circle of acceptance and brings the ship onto the
+    next leg: the cross-track error on the last leg ends within 2 m, and the ship passed
+    within the acceptance radius of the turning waypoint."""
+    gains = control.tune_autopilot(sr108)
+    op = control.tuning.operating_point(sr108)
+    dmax, ddmax = control.steering_limits(sr108)
+    L = float(sr108.params["L"])
+    waypoints = np.array([[0.0, 0.0], [2000.0, 0.0], [2000.0, 3000.0]])
+    ctl, cs = control.los_autopilot(gains, waypoints, float(op.state.n), DT, dmax, ddmax,
+                                    lookahead=control.default_lookahead(sr108), acceptance=2 * L)
+    traj = jaxship.simulate(sr108, op.state._replace(y=jnp.asarray(150.0)), ctl, dt=DT, steps=700,
+                            controller_state=cs)
+    x, y = np.asarray(traj.x), np.asarray(traj.y)
+    assert np.min(np.hypot(x - 2000.0, y)) < 2 * L
+    y_e, _, _ = control.cross_track(jnp.asarray(waypoints), 1, x[-1], y[-1])
+    assert abs(float(y_e)) < 2.0
+    assert y[-1] > 1500.0                            # well along the second leg
+    # the first leg's offset of 150 m was taken out before the turn
+    first = (x > 800) & (x < 1600) & (y < 1000)
+    assert first.any() and np.max(np.abs(y[first])) < 30.0
+
+
+@pytest.mark.slow
+def test_rudder_roll_damping_reduces_roll_in_a_beam_sea(sr108):
+    """Claim: rudder-roll damping (the roll-rate column of an LQ gain on the linear model)
+    reduces the roll RMS in a beam sea against the autopilot alone; the figure is reported
+    (sr108, Hs 3 m, Tp 20 s from starboard, 600 s after 200 s: about 11 % with q_p = 1000)."""
+    from jaxship.environment import Environment, sea_state
+
+    gains = control.tune_autopilot(sr108)
+    rrd = control.rudder_roll_gains(sr108, gains)
+    assert rrd.k_roll_rate > 0 and rrd.k_roll == 0.0
+    op = control.tuning.operating_point(sr108)
+    dmax, ddmax = control.steering_limits(sr108)
+    env = Environment(waves=sea_state(3.0, 20.0, math.pi / 2, seed=1, n=40))
+    both = jax.tree.map(lambda a, b: jnp.stack([jnp.asarray(a, float), jnp.asarray(b, float)]), gains, rrd)
+
+    def roll_rms(g):
+        ctl, cs = control.heading_autopilot(g, 0.0, float(op.state.n), 0.5, dmax, ddmax)
+        traj = jaxship.simulate(sr108, op.state, ctl, dt=0.5, steps=1600, controller_state=cs, env=env)
+        return jnp.sqrt(jnp.mean(traj.phi[400:] ** 2)), jnp.max(jnp.abs(jnp.diff(traj.delta) / 0.5))
+
+    rms, rate = jax.jit(jax.vmap(roll_rms))(both)     # one compilation for both gain sets
+    reduction = 1.0 - float(rms[1]) / float(rms[0])
+    print(f"roll RMS autopilot {math.degrees(float(rms[0])):.3f} deg, with RRD "
+          f"{math.degrees(float(rms[1])):.3f} deg: reduction {100 * reduction:.1f} %")
+    assert reduction > 0.05
+    assert float(jnp.max(rate)) <= ddmax * (1 + 1e-9)
+
+
+@pytest.mark.slow
+def test_gradient_tuned_gains_beat_the_linear_tuning_on_held_out_sea_states(sr108):
+    """Claim: gains tuned by gradient through the closed loop on 3 sea states (seeds 0-2)
+    have a lower course-keeping cost (heading error and rudder use) than the pole-placement
+    gains on 3 held-out sea states (seeds 10-12)."""
+    from jaxship.environment import Environment, Waves, realise_waves
+
+    gains = control.tune_autopilot(sr108)
+    op = control.tuning.operating_point(sr108)
+    n = float(op.state.n)
+
+    def envs(seeds):
+        comp = jax.vmap(lambda s: realise_waves(3.0, 10.0, s, n=30))(jnp.asarray(seeds))
+        B = len(seeds)
+        return Environment(waves=Waves(jnp.full(B, 3.0), jnp.full(B, 10.0), jnp.full(B, math.radians(45.0)), comp))
+
+    tuned, history = control.tune_by_gradient(sr108, gains, envs([0, 1, 2]), op.state, n, 0.5, 400, iterations=8)
+    assert history[-1] < history[0]
+    cost = jax.jit(jax.vmap(lambda g: control.course_keeping_cost(sr108, g, envs([10, 11, 12]), op.state, n, 0.5,
+                                                                   400)))
+    both = jax.tree.map(lambda a, b: jnp.stack([jnp.asarray(a, float), jnp.asarray(b, float)]), gains, tuned)
+    j_linear, j_gradient = (float(v) for v in cost(both))
+    print(f"held-out cost: linear tuning {j_linear:.3f}, gradient tuning {j_gradient:.3f}")
+    assert j_gradient < 0.9 * j_linear

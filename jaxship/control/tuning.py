@@ -78,16 +78,21 @@ def lq_gain(A, B, Q, rho):
     return (B.T @ P) / rho
 
 
-def rudder_roll_gains(ship, gains: AutopilotGains, q_p=1.0, q_phi=0.0, rho=1.0, n=None) -> AutopilotGains:
+def rudder_roll_gains(ship, gains: AutopilotGains, q_p=1000.0, q_phi=0.0, rho=1.0, n=None,
+                      rate_only=True) -> AutopilotGains:
     """The autopilot gains with rudder-roll damping from LQ on the linear model.
 
     Q weighs roll rate (q_p, per (rad/s)^2) and roll (q_phi, per rad^2) against the rudder
     (rho per rad^2); the heading is left to the PID, so Q has no psi weight beyond a small
-    one that keeps the Riccati problem well posed. Returns gains with k_roll_rate, k_roll set.
+    one that keeps the Riccati problem well posed. rate_only (the default) keeps only the
+    roll-rate column of the LQ gain (pure added roll damping, the classical rudder-roll
+    damper): the roll-angle column fights the heel that the heading loop's own rudder
+    makes (measured on sr108 in a beam sea, docs/control.md). Returns gains with
+    k_roll_rate (and k_roll) set.
     """
     from jaxship import linear
 
     lin = linear.linearize(ship, operating_point(ship, n))
     Q = np.diag([0.0, q_p, 0.0, q_phi, 1e-6])
     G = lq_gain(lin.A, lin.B, Q, rho)[0]
-    return gains.replace(k_roll_rate=float(G[1]), k_roll=float(G[3]))
+    return gains.replace(k_roll_rate=float(G[1]), k_roll=0.0 if rate_only else float(G[3]))

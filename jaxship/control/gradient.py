@@ -1,0 +1,70 @@
+"""Gradient tuning of the autopilot through closed-loop simulation on a batch of sea states.
+
+The cost of a gain set on a batch of environments (sea states, vmapped in one rollout):
+
+    J = mean over sea states and time of (e / e_ref)^2 + rudder_weight (delta / delta_ref)^2
+        + roll_weight (phi / phi_ref)^2,           e = ssa(psi - psi_ref), refs 1 deg
+
+for course keeping at psi_ref. The tuned gains are g = g0 exp(theta) (positive,
+scale-free) for the gains named in `free`; theta is found by Adam on jax.grad
+of J through jaxship.simulate (the whole closed loop is differentiable: the
+autopilot, the rate limiter's clip, the ship, the waves). Evaluate the result
+on held-out sea states (other seeds) to see that it generalises.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+
+from jaxship.control.autopilot import AutopilotGains, heading_autopilot, ssa
+
+_DEG = math.pi / 180.0
+
+
+def course_keeping_cost(ship, gains: AutopilotGains, env, x0, n_c, dt, steps, psi_ref=0.0, rudder_weight=1.0,
+                        roll_weight=0.0, delta_max=None, delta_dot_max=None):
+    """J (see the module docstring) of gains on a (batched) Environment; differentiable in gains and env."""
+    import jaxship
+
+    dm = ship.params["delta_max"] if delta_max is None else delta_max
+    ddm = ship.params["delta_dot_max"] if delta_dot_max is None else delta_dot_max
+    ctl, cs = heading_autopilot(gains, psi_ref, n_c, dt, dm, ddm, psi0=psi_ref)
+
+    def observe(s, c):
+        return ((ssa(s.psi - psi_ref) / _DEG) ** 2 + rudder_weight * (s.delta / _DEG) ** 2
+                + roll_weight * (s.phi / _DEG) ** 2)
+
+    per_sample = jaxship.simulate(ship, x0, ctl, dt=dt, steps=steps, controller_state=cs, env=env, save=observe,
+                                  check=False)
+    return jnp.mean(per_sample)
+
+
+def tune_by_gradient(ship, gains0: AutopilotGains, env, x0, n_c, dt, steps, free=("Kp", "Ki", "Kd"),
+                     iterations=20, learning_rate=0.15, **cost_options):
+    """(tuned gains, [J per iteration]) by Adam on log-gains (the gains in `free`)."""
+    names = list(free)
+    base = jnp.array([float(getattr(gains0, k)) for k in names])
+
+    def gains_of(theta):
+        return gains0._replace(**{k: base[i] * jnp.exp(theta[i]) for i, k in enumerate(names)})
+
+    def cost(theta):
+        return course_keeping_cost(ship, gains_of(theta), env, x0, n_c, dt, steps, **cost_options)
+
+    value_and_grad = jax.jit(jax.value_and_grad(cost))
+    theta = jnp.zeros(len(names))
+    m = jnp.zeros_like(theta)
+    v = jnp.zeros_like(theta)
+    history = []
+    b1, b2 = 0.9, 0.999
+    for i in range(1, iterations + 1):
+        J, g = value_and_grad(theta)
+        history.append(float(J))
+        m = b1 * m + (1 - b1) * g
+        v = b2 * v + (1 - b2) * g**2
+        theta = theta - learning_rate * (m / (1 - b1**i)) / (jnp.sqrt(v / (1 - b2**i)) + 1e-12)
+    tuned = gains_of(theta)
+    return AutopilotGains(*(float(a) if jnp.ndim(a) == 0 else a for a in tuned)), history
