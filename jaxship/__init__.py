@@ -15,6 +15,7 @@ from jaxship.ship import Ship, constant_control, load_ship
 from jaxship.linear import linearize
 from jaxship.ships import builtin_ships
 from jaxship.simulate import simulate
+from jaxship.environment import Environment
 from jaxship.state import CONTROL_FIELDS, STATE_FIELDS, Control, State, Trajectory
 
 
@@ -27,7 +28,7 @@ def enable_x64(enabled: bool = True):
 
 
 __all__ = [
-    "Control", "State", "Trajectory", "Ship", "load_ship", "simulate", "constant_control",
+    "Control", "State", "Trajectory", "Ship", "load_ship", "simulate", "constant_control", "Environment",
     "builtin_ships", "enable_x64", "linearize", "STATE_FIELDS", "CONTROL_FIELDS",
     "NonFiniteRolloutError", "ShipFileError", "StateError", "TrialLogError",
     "JaxshipError", "ParameterError", "CSVFormatError", "__version__",
