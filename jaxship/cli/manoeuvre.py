@@ -17,6 +17,15 @@ and a plot.
   jaxship manoeuvre sr108-mss zigzag 20/20               zigzag delta/psi
   jaxship manoeuvre sr108 imo --fn 0.2 --json imo.json   the whole IMO set
   jaxship manoeuvre sr108 pullout | spiral | reverse-spiral | initial | stopping
+  jaxship manoeuvre sr108 turning --current 1.5/90       turning in a current (the circle drifts)
+  jaxship manoeuvre sr108 zigzag 10/10 --wind 20/90      zigzag in a beam wind (Isherwood loads)
+  jaxship manoeuvre sr108 course-keeping --sea 3/10/45   autopilot statistics in a sea state
+
+Environment (turning, initial, zigzag, course-keeping; docs/environment.md):
+--current SPEED/TOWARDS (m/s, compass deg the water flows to), --wind SPEED/FROM
+(m/s, deg it comes from; --gusts adds NORSOK gusts), --sea HS/TP/FROM (m, s,
+deg; a JONSWAP realisation from --seed). course-keeping runs the pole-placement
+PID autopilot (--rrd adds rudder-roll damping) for --duration s (default 1200).
 
 The trial starts at t = 0 from u = --u0 m/s (default 8) and --rpm (default 80),
 all other states zero, rudder 0; --u0 steady (or --fn) starts from the
@@ -26,7 +35,7 @@ has reached the switch angle. rk4, dt 0.1 s by default. See docs/manoeuvres.md.
 A commanded rudder beyond the ship's limit is capped, and the output says so.
 """
 
-KINDS = ("turning", "zigzag", "pullout", "spiral", "reverse-spiral", "initial", "stopping", "imo")
+KINDS = ("turning", "zigzag", "pullout", "spiral", "reverse-spiral", "initial", "stopping", "imo", "course-keeping")
 
 
 def add_parser(sub):
@@ -47,6 +56,12 @@ def add_parser(sub):
     p.add_argument("--dt", type=positive_float, default=None, help="time step, s (default 0.1; spirals 0.5)")
     p.add_argument("--hold", type=positive_float, default=None, help="spirals: hold time per step, s (500 / 300)")
     p.add_argument("--method", choices=("rk4", "euler"), default="rk4", help="integrator (default rk4)")
+    p.add_argument("--current", metavar="SPEED/TOWARDS", help="uniform current: m/s / compass deg it flows to")
+    p.add_argument("--wind", metavar="SPEED/FROM", help="mean wind: m/s / compass deg it comes from")
+    p.add_argument("--gusts", action="store_true", help="add NORSOK gusts (seeded by --seed) to --wind")
+    p.add_argument("--sea", metavar="HS/TP/FROM", help="sea state: Hs m / Tp s / compass deg the waves come from")
+    p.add_argument("--seed", type=int, default=0, help="seed of the wave and gust realisations (default 0)")
+    p.add_argument("--rrd", action="store_true", help="course-keeping: add rudder-roll damping to the autopilot")
     p.add_argument("--json", metavar="FILE.json", help="write the metrics (or the IMO report) as JSON")
     p.add_argument("--csv", metavar="FILE.csv", help="write the trajectory as CSV")
     p.add_argument("--plot", metavar="FILE.png", help="draw the trial's plot (imo: FILE_*.png for each trial)")
@@ -134,6 +149,12 @@ def run(args):
                            "reason": M.astern_reason(ship)}, fh, indent=1)
         return 3
 
+    env = _environment(args)
+    if args.kind == "course-keeping":
+        return _course_keeping(ship, args, env)
+    if env is not None and args.kind not in ("turning", "initial", "zigzag"):
+        raise ValueError(f"--current/--wind/--sea apply to turning, initial, zigzag and course-keeping, "
+                         f"not to {args.kind}")
     x0, rpm = _approach(ship, args, default_steady=False)
     from jaxship import checks
 
@@ -146,7 +167,7 @@ def run(args):
     if args.kind in ("turning", "initial"):
         rudder = args.rudder if args.rudder is not None else (35.0 if args.kind == "turning" else 10.0)
         duration = args.duration or (1200.0 if args.kind == "turning" else 200.0)
-        traj = M.turning(ship, rudder, duration=duration, side=side, **common)
+        traj = M.turning(ship, rudder, duration=duration, side=side, env=env, **common)
         if args.kind == "turning":
             m = metrics.turning_metrics(traj, ship, args.execute)
         else:
@@ -164,7 +185,7 @@ def run(args):
         except ValueError:
             raise ValueError(f"zigzag spec {spec!r}: give rudder/switch angles in degrees, e.g. 10/10") from None
         duration = args.duration or 600.0
-        traj = M.zigzag(ship, d, s, duration=duration, first_side=side, **common)
+        traj = M.zigzag(ship, d, s, duration=duration, first_side=side, env=env, **common)
         m = metrics.zigzag_metrics(traj, s, side, args.execute, ship=ship)
         head += f" {d:g}/{s:g} {args.side} first"
         if fig_path:
@@ -213,4 +234,62 @@ def run(args):
         print(f"  wrote {args.csv}")
     if fig_path:
         print(f"  wrote {fig_path}")
+    if fig_path and env is not None:
+        from jaxship.plots.environment import track_with_environment
+
+        track_path = (fig_path[:-4] if fig_path.lower().endswith(".png") else fig_path) + "_environment.png"
+        track_with_environment(traj, env, title=head, path=track_path)
+        print(f"  wrote {track_path}")
+    return 0
+
+
+def _numbers(text, count, option):
+    try:
+        values = [float(a) for a in str(text).split("/")]
+    except ValueError:
+        values = []
+    if len(values) != count:
+        raise ValueError(f"{option} {text!r}: give {count} numbers separated by '/'")
+    return values
+
+
+def _environment(args):
+    """The Environment of --current, --wind, --sea (None without them)."""
+    from jaxship.environment import from_options
+
+    current = _numbers(args.current, 2, "--current") if args.current else None
+    wind = _numbers(args.wind, 2, "--wind") if args.wind else None
+    sea = _numbers(args.sea, 3, "--sea") if args.sea else None
+    if sea is not None and not (sea[0] > 0 and sea[1] > 0):
+        raise ValueError(f"--sea {args.sea!r}: Hs and Tp must be > 0")
+    if args.gusts and wind is None:
+        raise ValueError("--gusts needs --wind SPEED/FROM")
+    return from_options(current=current, wind=wind, sea=sea, seed=args.seed, gusts=args.gusts)
+
+
+def _course_keeping(ship, args, env):
+    """The autopilot holding heading 0 in the environment; statistics (deg) after 200 s."""
+    from jaxship import control, csvio
+
+    dt = args.dt or 0.5
+    duration = args.duration or 1200.0
+    traj, stats = control.course_keeping(ship, env, duration=duration, dt=dt, rudder_roll_damping=args.rrd)
+    head = f"{ship.name}: course keeping{' with rudder-roll damping' if args.rrd else ''}"
+    print(f"{head}; {duration:g} s, dt = {dt:g} s; environment: current {args.current or '-'}, wind "
+          f"{args.wind or '-'}{' with gusts' if args.gusts else ''}, sea {args.sea or '-'} (seed {args.seed})")
+    _print_metrics(stats)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"ship": ship.name, "manoeuvre": "course-keeping", "current": args.current, "wind": args.wind,
+                       "gusts": args.gusts, "sea": args.sea, "seed": args.seed, "rrd": args.rrd, "dt_s": dt,
+                       "duration_s": duration, "metrics": stats}, fh, indent=1)
+        print(f"  wrote {args.json}")
+    if args.csv:
+        csvio.write_trajectory(args.csv, traj)
+        print(f"  wrote {args.csv}")
+    if args.plot:
+        from jaxship.plots.environment import heading_and_rudder
+
+        heading_and_rudder(traj, 0.0, title=head, path=args.plot, rudder_limit=float(ship.params["delta_max"]))
+        print(f"  wrote {args.plot}")
     return 0

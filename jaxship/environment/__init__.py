@@ -31,6 +31,30 @@ def sea_state(Hs, Tp, from_direction, seed=0, n=80, gamma=3.3):
     return Waves(Hs, Tp, b, realise_waves(Hs, Tp, seed, n=n, gamma=gamma))
 
 
+def from_options(current=None, wind=None, sea=None, seed=0, gusts=False, components=80, gamma=3.3):
+    """An Environment from plain numbers (the CLI's options), or None when all are None.
+
+    current (speed m/s, towards deg); wind (mean speed m/s, from deg), with NORSOK gusts
+    if gusts; sea (Hs m, Tp s, from deg), a seeded JONSWAP realisation of `components`.
+    """
+    import math
+
+    import jax.numpy as jnp
+
+    if current is None and wind is None and sea is None:
+        return None
+    cur = None if current is None else Current(jnp.asarray(float(current[0])),
+                                               jnp.asarray(math.radians(float(current[1]))))
+    w = None
+    if wind is not None:
+        speed = float(wind[0])
+        w = Wind(jnp.asarray(speed), jnp.asarray(math.radians(float(wind[1]))),
+                 norsok_gust(speed, seed + 1000) if gusts else None)
+    waves_ = None if sea is None else sea_state(float(sea[0]), float(sea[1]), math.radians(float(sea[2])),
+                                                seed=seed, n=components, gamma=gamma)
+    return Environment(current=cur, wind=w, waves=waves_)
+
+
 def over_ground(traj, env):
     """(x_dot, y_dot) over ground (m/s, north/east) of a Trajectory's samples in a constant current env:
     the water-relative velocity rotated to the earth frame plus the current."""
@@ -46,5 +70,5 @@ def over_ground(traj, env):
 
 
 __all__ = ["Environment", "Current", "Wind", "Waves", "Components", "ShipData", "DriftTable", "current",
-           "sea_state", "for_ship", "over_ground", "jonswap", "pierson_moskowitz", "norsok_wind", "norsok_gust",
+           "sea_state", "from_options", "for_ship", "over_ground", "jonswap", "pierson_moskowitz", "norsok_wind", "norsok_gust",
            "realise_waves", "spectra", "waves", "wind"]

@@ -98,29 +98,32 @@ def _batch_shape(tree):
 
 
 @partial(jax.jit, static_argnames=("kind", "dt", "steps", "method", "batched"))
-def _run_jit(kind, ship, x0, args, fixed, dt, steps, method, batched):
+def _run_jit(kind, ship, x0, args, fixed, dt, steps, method, batched, env=None):
     def one(ship, x0, args):
         ctrl, cs0 = _FACTORIES[kind](*fixed, *args)
-        return simulate(ship, x0, ctrl, dt=dt, steps=steps, method=method, controller_state=cs0, check=False)
+        return simulate(ship, x0, ctrl, dt=dt, steps=steps, method=method, controller_state=cs0, check=False,
+                        env=env)
 
     return jax.vmap(one)(ship, x0, args) if batched else one(ship, x0, args)
 
 
-def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, fixed=()):
+def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, fixed=(), env=None):
     """Roll out manoeuvre `kind` with controller arguments `args` (a tuple of
     arrays). ship params, x0 fields and args may carry the same leading batch
     shape (broadcast); the result then has that shape before the time axis.
-    `fixed` arguments (schedules) come first and are shared by the whole batch."""
+    `fixed` arguments (schedules) come first and are shared by the whole batch.
+    env: a jaxship.Environment (current, wind, waves) shared by the whole batch, or None."""
     steps = _steps(duration, dt)
     tree = (ship, x0, args)
     batch = _batch_shape(tree)
     if batch:
         size = int(np.prod(batch))
         flat = jax.tree.map(lambda a: jnp.reshape(jnp.broadcast_to(jnp.asarray(a), batch), (size,)), tree)
-        traj = _run_jit(kind, *flat, fixed, dt=float(dt), steps=steps, method=method, batched=True)
+        traj = _run_jit(kind, *flat, fixed, dt=float(dt), steps=steps, method=method, batched=True, env=env)
         traj = jax.tree.map(lambda a: jnp.reshape(a, batch + a.shape[1:]), traj)
     else:
-        traj = _run_jit(kind, ship, x0, args, fixed, dt=float(dt), steps=steps, method=method, batched=False)
+        traj = _run_jit(kind, ship, x0, args, fixed, dt=float(dt), steps=steps, method=method, batched=False,
+                        env=env)
     if check:
         check_finite(traj, dt)
     return traj
@@ -197,8 +200,9 @@ _FACTORIES = {
 
 
 def turning(ship, rudder_deg=35.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.0, side=+1,
-            execute_time=0.0, x0=None, method="rk4"):
+            execute_time=0.0, x0=None, method="rk4", env=None):
     """Turning circle: commanded rudder side*|rudder_deg| from execute_time. -> Trajectory.
+    env: a jaxship.Environment (e.g. a current: the circle drifts with it).
 
     rudder_deg, u0, n (and ship params, x0) may be arrays with a leading batch shape.
     A negative rudder_deg with side=+1 turns to port (the sign of side*rudder counts).
@@ -206,18 +210,19 @@ def turning(ship, rudder_deg=35.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.
     x0 = _x0(ship, x0, u0, n)
     rudder = jnp.deg2rad(jnp.asarray(rudder_deg, dtype=float)) * jnp.sign(jnp.asarray(side, dtype=float))
     args = (rudder, jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(execute_time, dtype=float))
-    return run_manoeuvre("turning", ship, x0, args, dt, duration, method)
+    return run_manoeuvre("turning", ship, x0, args, dt, duration, method, env=env)
 
 
 def zigzag(ship, rudder_deg=10.0, switch_deg=10.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=600.0,
-           first_side=+1, execute_time=0.0, x0=None, method="rk4"):
-    """Zigzag rudder_deg/switch_deg (e.g. zigzag(ship, 10, 10)), first to first_side. -> Trajectory."""
+           first_side=+1, execute_time=0.0, x0=None, method="rk4", env=None):
+    """Zigzag rudder_deg/switch_deg (e.g. zigzag(ship, 10, 10)), first to first_side. -> Trajectory.
+    env: a jaxship.Environment (e.g. a wind)."""
     _check_zigzag(rudder_deg, switch_deg)
     x0 = _x0(ship, x0, u0, n)
     args = (jnp.deg2rad(jnp.asarray(rudder_deg, dtype=float)), jnp.deg2rad(jnp.asarray(switch_deg, dtype=float)),
             jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(first_side, dtype=float),
             jnp.asarray(execute_time, dtype=float))
-    return run_manoeuvre("zigzag", ship, x0, args, dt, duration, method)
+    return run_manoeuvre("zigzag", ship, x0, args, dt, duration, method, env=env)
 
 
 def _check_zigzag(rudder_deg, switch_deg):

@@ -1,0 +1,55 @@
+"""Course keeping in a sea state: the autopilot (optionally with rudder-roll
+damping) holding a heading under an Environment, and its statistics.
+
+Statistics are over t >= settle (s), angles in degrees: heading error RMS and
+maximum, rudder RMS and maximum, rudder rate RMS (deg/s), roll RMS and maximum.
+A batched Environment (several seeds) gives statistics per sea state and the
+pooled RMS over all of them (Monte-Carlo course keeping).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from jaxship.control.autopilot import heading_autopilot, ssa, steering_limits
+from jaxship.control.tuning import operating_point, rudder_roll_gains, tune_autopilot
+
+
+def course_keeping(ship, env, duration=1200.0, dt=0.5, heading=0.0, gains=None, rudder_roll_damping=False,
+                   settle=200.0):
+    """(Trajectory, statistics dict). heading rad; gains default: pole placement (tune_autopilot)."""
+    import jaxship
+
+    gains = tune_autopilot(ship) if gains is None else gains
+    if rudder_roll_damping:
+        gains = rudder_roll_gains(ship, gains)
+    op = operating_point(ship)
+    dmax, ddmax = steering_limits(ship)
+    ctl, cs = heading_autopilot(gains, heading, float(op.state.n), dt, dmax, ddmax, psi0=heading)
+    x0 = op.state._replace(psi=np.asarray(heading, float))
+    steps = int(round(duration / dt))
+    traj = jaxship.simulate(ship, x0, ctl, dt=dt, steps=steps, controller_state=cs, env=env)
+    return traj, statistics(traj, heading, settle)
+
+
+def statistics(traj, heading=0.0, settle=200.0):
+    """Course-keeping statistics of a Trajectory (batch axes pooled), degrees."""
+    t = np.asarray(traj.t)
+    keep = t >= settle
+    e = np.degrees(np.asarray(ssa(np.asarray(traj.psi) - heading)))[..., keep]
+    d = np.degrees(np.asarray(traj.delta))[..., keep]
+    phi = np.degrees(np.asarray(traj.phi))[..., keep]
+    rate = np.diff(d, axis=-1) / (t[1] - t[0])
+
+    def rms(a):
+        return float(np.sqrt(np.mean(a**2)))
+
+    return {"heading_error_rms_deg": rms(e), "heading_error_max_deg": float(np.abs(e).max()),
+            "rudder_rms_deg": rms(d), "rudder_max_deg": float(np.abs(d).max()),
+            "rudder_rate_rms_deg_s": rms(rate), "roll_rms_deg": rms(phi), "roll_max_deg": float(np.abs(phi).max()),
+            "samples": int(e.size), "settle_s": float(settle)}
+
+
+del math
