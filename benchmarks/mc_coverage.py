@@ -23,6 +23,17 @@ with batched ship parameters: compiled once for all seeds) with its batched
 metrics: the computation of manoeuvre_metric, outside montecarlo.run only so
 that 50 fits with different covariances share one compiled rollout.
 Writes benchmarks/results/mc_coverage.json.
+
+Also here, the throughput of one process against two jax.distributed
+processes on this machine (the same turning circle from a fit report):
+
+    .venv/bin/python benchmarks/mc_coverage.py --throughput REPORT.json [--n 4000] [--chunk 100]
+
+runs it once in one process and once in two processes on 127.0.0.1 (each in
+its own folder), checks that the two results are bit for bit
+equal, and reports the end-to-end wall time and the steady rate (samples/s
+after each process's first, compiling, chunk; summed over the processes).
+Writes benchmarks/results/mc_processes.json.
 """
 
 import argparse
@@ -71,7 +82,77 @@ def band_of(true_ship, rep, seed, samples):
             for k, v in m.items()}
 
 
+_WORKER = """
+import json, sys, time
+t0 = time.perf_counter()
+import jax
+jax.config.update("jax_enable_x64", True)
+from jaxship import montecarlo as mc
+import jaxship
+report, n, chunk, out_dir, port, pid, nproc = sys.argv[1:8]
+if int(nproc) > 1:
+    mc.distributed.initialize(f"127.0.0.1:{port}", int(nproc), int(pid))
+t_init = time.perf_counter()
+ship = jaxship.load_ship("sr108")
+sampler = mc.FitSampler(ship, ship.initial_state(u=8.0, n=80.0), report, seed=0)
+fn = mc.manoeuvre_metric("turning", sampler.ship, rudder=35.0, dt=0.5, duration=600.0)
+stamps = []
+res = mc.run(fn, sampler, n=int(n), chunk_size=int(chunk), out_dir=out_dir,
+             on_chunk=lambda c, o: stamps.append(time.perf_counter()))
+t_end = time.perf_counter()
+print(json.dumps({"process": int(pid), "start_to_init_s": t_init - t0, "chunks": len(stamps),
+                  "first_chunk_done_s": stamps[0] - t0 if stamps else None, "last_chunk_done_s": stamps[-1] - t0 if stamps else None,
+                  "end_s": t_end - t0, "steady_samples_per_s": (len(stamps) - 1) * int(chunk) / (stamps[-1] - stamps[0])
+                  if len(stamps) > 1 else None}))
+"""
+
+
+def throughput(report, n, chunk):
+    import socket
+    import subprocess
+    import tempfile
+
+    env = dict(os.environ, JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT))
+    env.pop("XLA_FLAGS", None)
+    out = {"command": "benchmarks/mc_coverage.py " + " ".join(sys.argv[1:]), "n": n, "chunk": chunk,
+           "cpu_count": os.cpu_count(), "manoeuvre": "turning 35 deg, dt 0.5 s, 600 s, from the fit report"}
+    with tempfile.TemporaryDirectory() as tmp:
+        for nproc in (1, 2):
+            with socket.socket() as s:
+                s.bind(("127.0.0.1", 0))
+                port = s.getsockname()[1]
+            folder = Path(tmp) / f"p{nproc}"
+            load = os.getloadavg()[0]
+            t0 = time.perf_counter()
+            procs = [subprocess.Popen([sys.executable, "-c", _WORKER, str(report), str(n), str(chunk), str(folder),
+                                       str(port), str(i), str(nproc)], stdout=subprocess.PIPE, text=True, env=env)
+                     for i in range(nproc)]
+            rows = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+            wall = time.perf_counter() - t0
+            out[f"{nproc}_process"] = {"wall_s": wall, "load_average_at_start": load,
+                                       "steady_samples_per_s_total": sum(r["steady_samples_per_s"] or 0 for r in rows),
+                                       "samples_per_s_end_to_end": n / wall, "processes": rows}
+            print(nproc, json.dumps(out[f"{nproc}_process"]), flush=True)
+        same = True
+        for c in range(-(-n // chunk)):
+            with np.load(Path(tmp) / "p1" / f"chunk_{c:06d}.npz") as a, np.load(Path(tmp) / "p2" / f"chunk_{c:06d}.npz") as b:
+                same &= all(a[k].tobytes() == b[k].tobytes() for k in a.files)
+        out["bit_identical"] = bool(same)
+    return out
+
+
 def main():
+    if "--throughput" in sys.argv:
+        ap = argparse.ArgumentParser()
+        ap.add_argument("--throughput", metavar="REPORT.json", required=True)
+        ap.add_argument("--n", type=int, default=4000)
+        ap.add_argument("--chunk", type=int, default=100)
+        ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "mc_processes.json"))
+        args = ap.parse_args()
+        res = throughput(args.throughput, args.n, args.chunk)
+        Path(args.out).write_text(json.dumps(res, indent=1) + "\n")
+        print(json.dumps({k: v for k, v in res.items() if not k.endswith("process")}, indent=1))
+        return
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=50)
     ap.add_argument("--samples", type=int, default=400)
