@@ -228,3 +228,32 @@ def test_drift_force_scales_with_Hs_squared(sr108):
     beam = waves.mean_drift(3.0, jnp.asarray(math.pi / 2), L, sd, rho, g)
     assert float(beam[1]) == pytest.approx(-rho * g * 9.0 / 16.0 * L, rel=1e-12)
     assert float(waves.mean_drift(3.0, jnp.asarray(-math.pi / 2), L, sd, rho, g)[1]) > 0
+
+
+@pytest.mark.slow
+def test_time_varying_current_through_the_controller_mechanism_and_its_derivative(sr108):
+    """Claim: an environment function env(t, state, env_state) varies the current in time (held
+    over each step: the drift is sum_k c(t_k) dt exactly), and the rollout is differentiable in
+    the environment: d y_end / d (current speed) = sin(towards) T (forward mode)."""
+    x0 = sr108.initial_state(u=8.0, n=80.0)
+    ctl = jaxship.constant_control(0.05, 80.0)
+    steps, c0, a = 60, 0.5, 0.01
+
+    def env_fn(t, state, count):
+        return Environment(current=Current(c0 + a * t, jnp.asarray(0.0))), count + 1
+
+    calm = jaxship.simulate(sr108, x0, ctl, dt=DT, steps=steps)
+    varying = jaxship.simulate(sr108, x0, ctl, dt=DT, steps=steps, env=env_fn, env_state=jnp.asarray(0))
+    k = np.arange(steps + 1)
+    drift = c0 * k * DT + a * DT**2 * k * (k - 1) / 2
+    np.testing.assert_allclose(np.asarray(varying.x) - np.asarray(calm.x), drift, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(varying.psi), np.asarray(calm.psi), atol=1e-12)
+
+    towards = 0.7
+
+    def y_end(speed):
+        env = Environment(current=Current(speed, jnp.asarray(towards)))
+        return jaxship.simulate(sr108, x0, ctl, dt=DT, steps=steps, env=env, save="final", check=False).y
+
+    _, dy = jax.jvp(y_end, (jnp.asarray(1.0),), (jnp.asarray(1.0),))
+    assert float(dy) == pytest.approx(math.sin(towards) * steps * DT, rel=1e-10)
