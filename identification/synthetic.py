@@ -75,3 +75,55 @@ def logger_log(ship, sched, x0, rate_hz=2.0, fine_dt=0.01, seed=0, rpm=None, sig
     return TrialLog(t, out, meta, None)
 
 
+
+
+LOGGER_COLUMNS = ("timestamp", "time_s", "heading_deg", "rudder_deg", "rpm", "speed_kn", "lat", "lon", "roll_deg",
+                  "rot_deg_min", "operator")
+
+
+def write_logger_export(path, log, sep=";", dec=",", bom=True, lat0=53.5, lon0=9.9):
+    """Write `log` (from logger_log, with u r x y psi phi delta n) the way a
+    ship's logger exports it: ISO timestamps and seconds, heading 0-360 deg,
+    rudder deg, rpm, speed log in knots, lat/lon (decimal degrees,
+    equirectangular about lat0/lon0), roll deg, rate of turn deg/min, a text
+    column; `sep`/`dec` delimiter and decimal mark, a UTF-8 BOM, a trailing
+    blank line."""
+    from datetime import datetime, timedelta, timezone
+    from pathlib import Path
+
+    R = 6371008.8
+    knot = 1852.0 / 3600.0
+    c = log.columns
+    lat = lat0 + c["x"] / R / DEG
+    lon = lon0 + c["y"] / (R * math.cos(lat0 * DEG)) / DEG
+    start = datetime(2024, 5, 1, 12, 0, 0, tzinfo=timezone.utc)
+    rows = []
+    for k in range(len(log.t)):
+        stamp = (start + timedelta(seconds=float(log.t[k]))).isoformat().replace("+00:00", "Z")
+        vals = [log.t[k], (c["psi"][k] / DEG) % 360.0, c["delta"][k] / DEG, c["n"][k], c["u"][k] / knot, lat[k],
+                lon[k], c["phi"][k] / DEG, c["r"][k] / DEG * 60.0]
+        rows.append(sep.join([stamp] + [repr(float(v)).replace(".", dec) for v in vals] + ["jdoe"]))
+    text = sep.join(LOGGER_COLUMNS) + "\n" + "\n".join(rows) + "\n\n"
+    Path(path).write_bytes(("\ufeff" if bom else "").encode() + text.encode())
+    return Path(path)
+
+
+LOGGER_MAP = """\
+# map of a logger export onto jaxship's channels (jaxship log import --map)
+time = "timestamp"              # ISO 8601 timestamps
+[columns]
+psi = "heading_deg [deg]"
+delta = "rudder_deg [°]"        # the measured rudder angle (prescribed in the fit)
+n = "rpm [rpm]"
+u = "speed_kn [knots]"          # speed log, through the water
+phi = "roll_deg [deg]"
+r = "rot_deg_min [deg/min]"
+[position]
+lat = "lat"
+lon = "lon"
+[constant_inputs]
+n_c = 80.0                      # the engine telegraph stayed at 80 rpm
+[meta]
+ship = "sr108"
+manoeuvre = "zigzag 15/15 (logger)"
+"""

@@ -1,18 +1,18 @@
 """`jaxship log import/check`: a logger-style export (degrees, knots, deg/min,
 lat/lon, ISO timestamps, BOM, semicolons with decimal commas, a trailing blank
-line, a declared constant rpm) imports with a map file and fits; unit
+line, a declared constant rpm) imports with a map file (and fits: the notebook
+docs/fit_your_own_ship.ipynb, run by tests/test_notebook.py); unit
 mistakes are caught by physical plausibility; genuine high-rate logs pass."""
 
 import json
 import math
-from datetime import datetime, timedelta, timezone
 
 import numpy as np
 import pytest
 
 import identification  # noqa: F401  (float64)
 import jaxship
-from identification import synthetic, workflow
+from identification import synthetic
 from identification.trials import TrialLog, read_trial, validate, write_trial
 from identification.trials.importer import check, estimate_sigma, import_log
 from jaxship.cli import main
@@ -22,24 +22,6 @@ DEG = math.pi / 180.0
 KNOT = 1852.0 / 3600.0
 R_EARTH = 6371008.8
 LAT0, LON0 = 53.5, 9.9
-MAP = """\
-time = "timestamp"
-[columns]
-psi = "heading_deg [deg]"
-delta = "rudder_deg [°]"
-n = "rpm [rpm]"
-u = "speed_kn [knots]"
-phi = "roll_deg [deg]"
-r = "rot_deg_min [deg/min]"
-[position]
-lat = "lat"
-lon = "lon"
-[constant_inputs]
-n_c = 80.0
-[meta]
-ship = "sr108"
-manoeuvre = "zigzag 15/15 (logger)"
-"""
 
 
 @pytest.fixture(scope="module")
@@ -50,30 +32,14 @@ def truth_log(sr108):
                                 channels=("u", "r", "x", "y", "psi", "phi", "delta", "n"))
 
 
-def write_logger(path, log, sep=";", dec=",", bom=True, iso=True):
-    t = log.t
-    c = log.columns
-    lat = LAT0 + c["x"] / R_EARTH / DEG
-    lon = LON0 + c["y"] / (R_EARTH * math.cos(LAT0 * DEG)) / DEG
-    start = datetime(2024, 5, 1, 12, 0, 0, tzinfo=timezone.utc)
-    head = ["timestamp", "time_s", "heading_deg", "rudder_deg", "rpm", "speed_kn", "lat", "lon", "roll_deg",
-            "rot_deg_min", "operator"]
-    rows = []
-    for k in range(len(t)):
-        stamp = (start + timedelta(seconds=float(t[k]))).isoformat().replace("+00:00", "Z")
-        vals = [t[k], (c["psi"][k] / DEG) % 360.0, c["delta"][k] / DEG, c["n"][k], c["u"][k] / KNOT, lat[k],
-                lon[k], c["phi"][k] / DEG, c["r"][k] / DEG * 60.0]
-        cells = [repr(float(v)).replace(".", dec) for v in vals]
-        rows.append(sep.join([stamp if iso else cells[0]] + cells + ["jdoe"]))
-    text = sep.join(head) + "\n" + "\n".join(rows) + "\n\n"
-    path.write_bytes(("\ufeff" if bom else "").encode() + text.encode())
-    return path
+def write_logger(path, log, sep=";", dec=",", bom=True):
+    return synthetic.write_logger_export(path, log, sep=sep, dec=dec, bom=bom, lat0=LAT0, lon0=LON0)
 
 
 @pytest.mark.slow
 def test_logger_export_imports_with_a_map(tmp_path, truth_log):
     raw = write_logger(tmp_path / "export.csv", truth_log)
-    (tmp_path / "map.toml").write_text(MAP)
+    (tmp_path / "map.toml").write_text(synthetic.LOGGER_MAP)
     log, rep = import_log(raw, tmp_path / "map.toml")
     assert rep["delimiter"] == ";" and rep["decimal"] == ","
     np.testing.assert_allclose(log.t, truth_log.t - truth_log.t[0], atol=1e-6)   # ISO stamps -> seconds
@@ -102,24 +68,6 @@ def test_logger_export_imports_with_a_map(tmp_path, truth_log):
     rep = check(back, jaxship.load_ship("sr108"))
     assert rep["rudder_input"]["rudder_input"] == "measured"
     assert any("estimated" in w for w in rep["warnings"])
-
-
-@pytest.mark.slow
-def test_imported_logger_log_fits(tmp_path, truth_log, sr108):
-    raw = write_logger(tmp_path / "export.csv", truth_log, sep=",", dec=".", bom=False)
-    (tmp_path / "map.toml").write_text(MAP)
-    log, _ = import_log(raw, tmp_path / "map.toml")
-    write_trial(log, tmp_path / "trial.csv")
-    res = workflow.run(sr108, [read_trial(tmp_path / "trial.csv")], options=workflow.Options(
-        free=["N_v", "N_r"], start_offset=0.2, seed=4, dt=0.5, progress=False))
-    rep = res.report
-    (init,) = rep["initial_state"]["logs"].values()
-    assert init["choice"] == "estimated"          # no initial_state in the sidecar: estimated, not first samples
-    assert rep["verdict"] in ("adequate", "sigmas_misdeclared"), rep["adequacy"]["message"]
-    for n in ("N_v", "N_r"):
-        c = rep["coefficients"][n]
-        assert abs(c["estimate"] - c["true"]) < 3 * c["se_residual_scaled"], (n, c)
-        assert abs(c["error_rel"]) < 0.02
 
 
 def _raw_log(t, psi, r=None, psi_unit="rad"):
