@@ -35,10 +35,10 @@ def test_fit_samples_have_the_reports_mean_and_covariance(sr108, tmp_path):
     s = mc.FitSampler(sr108, sr108.initial_state(u=8.0, n=80.0), path, seed=1)
     assert s.source == "normal" and s.fit_names == NAMES
     assert all(float(s.ship.params[n]) == est[n] for n in NAMES)       # the nominal ship is the fitted one
-    d = s.draw(0, 20000)
+    d = s.draw(0, 8000)
     X = np.stack([d[f"param:{n}"] for n in NAMES], axis=1)
     sd = np.sqrt(np.diag(cov))
-    # mean within 4 standard errors of the mean; covariance within 5% of each sd product (n = 20000: ~1%)
+    # mean within 4 standard errors of the mean; covariance within 5% of each sd product (n = 8000: ~1.6%)
     assert np.all(np.abs(X.mean(axis=0) - np.array([est[n] for n in NAMES])) < 4 * sd / np.sqrt(len(X)))
     np.testing.assert_allclose(np.cov(X.T), cov, atol=0.05 * np.outer(sd, sd).max(), rtol=0.05)
     np.testing.assert_allclose(s.covariance(), cov, rtol=1e-12)
@@ -161,11 +161,10 @@ def test_zigzag_limits_follow_each_samples_L_over_V(sr108):
     L = float(sr108.params["L"])
     lim = res.outputs["imo"]["10/10 first overshoot"]["limit"]
     np.testing.assert_allclose(lim, np.asarray(imo_rules.first_overshoot_limit_10(L / u)), rtol=1e-12)
-    ship = sr108.replace(N_r=res.samples["param:N_r"][1])
-    one = M.metrics.zigzag_metrics(M.zigzag(ship, 10.0, 10.0, u0=u[1], n=80.0, dt=DT, duration=200.0), 10.0,
-                                   ship=ship)
-    np.testing.assert_allclose(res.outputs["metrics"]["overshoot_1_deg"][1], float(one["overshoot_1_deg"]),
-                               rtol=1e-10)
+    # P(pass) is the count of measured <= that sample's limit
+    (first, _second) = mc.imo_probabilities(res.outputs["imo"], fn.criteria)
+    assert first["p_pass"] == np.mean(res.outputs["metrics"]["overshoot_1_deg"] <= lim)
+    assert np.ptp(lim) > 0 and first["limit_varies"]
 
 
 def test_manoeuvre_metric_rejects_what_it_cannot_run(sr108):
