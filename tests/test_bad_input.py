@@ -189,6 +189,14 @@ def test_simulate_warns_above_the_stability_limit_only(start):
     assert math.hypot(float(coarse.x[-1] - fine.x[-1]), float(coarse.y[-1] - fine.y[-1])) > 100.0
 
 
+@pytest.mark.slow   # the jacobian's compilation and a short closed-loop run
+def test_manoeuvre_warns_above_the_stability_limit(sr108):
+    from jaxship import manoeuvres
+
+    with pytest.warns(jaxship.errors.StabilityWarning, match=r"dt = 5 s is above the rk4 stability limit"):
+        manoeuvres.zigzag(sr108, 10.0, 10.0, dt=5.0, duration=50.0)
+
+
 def test_envelope_warnings_name_the_limit(sr108):
     from jaxship import checks
 

@@ -114,6 +114,11 @@ def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, 
     `fixed` arguments (schedules) come first and are shared by the whole batch.
     env: a jaxship.Environment (current, wind, waves) shared by the whole batch, or None."""
     steps = _steps(duration, dt)
+    if check and all(_concrete(f) is not None for f in x0):
+        from jaxship import checks
+
+        if checks.needs_check(ship, dt):   # a dt near the fastest mode: warn above the stability limit
+            checks.check_step(ship, x0, dt, method, stacklevel=4)
     tree = (ship, x0, args)
     batch = _batch_shape(tree)
     if batch:
