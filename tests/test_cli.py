@@ -145,7 +145,7 @@ def test_help_lists_every_builtin_ship(command):
 
 def test_every_subcommand_is_there():
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert set(sub.choices) == {"simulate", "ships", "linearize", "manoeuvre", "montecarlo", "fit"}
+    assert set(sub.choices) == {"simulate", "ships", "linearize", "manoeuvre", "montecarlo", "fit", "log"}
 
 
 # --- jaxship fit: --initial-guess and --prior-unidentified ------------------------------------
