@@ -124,3 +124,23 @@ def test_gradient_tuned_gains_beat_the_linear_tuning_on_held_out_sea_states(sr10
     j_linear, j_gradient = (float(v) for v in cost(both))
     print(f"held-out cost: linear tuning {j_linear:.3f}, gradient tuning {j_gradient:.3f}")
     assert j_gradient < 0.9 * j_linear
+
+
+@pytest.mark.slow
+def test_cli_course_keeping_and_turning_in_current_write_their_outputs(tmp_path):
+    """Claim: `jaxship manoeuvre` runs course keeping in a sea state (statistics in its JSON,
+    the heading/rudder plot) and a turning circle in a current (the track with arrows)."""
+    import json
+
+    from jaxship.cli import main
+
+    out = tmp_path / "ck.json"
+    assert main(["manoeuvre", "sr108", "course-keeping", "--sea", "2/9/30", "--duration", "300", "--dt", "1",
+                 "--json", str(out), "--plot", str(tmp_path / "ck.png")]) == 0
+    stats = json.loads(out.read_text())["metrics"]
+    assert 0 < stats["heading_error_rms_deg"] < 2 and 0 < stats["roll_rms_deg"] < 10
+    assert (tmp_path / "ck.png").stat().st_size > 10_000
+    assert main(["manoeuvre", "sr108", "turning", "--current", "1/90", "--duration", "200", "--dt", "1",
+                 "--plot", str(tmp_path / "turn.png")]) == 0
+    assert (tmp_path / "turn_environment.png").stat().st_size > 10_000
+    assert main(["manoeuvre", "sr108", "course-keeping", "--sea", "2/9"]) != 0   # Hs/Tp/from: three numbers
