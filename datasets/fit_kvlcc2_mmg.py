@@ -61,7 +61,7 @@ OUT = ROOT / "jaxship" / "ships" / "kvlcc2-mmg-fit.toml"
 IMG = ROOT / "docs" / "img"
 ZIGZAGS = {"zz_10": "MARIN_FREE_KVLCC2_zz_10_m.dat", "zz_20": "MARIN_FREE_KVLCC2_zz_20_m.dat",
            "zz_-10": "MARIN_FREE_KVLCC2_zz_-10_m.dat", "zz_-20": "MARIN_FREE_KVLCC2_zz_-20_m.dat"}
-EXTRA_FREE = ("delta_0",)
+EXTRA_FREE = ()          # ("delta_0",) with --asymmetry
 
 
 def read_logs(d, keys):
@@ -105,19 +105,35 @@ def approach_rudder(logs):
     return float(np.mean([np.mean(workflow.rudder(lg)[lg.t <= workflow.execute_time(lg)]) for lg in logs]))
 
 
-def start_ship(d, train):
+def balanced_rpm_excess(ship, u, n, delta):
+    """rpm_excess that makes the surge force 0 at (u, n, delta), straight (bisection)."""
+    lo, hi = -0.5, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if surge_force(ship.replace(rpm_excess=np.float64(mid)), u, n, delta) > 0 else (mid, hi)
+    return 0.5 * (lo + hi)
+
+
+CALIBRATIONS = ("rpm", "resistance")
+
+
+def start_ship(d, train, calibration="rpm"):
     """kvlcc2-mmg with the MARIN propeller, R'_0 balanced at the approach, delta_0 and the logged rudder rate."""
     pub = jaxship.load_ship("kvlcc2-mmg")
     prop, kt_err = marin_propeller(d)
     U0, n0 = sv.approach(train)
     trim = approach_rudder(train)
-    ship = pub.replace(**{k: np.float64(v) for k, v in prop.items()}, delta_0=np.float64(-trim),
-                       delta_dot_max=np.float64(sv.rudder_rate(train) * DEG))
-    R0 = balanced_R0(ship, U0, n0, trim)
-    ship = ship.replace(R_0=np.float64(R0))
-    info = {"U0_m_s": U0, "n0_rpm": n0, "approach_rudder_deg": trim / DEG, "R_0_balanced": R0, "kt_fit_max_err": kt_err,
-            "published_speed_m_s": straight_speed(pub, n0), "marin_prop_published_R0_speed_m_s":
-            straight_speed(ship.replace(R_0=pub.params["R_0"]), n0, trim), **prop}
+    ship = pub.replace(delta_0=np.float64(-trim if "delta_0" in EXTRA_FREE else 0.0), delta_dot_max=np.float64(sv.rudder_rate(train) * DEG))
+    marin = ship.replace(**{k: np.float64(v) for k, v in prop.items()})
+    info = {"calibration": calibration, "U0_m_s": U0, "n0_rpm": n0, "approach_rudder_deg": trim / DEG,
+            "kt_fit_max_err": kt_err, "published_speed_m_s": straight_speed(pub, n0),
+            "marin_propeller_published_R0_speed_m_s": straight_speed(marin, n0, trim),
+            "marin_propeller": prop, "R_0_balanced_marin_propeller": balanced_R0(marin, U0, n0, trim),
+            "rpm_excess_balanced": balanced_rpm_excess(ship, U0, n0, trim)}
+    if calibration == "resistance":
+        ship = marin.replace(R_0=np.float64(info["R_0_balanced_marin_propeller"]))
+    else:
+        ship = ship.replace(rpm_excess=np.float64(info["rpm_excess_balanced"]))
     return pub, ship, info
 
 
@@ -144,11 +160,31 @@ def turning_predictions(ship, n0, trim, duration=1500.0, dt=0.5):
     return out
 
 
-FIXED = ("w_P0",)
+# Held at the captive-test values (physics first): the nonlinear hull terms and the wake-in-manoeuvres
+# constants describe drift and yaw beyond what the zigzags reach (r' <= 0.45, beta <= 14 deg, against
+# r' 0.8 and beta 19 deg in a 35 deg turn), where the captive tests measured them; free, the fit trades
+# them against each other and the mirrored zigzags are predicted worse. w_P0 trades with R'_0 and t_P
+# (the self-propulsion point): free, both run to non-physical values (< 0); R'_0 alone calibrates it.
+FIXED = ("w_P0", "t_P", "C_1", "C_2_pos", "C_2_neg", "X_vv", "X_vr", "X_rr", "X_vvvv",
+         "Y_vvv", "Y_vvr", "Y_vrr", "Y_rrr", "N_vvv", "N_vvr", "N_vrr", "N_rrr")
 
 
-def free_names(ship):
-    return [n for n in models.default_free(ship) if n not in FIXED] + list(EXTRA_FREE)
+def free_names(ship, fixed=FIXED):
+    return [n for n in models.default_free(ship) if n not in fixed] + list(EXTRA_FREE)
+
+
+def calibration_lines(info):
+    if info["calibration"] == "resistance":
+        p = info["marin_propeller"]
+        return ["Changed from kvlcc2-mmg before the fit: the MARIN model's propeller (D_P 0.204 m x 45.7, K_T the quadratic",
+                f"through MARIN's open-water curve: k_0 {p['k_0']:.4f}, k_1 {p['k_1']:.4f}, k_2 {p['k_2']:.4f}); R_0 balanced at "
+                f"the logs' approach ({info['U0_m_s']:.3f} m/s at {info['n0_rpm']:.1f} rpm): {info['R_0_balanced_marin_propeller']:.4f};"]
+    return ["Self-propulsion point calibrated (the one change from kvlcc2-mmg before the fit): rpm_excess "
+            f"{info['rpm_excess_balanced']:.4f}, so that the",
+            f"captive-test propeller balances the published R'_0 at the logs' approach ({info['U0_m_s']:.3f} m/s at "
+            f"{info['n0_rpm']:.1f} rpm, rudder {info['approach_rudder_deg']:.2f} deg);",
+            f"the published set as it is runs at {info['published_speed_m_s']:.3f} m/s there. delta_0 starts at -(mean "
+            "approach rudder); the logged rudder rate."]
 
 
 def comments(res, train, test, info):
@@ -159,11 +195,7 @@ def comments(res, train, test, info):
         f"    {COMMAND}   (regenerates this file; needs ../shared/datasets/kvlcc2_marin)",
         f"Fitted on: {', '.join(ZIGZAGS[k] for k in train)}. Not used (predicted): "
         f"{', '.join(ZIGZAGS[k] for k in test) or 'none'}.",
-        "Changed from kvlcc2-mmg before the fit: the MARIN model's propeller (D_P 0.204 m x 45.7, K_T the quadratic",
-        f"through MARIN's open-water curve: k_0 {info['k_0']:.4f}, k_1 {info['k_1']:.4f}, k_2 {info['k_2']:.4f});",
-        f"R_0 balanced at the logs' approach ({info['U0_m_s']:.3f} m/s at {info['n0_rpm']:.1f} rpm): "
-        f"{info['R_0_balanced']:.4f} (published 0.022 gives {info['published_speed_m_s']:.3f} m/s);",
-        f"delta_0 = -(mean approach rudder {info['approach_rudder_deg']:.2f} deg); the logged rudder rate.",
+        *calibration_lines(info),
         f"Free ({len(res.free)}): {', '.join(res.free)}.",
         f"Fit: {res.status} after {res.result.iterations} LM iterations; weighted residual RMS {res.rms_start:.3g} -> "
         f"{res.rms_end:.3g}.",
@@ -176,9 +208,10 @@ def comments(res, train, test, info):
     ]
 
 
-def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, prior_sd=0.3, priors="relative"):
+def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, prior_sd=0.1, priors="relative",
+        calibration="rpm"):
     train_logs, test_logs = read_logs(d, train), read_logs(d, test)
-    pub, start, info = start_ship(d, train_logs)
+    pub, start, info = start_ship(d, train_logs, calibration)
     t0 = time.perf_counter()
     res = workflow.run(start, train_logs, test_logs, workflow.Options(
         free=free_names(start), priors=priors, prior_sd=prior_sd, threshold=0.1, dt=dt, max_iter=max_iter,
@@ -207,8 +240,16 @@ def main(argv=None):
     ap.add_argument("--priors", default="relative", choices=("relative", "minimal", "none"),
                     help="relative: every free coefficient (the default; the captive values are prior "
                          "information); minimal: identification.minimal_priors")
+    ap.add_argument("--prior-sd", type=float, default=0.1, help="relative sd of the priors (default 0.1)")
+    ap.add_argument("--calibration", default="rpm", choices=CALIBRATIONS,
+                    help="self-propulsion point: rpm (rpm_excess, captive-test propeller; default) or resistance "
+                         "(R'_0 with MARIN's propeller)")
+    ap.add_argument("--asymmetry", action="store_true",
+                    help="also fit delta_0 (a static rudder inflow-angle offset), starting at -(mean approach rudder)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
+    global EXTRA_FREE
+    EXTRA_FREE = ()          # ("delta_0",) with --asymmetry if args.asymmetry else ()
     d = bj.data_dir(args.data)
     img = Path(args.img)
     img.mkdir(parents=True, exist_ok=True)
@@ -230,7 +271,8 @@ def main(argv=None):
         for held in ZIGZAGS:
             train = [k for k in ZIGZAGS if k != held]
             res, info, _, test_logs = fit(d, train, [held], out=None, max_iter=args.max_iter,
-                                          progress=not args.no_progress, priors=args.priors)
+                                          progress=not args.no_progress, priors=args.priors,
+                                           prior_sd=args.prior_sd, calibration=args.calibration)
             v = validation.validate(res.ship, test_logs)
             rows.append({"held_out": held, "train": train, "fit_s": info["fit_s"], "status": res.status,
                          "iterations": res.result.iterations, "validation": v})
@@ -241,7 +283,8 @@ def main(argv=None):
     train = [s.strip() for s in args.train.split(",")]
     test = [k for k in ZIGZAGS if k not in train]
     res, info, train_logs, test_logs = fit(d, train, test, out=args.out, max_iter=args.max_iter,
-                                           progress=not args.no_progress, priors=args.priors)
+                                           progress=not args.no_progress, priors=args.priors,
+                                           prior_sd=args.prior_sd, calibration=args.calibration)
     results.update({"approach": info, "free": res.free, "priors": list(res.priors), "status": res.status,
                     "iterations": res.result.iterations, "poorly_identified": list(res.ident.poorly),
                     "weighted_rms_start": res.rms_start, "weighted_rms_end": res.rms_end,

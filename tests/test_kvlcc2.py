@@ -62,3 +62,35 @@ def test_unseen_zigzag_first_overshoot(unseen):
     o_sim, o_meas = float(ms["overshoot_1_deg"]), float(mm["overshoot_1_deg"])
     assert 6.0 < o_meas < 10.0, o_meas  # the MARIN log's own first overshoot (8.1 deg)
     assert abs(o_sim - o_meas) < OVERSHOOT_1_TOL_DEG, f"first overshoot {o_sim:.2f} vs measured {o_meas:.2f} deg"
+
+
+# --- the MMG ships (jaxship/models/mmg.py): kvlcc2-mmg (published captive-test set) and
+# kvlcc2-mmg-fit (datasets/fit_kvlcc2_mmg.py from zz_10 and zz_20) ---------------------------------
+
+def _approach(kvlcc2_dir):
+    from identification import starting_values as sv
+    from identification.trials import prepare_log
+
+    logs = [prepare_log(read_kvlcc2_dat(kvlcc2_dir / f), average_initial_s=1.0)
+            for f in ("MARIN_FREE_KVLCC2_zz_10_m.dat", "MARIN_FREE_KVLCC2_zz_20_m.dat")]
+    return sv.approach(logs)
+
+
+def _straight_speed(ship, n):
+    lo, hi = 3.0, 12.0
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        a = ship.model.body_accelerations(ship.params, ship.initial_state(u=mid, n=n))[0]
+        lo, hi = (mid, hi) if float(a) > 0 else (lo, mid)
+    return lo
+
+
+def test_mmg_published_set_is_slow_and_the_fit_calibrates_the_approach(kvlcc2_dir):
+    """The published captive-test set runs ~13% slow at the logs' approach rpm (docs/kvlcc2.md:
+    6.94 vs 8.04 m/s); kvlcc2-mmg-fit's self-propulsion point is within 1% of the logged approach."""
+    U0, n0 = _approach(kvlcc2_dir)
+    assert n0 == pytest.approx(91.6, abs=0.5) and U0 == pytest.approx(8.04, abs=0.05)
+    pub = _straight_speed(jaxship.load_ship("kvlcc2-mmg"), n0)
+    assert 0.84 < pub / U0 < 0.89, pub / U0
+    fit = _straight_speed(jaxship.load_ship("kvlcc2-mmg-fit"), n0)
+    assert abs(fit / U0 - 1.0) < 0.01, fit / U0

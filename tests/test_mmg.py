@@ -214,3 +214,36 @@ def test_turning_metrics_end_at_the_pull_out():
     assert float(given["end_time_s"]) == pytest.approx(700.0) and float(given["steady_diameter_m"]) == pytest.approx(2 * R)
     old = turning_metrics(traj, execute_time=20.0, end_time=None)
     assert float(old["steady_diameter_m"]) > 20 * 2 * R
+
+
+@pytest.mark.slow
+def test_validate_a_turning_log_with_a_pull_out():
+    """identification.validation on a turning log that ends with a pull-out, made by kvlcc2-mmg
+    itself (so the prediction must equal the 'measurement'): it is recognised as a turning log, the
+    errors are ~0, and its steady diameter is the turn's (~2.5 L), not the pull-out's straight track."""
+    from identification import validation, workflow
+    from identification.trials.log import TrialLog
+
+    dt = 1.0
+    t = np.arange(0.0, 1200.0 + dt / 2, dt)
+    ramp = np.clip((t - 10.0) * 2.32 * DEG, 0.0, 35 * DEG)
+    delta = np.where(t < 900.0, ramp, np.maximum(35 * DEG - (t - 900.0) * 2.32 * DEG, 0.0))
+    u0 = 6.94
+    base = TrialLog(t=t, columns={"delta": delta, "n": np.full_like(t, 91.6)}, meta={
+        "initial_state": {"u": u0, "n": 91.6}, "manoeuvre": "turning 35 then pull-out"}, path="synthetic_turn.csv")
+    sim = workflow.simulate_log(SHIP, base, dt)
+    cols = {f: np.interp(t, np.asarray(sim.t), np.asarray(getattr(sim.state, f)))
+            for f in ("u", "v", "r", "x", "y", "psi", "p", "phi")}
+    meta = {**base.meta, "sigmas": {f: 1.0 for f in cols}}
+    log = TrialLog(t=t, columns={**cols, "delta": delta, "n": np.full_like(t, 91.6)}, meta=meta,
+                   path="synthetic_turn.csv")
+    report = validation.validate(SHIP, [log], dt=dt)
+    row = report["logs"][0]
+    assert row["kind"] == "turning"
+    assert row["rms_psi_deg"] < 1e-6 and row["rms_phi_deg"] < 1e-6
+    turn = row["turning"]
+    L = float(SHIP.params["L"])
+    assert 1.5 * L < turn["steady_diameter_m"]["measured"] < 4.0 * L
+    assert abs(turn["steady_diameter_m"]["error"]) < 1e-6 * L and abs(turn["tactical_diameter_m"]["error"]) < 1e-6 * L
+    assert turn["end_time_s"]["measured"] == pytest.approx(900.0, abs=1.5 * dt)
+    assert 0.2 < turn["speed_loss_frac"]["measured"] < 0.9

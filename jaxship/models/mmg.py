@@ -40,7 +40,9 @@ Hull (Y&Y eq. 7-9; X'_H with -R'_0 as the paper prints it, not -R'_0 u'^2):
     N'_H = N'_v v' + N'_R r' + N'_vvv v'^3 + N'_vvr v'^2 r' + N'_vrr v' r'^2 + N'_rrr r'^3
            (+ Y'_phi phi and N'_phi phi: optional heel-induced terms, default 0)
 
-Propeller (Y&Y eq. 10-16), n_P = n/60 rps:
+Propeller (Y&Y eq. 10-16), n_P = (1 + rpm_excess) n/60 rps (rpm_excess: optional, default 0; a
+calibration of the self-propulsion point: the shaft speed at which the captive-test propeller gives
+the free-running model's thrust, when the two models' propellers differ):
 
     X_P = (1 - t_P) rho n_P^2 D_P^4 K_T(J_P),  K_T = k_0 + k_1 J_P + k_2 J_P^2
     J_P = u (1 - w_P) / (n_P D_P)
@@ -132,6 +134,7 @@ OPTIONAL = {
     "heel": ("Y_phi", "N_phi"),                              # MMG prime, per rad of heel
     "restoring": ("GZ_phi3", "GZ_phi5"),                     # m per rad^3, rad^5
     "asymmetry": ("delta_0",),                               # rad
+    "propeller": ("rpm_excess",),                            # n_P = (1 + rpm_excess) n / 60
 }
 
 
@@ -181,7 +184,7 @@ def forces(P, s):
                      + P["Y_vrr"] * v1 * r1**2 + P["Y_rrr"] * r1**3 + P["Y_phi"] * s.phi)
     N_H = q_force * L * (P["N_v"] * v1 + P["N_r"] * r1 + P["N_vvv"] * v1**3 + P["N_vvr"] * v1**2 * r1
                          + P["N_vrr"] * v1 * r1**2 + P["N_rrr"] * r1**3 + P["N_phi"] * s.phi)
-    u_P, X_P, n2KT = propeller(P, s.u, beta, r1, s.n / 60.0)
+    u_P, X_P, n2KT = propeller(P, s.u, beta, r1, (1.0 + P["rpm_excess"]) * s.n / 60.0)
     F_N = rudder_normal_force(P, U, u_P, n2KT, beta, r1, s.delta)
     sd, cd = jnp.sin(s.delta), jnp.cos(s.delta)
     X_R = -(1.0 - P["t_R"]) * F_N * sd
