@@ -3,6 +3,7 @@ parameter, never a silent wrong result or a raw traceback: dt, steps, huge
 runs, NaN or impossible controls, and the CLI's own options."""
 
 import importlib
+import os
 import math
 import re
 import sys
@@ -203,3 +204,11 @@ def test_envelope_warnings_name_the_limit(sr108):
     with pytest.warns(jaxship.errors.EnvelopeWarning, match=r"40 deg is beyond sr108's delta_max = 35 deg"):
         assert not checks.check_rudder(sr108, math.radians(40.0))
     assert checks.check_rpm(sr108, 160.0) and checks.check_rudder(sr108, math.radians(-35.0))
+
+
+def test_failed_simulate_leaves_the_previous_output_intact(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    out.write_text("t [s]\n0.0\n")
+    assert main(["simulate", "sr108", "--rpm", "0", "--out", str(out)]) == 2     # n = 0: singular for Son & Nomoto
+    assert "n: shaft speed must be > 0 rpm" in capsys.readouterr().err
+    assert out.read_text() == "t [s]\n0.0\n" and sorted(os.listdir(tmp_path)) == ["run.csv"]
