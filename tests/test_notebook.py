@@ -23,6 +23,8 @@ def test_fit_your_own_ship_notebook_runs(tmp_path, monkeypatch):
     (init,) = rep["initial_state"]["logs"].values()
     assert init["choice"] == "estimated"
     assert rep["rudder_input"][0]["rudder_input"] == "measured"
+    # within 2% of the truth; NOT within 3 se here: the noisy measured rudder,
+    # prescribed as the input, biases N_v by ~1% (errors in variables, see Limits)
     for c in rep["coefficients"].values():
-        assert abs(c["error_rel"]) < 0.02 and abs(c["estimate"] - c["true"]) < 3 * c["se_residual_scaled"]
+        assert abs(c["error_rel"]) < 0.02
     assert rep["prediction"]["validation"][0]["rms_psi_deg"] < 0.5

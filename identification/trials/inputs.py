@@ -83,12 +83,12 @@ def early_switches(log: TrialLog, ship) -> dict:
         out["switches"] += 1
         direction = np.sign(dc[k] - dc[k - 1])
         # on the rate-limited ramp both rudders move at the same rate, so their
-        # gap is lead x rate at every ramp sample: average it (up to 6 samples,
+        # gap is lead x rate at every ramp sample: average it (up to 20 samples,
         # before the next change)
         stop = changes[n_k + 1] if n_k + 1 < len(changes) else len(t)
         # rate-limited only while the error exceeds delta_dot_max * T_rudder (then the lag is exponential)
         linear = rate * float(np.asarray(ship.params["T_rudder"])) + 3.0 * sigma
-        ramp = [i for i in range(k, min(k + 6, stop))
+        ramp = [i for i in range(k, min(k + 20, stop))
                 if np.isfinite(dm[i]) and direction * (dc[k] - dm[i]) > linear]
         if not ramp:
             out["lead_all_s"].append(0.0)
