@@ -59,9 +59,6 @@ def commands():
     return (simulate, ships, linearize, manoeuvre, montecarlo, fit, log)
 
 
-CACHE_MAX_BYTES = 1 << 30   # 1 GiB
-
-
 def cache_dir():
     """The folder of the persistent compilation cache, or None when it is switched off.
 
@@ -90,10 +87,8 @@ def enable_compile_cache(path) -> bool:
     jax.config.update("jax_compilation_cache_dir", path)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)   # small compiles add up too
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    try:
-        jax.config.update("jax_compilation_cache_max_size", CACHE_MAX_BYTES)   # LRU-evicted beyond this
-    except (AttributeError, KeyError, ValueError):   # an older JAX without the option
-        pass
+    # (no jax_compilation_cache_max_size: JAX needs the filelock package for it, and without
+    # that package every cache read fails and everything recompiles)
     return True
 
 
