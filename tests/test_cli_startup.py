@@ -63,6 +63,7 @@ def test_second_command_reuses_the_cache(tmp_path):
                             env=_env(tmp_path, JAXSHIP_CACHE_DIR=str(cache)), cwd=tmp_path)
     assert second.returncode == 0, second.stderr
     assert _entries(cache) == written      # every compilation was found in the cache: nothing new
+    assert "compilation cache" not in first.stderr + second.stderr, second.stderr   # no failed cache reads
     assert (tmp_path / "a.csv").read_text() == (tmp_path / "b.csv").read_text()
     assert not (tmp_path / "home").exists()     # nothing under the (fake) user's home
 
