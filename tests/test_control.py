@@ -17,10 +17,9 @@ DT = 1.0
 
 def course_change(ship, gains, degrees=20.0, steps=500, env=None):
     op = control.tuning.operating_point(ship)
-    delta_max, delta_dot_max = control.steering_limits(ship)
-    ctl, cs = control.heading_autopilot(gains, math.radians(degrees), float(op.state.n), DT, delta_max,
-                                        delta_dot_max)
-    return jaxship.simulate(ship, op.state, ctl, dt=DT, steps=steps, controller_state=cs, env=env), delta_dot_max
+    _, delta_dot_max = control.steering_limits(ship)
+    traj = control.autopilot_rollout(ship, op.state, gains, math.radians(degrees), op.state.n, DT, steps, env=env)
+    return traj, delta_dot_max
 
 
 @pytest.mark.slow

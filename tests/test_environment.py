@@ -156,10 +156,8 @@ def test_side_wind_drift_and_heel_match_the_hand_equilibrium(sr108):
     u, v, phi, delta = fsolve(balance, [8.0, -0.1, 0.01, 0.0], xtol=1e-13)
     assert np.max(np.abs(balance([u, v, phi, delta]))) < 1e-10
     gains = control.tune_autopilot(sr108)
-    dmax, ddmax = control.steering_limits(sr108)
-    ctl, cs = control.heading_autopilot(gains, 0.0, n, 1.0, dmax, ddmax)
     x0 = sr108.initial_state(u=8.0, n=n)
-    end = jaxship.simulate(sr108, x0, ctl, dt=1.0, steps=2500, controller_state=cs, env=env, save="final")
+    end = control.autopilot_rollout(sr108, x0, gains, 0.0, n, 1.0, 2500, env=env, save="final")
     assert abs(float(end.psi)) < 1e-5                       # the course is held
     np.testing.assert_allclose([float(end.u), float(end.v), float(end.phi), float(end.delta)],
                                [u, v, phi, delta], rtol=1e-4, atol=1e-7)

@@ -9,12 +9,13 @@ closed-loop simulation on a batch of sea states. docs/control.md.
   gradient.py   gradient tuning of the gains on sea-state samples
 """
 
-from jaxship.control.autopilot import AutopilotGains, AutopilotState, heading_autopilot, ssa, steering_limits
+from jaxship.control.autopilot import (AutopilotGains, AutopilotState, autopilot_rollout, heading_autopilot, ssa,
+                                      steering_limits)
 from jaxship.control.course_keeping import course_keeping, statistics
 from jaxship.control.gradient import course_keeping_cost, tune_by_gradient
 from jaxship.control.los import LOSState, cross_track, default_lookahead, los_autopilot
 from jaxship.control.tuning import (lq_gain, nomoto_of, pole_placement, rudder_roll_gains, tune_autopilot)
 
-__all__ = ["AutopilotGains", "AutopilotState", "heading_autopilot", "ssa", "steering_limits", "lq_gain",
+__all__ = ["AutopilotGains", "AutopilotState", "autopilot_rollout", "heading_autopilot", "ssa", "steering_limits", "lq_gain",
            "nomoto_of", "pole_placement", "rudder_roll_gains", "tune_autopilot", "course_keeping_cost",
            "tune_by_gradient", "course_keeping", "statistics", "LOSState", "cross_track", "default_lookahead", "los_autopilot"]

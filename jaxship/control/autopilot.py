@@ -118,3 +118,37 @@ def heading_autopilot(gains: AutopilotGains, psi_ref, n_c, dt, delta_max, delta_
 def steering_limits(ship):
     """(delta_max, delta_dot_max) of the ship's steering machine, rad and rad/s."""
     return float(ship.params["delta_max"]), float(ship.params["delta_dot_max"])
+
+
+def _autopilot_rollout(ship, x0, gains, psi_ref, n_c, delta_max, delta_dot_max, env, *, dt, steps, save):
+    import jaxship
+
+    ctl, cs = heading_autopilot(gains, psi_ref, n_c, dt, delta_max, delta_dot_max, psi0=x0.psi)
+    return jaxship.simulate(ship, x0, ctl, dt=dt, steps=steps, controller_state=cs, env=env, save=save,
+                            check=False)
+
+
+def autopilot_rollout(ship, x0, gains, psi_ref, n_c, dt, steps, env=None, save="trajectory", limits=None):
+    """The heading autopilot from x0 to the constant heading psi_ref (rad), compiled once per ship
+    structure, step count and environment structure (the gains, limits, psi_ref and the environment's
+    values are arguments, not constants): a Trajectory (or save='final' / an observe function).
+    limits: (delta_max, delta_dot_max), default the ship's steering limits."""
+    import jax
+
+    from jaxship.simulate import check_finite
+
+    dm, ddm = steering_limits(ship) if limits is None else limits
+    out = _autopilot_rollout_jit(ship, x0, gains, jnp.asarray(psi_ref, float), jnp.asarray(n_c, float),
+                                 jnp.asarray(dm, float), jnp.asarray(ddm, float), env, dt=float(dt),
+                                 steps=int(steps), save=save)
+    if save == "trajectory" and not any(isinstance(a, jax.core.Tracer) for a in out.state):
+        check_finite(out, dt, ship=ship)
+    return out
+
+
+def _jit():
+    import jax
+    return jax.jit(_autopilot_rollout, static_argnames=("dt", "steps", "save"))
+
+
+_autopilot_rollout_jit = _jit()

@@ -13,24 +13,22 @@ import math
 
 import numpy as np
 
-from jaxship.control.autopilot import heading_autopilot, ssa, steering_limits
+import jax.numpy as jnp
+
+from jaxship.control.autopilot import autopilot_rollout, ssa
 from jaxship.control.tuning import operating_point, rudder_roll_gains, tune_autopilot
 
 
 def course_keeping(ship, env, duration=1200.0, dt=0.5, heading=0.0, gains=None, rudder_roll_damping=False,
                    settle=200.0):
     """(Trajectory, statistics dict). heading rad; gains default: pole placement (tune_autopilot)."""
-    import jaxship
-
     gains = tune_autopilot(ship) if gains is None else gains
     if rudder_roll_damping:
         gains = rudder_roll_gains(ship, gains)
     op = operating_point(ship)
-    dmax, ddmax = steering_limits(ship)
-    ctl, cs = heading_autopilot(gains, heading, float(op.state.n), dt, dmax, ddmax, psi0=heading)
-    x0 = op.state._replace(psi=np.asarray(heading, float))
+    x0 = op.state._replace(psi=jnp.asarray(heading, float))
     steps = int(round(duration / dt))
-    traj = jaxship.simulate(ship, x0, ctl, dt=dt, steps=steps, controller_state=cs, env=env)
+    traj = autopilot_rollout(ship, x0, gains, heading, op.state.n, dt, steps, env=env)
     return traj, statistics(traj, heading, settle)
 
 
