@@ -255,3 +255,42 @@ def test_time_varying_current_through_the_controller_mechanism_and_its_derivativ
 
     _, dy = jax.jvp(y_end, (jnp.asarray(1.0),), (jnp.asarray(1.0),))
     assert float(dy) == pytest.approx(math.sin(towards) * steps * DT, rel=1e-10)
+
+
+@pytest.mark.slow
+def test_first_order_excitation_against_the_wave_field(sr108):
+    """Claim: the first-order roll moment is rho g nabla GM r_e x (the surface slope across the
+    ship, here by central differences of the elevation field), and the sway force and yaw moment
+    are the Froude-Krylov strip integrals rho (nabla/L) int a_y (xi) dxi, int xi a_y dxi of the
+    water's acceleration (here by time differences of the linear velocity field, trapezoidal strips)."""
+    sd = jaxship.environment.for_ship(sr108)
+    P = {k: float(v) for k, v in sr108.params.items()}
+    L, nabla, GM, rho, g = P["L"], P["nabla"], P["GM"], P["rho"], P["g"]
+    sea = jaxship.environment.sea_state(3.0, 11.0, 1.0, seed=2, n=24)
+    t, x, y, psi = 7.0, 50.0, -20.0, 0.3
+    Y, K, N = (float(v) for v in waves.first_order(sea, t, x, y, psi, L, nabla, GM, sd, rho, g))
+    h = 0.01
+
+    def zeta(d):
+        return float(waves.elevation(sea, t, x - d * math.sin(psi), y + d * math.cos(psi)))
+
+    alpha = -float(sd.r_e) * (zeta(h) - zeta(-h)) / (2 * h)
+    assert K == pytest.approx(rho * g * nabla * GM * alpha, rel=1e-6)
+    comp = sea.components
+    w, a, eps = (np.asarray(v) for v in comp)
+    k = w**2 / g
+    b = 1.0
+    xi = np.linspace(-L / 2, L / 2, 4001)
+    px, py = x + xi * math.cos(psi), y + xi * math.sin(psi)
+
+    def v_body_y(time):   # the water's velocity across the ship at the strips, deep-water linear waves
+        theta = w * time + k * (px[:, None] * math.cos(b) + py[:, None] * math.sin(b)) + eps
+        speed = w * a * np.exp(-k * float(sd.z_fk)) * np.cos(theta)       # along the travel direction b + pi
+        travel = np.array([-math.cos(b), -math.sin(b)])
+        across = np.array([-math.sin(psi), math.cos(psi)])
+        return np.sum(speed * float(travel @ across), axis=1)
+
+    dt = 1e-4
+    a_y = (v_body_y(t + dt) - v_body_y(t - dt)) / (2 * dt)
+    assert Y == pytest.approx(rho * nabla / L * np.trapezoid(a_y, xi), rel=1e-5)
+    assert N == pytest.approx(rho * nabla / L * np.trapezoid(xi * a_y, xi), rel=1e-5)

@@ -82,10 +82,6 @@ def _derivative(f, minv, sd):
     return f_env
 
 
-def _needs_loads(env) -> bool:
-    return env.has_loads
-
-
 def _single(ship, x0, given, dt, cs0, env, es0, sd, steps, method, controller, save, adjoint, be, loads_on):
     dtype = x0.u.dtype
     ship = backends.cast_params(ship, dtype)
