@@ -1,5 +1,5 @@
 """Mutation fuzz of every file reader: ship files, trial logs with their JSON
-sidecars, and MARIN KVLCC2 .dat files. A reader must either read a mutated
+sidecars, MARIN KVLCC2 .dat files and jaxship's CSV dialect (jaxship.csvio). A reader must either read a mutated
 file or raise one of the project's own errors (jaxship.errors.JaxshipError);
 anything else (KeyError, TypeError, UnicodeDecodeError, IndexError, ...) is a
 finding.
@@ -7,7 +7,7 @@ finding.
 tests/test_fuzz.py runs a bounded, seeded fuzz in CI. The big fuzz runs
 outside CI:
 
-    python -m tests.fuzz_readers --ships 10000 --logs 10000 --dats 2000 --seed 1
+    python -m tests.fuzz_readers --ships 10000 --logs 10000 --dats 2000 --csvs 2000 --seed 1
 
 and prints the counts (read, rejected with a project error, findings) and
 every finding with the mutation that produced it.
@@ -259,7 +259,24 @@ def fuzz_dats(n, seed, folder, findings):
     return counts
 
 
-def run(ships=0, logs=0, dats=0, seed=0):
+def fuzz_csvs(n, seed, folder, findings):
+    """jaxship.csvio.read_columns, the dialect of every CSV the command line writes."""
+    from jaxship import csvio
+
+    rng = random.Random(seed)
+    base = short_log("turning_35_stbd", rows=30)[0]
+    counts = {"read": 0, "rejected": 0, "findings": 0}
+    folder = Path(folder)
+    for k in range(n):
+        text, what = mutate_text(rng, base)
+        data, how = to_bytes(rng, text)
+        path = folder / f"cols_{k % 50}.csv"
+        path.write_bytes(data)
+        try_read(csvio.read_columns, path, f"csv {k}: {what}{how}", findings, counts)
+    return counts
+
+
+def run(ships=0, logs=0, dats=0, seed=0, csvs=0):
     """{reader: counts} and the findings."""
     findings = []
     with tempfile.TemporaryDirectory(prefix="jaxship-fuzz-") as folder:
@@ -270,6 +287,8 @@ def run(ships=0, logs=0, dats=0, seed=0):
             out["logs"] = fuzz_logs(logs, seed + 1, folder, findings)
         if dats:
             out["dats"] = fuzz_dats(dats, seed + 2, folder, findings)
+        if csvs:
+            out["csvs"] = fuzz_csvs(csvs, seed + 3, folder, findings)
     return out, findings
 
 
@@ -278,11 +297,12 @@ def main(argv=None):
     ap.add_argument("--ships", type=int, default=10000)
     ap.add_argument("--logs", type=int, default=10000)
     ap.add_argument("--dats", type=int, default=2000)
+    ap.add_argument("--csvs", type=int, default=2000, help="CSVs in jaxship's dialect (jaxship.csvio)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--show", type=int, default=20, help="findings to print in full")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    counts, findings = run(args.ships, args.logs, args.dats, args.seed)
+    counts, findings = run(args.ships, args.logs, args.dats, args.seed, args.csvs)
     for reader, c in counts.items():
         print(f"{reader:6s} {sum(c.values()):6d} files: {c['read']} read, {c['rejected']} rejected with a "
               f"project error, {c['findings']} findings")

@@ -157,7 +157,7 @@ def test_fuzz_bases_are_readable(folder):
     assert len(read_kvlcc2_dat(folder / "run.dat").t) == 80
 
 
-@pytest.mark.parametrize("reader, n", [("ships", 300), ("logs", 300), ("dats", 150)])
+@pytest.mark.parametrize("reader, n", [("ships", 300), ("logs", 300), ("dats", 150), ("csvs", 150)])
 def test_bounded_fuzz_raises_only_project_errors(reader, n):
     counts, findings = fuzz_readers.run(**{reader: n}, seed=20261215)
     c = counts[reader]
