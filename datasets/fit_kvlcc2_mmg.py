@@ -165,6 +165,7 @@ def turning_predictions(ship, n0, trim, duration=1500.0, dt=0.5):
 # r' 0.8 and beta 19 deg in a 35 deg turn), where the captive tests measured them; free, the fit trades
 # them against each other and the mirrored zigzags are predicted worse. w_P0 trades with R'_0 and t_P
 # (the self-propulsion point): free, both run to non-physical values (< 0); R'_0 alone calibrates it.
+PRIOR_SD = 0.1
 FIXED = ("w_P0", "t_P", "C_1", "C_2_pos", "C_2_neg", "X_vv", "X_vr", "X_rr", "X_vvvv",
          "Y_vvv", "Y_vvr", "Y_vrr", "Y_rrr", "N_vvv", "N_vvr", "N_vrr", "N_rrr")
 
@@ -183,8 +184,7 @@ def calibration_lines(info):
             f"{info['rpm_excess_balanced']:.4f}, so that the",
             f"captive-test propeller balances the published R'_0 at the logs' approach ({info['U0_m_s']:.3f} m/s at "
             f"{info['n0_rpm']:.1f} rpm, rudder {info['approach_rudder_deg']:.2f} deg);",
-            f"the published set as it is runs at {info['published_speed_m_s']:.3f} m/s there. delta_0 starts at -(mean "
-            "approach rudder); the logged rudder rate."]
+            f"the published set as it is runs at {info['published_speed_m_s']:.3f} m/s there. The logged rudder rate."]
 
 
 def comments(res, train, test, info):
@@ -199,19 +199,22 @@ def comments(res, train, test, info):
         f"Free ({len(res.free)}): {', '.join(res.free)}.",
         f"Fit: {res.status} after {res.result.iterations} LM iterations; weighted residual RMS {res.rms_start:.3g} -> "
         f"{res.rms_end:.3g}.",
-        "Priors (MAP; 30% relative sd centred on the captive-test / start values; identification.minimal_priors): "
-        + (", ".join(res.priors) or "none") + ".",
-        "Poorly identified (relative se > 10%): " + (", ".join(res.ident.poorly) or "none") + ".",
-        "Fixed (exact products, jaxship.models.mmg.IDENTIFICATION): A_R (x f_alpha), epsilon (x gamma_R, f_alpha), a_H",
-        "(x f_alpha, t_R, x_H) are fixed anyway with f_alpha, t_R, x_H: the rudder and interaction stay the captive values.",
+        f"Priors (MAP; {info['prior_sd']:g} relative sd, "
+        "centred on the captive-test values: real prior information) on every free coefficient.",
+        "Poorly identified (posterior relative se > 10%): " + (", ".join(res.ident.poorly) or "none") + ".",
+        "Held at the captive-test values (datasets/fit_kvlcc2_mmg.py FIXED says why): the nonlinear hull terms, the",
+        "wake (w_P0, t_P, C_1, C_2), the rudder and interaction (A_R, f_alpha, t_R, a_H, x_H), added masses.",
+        ("delta_0 (static rudder inflow offset) fitted. " if "delta_0" in res.free else "")
+        + "Exact products (jaxship.models.mmg.IDENTIFICATION) would be fixed if their partners were free.",
         "Roll: GM, k_xx (HSVA), KG (assumed) fixed; lever-arm depths z_H, z_R and zeta_roll fitted. docs/kvlcc2.md.",
     ]
 
 
-def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, prior_sd=0.1, priors="relative",
+def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, prior_sd=PRIOR_SD, priors="relative",
         calibration="rpm"):
     train_logs, test_logs = read_logs(d, train), read_logs(d, test)
     pub, start, info = start_ship(d, train_logs, calibration)
+    info["prior_sd"] = prior_sd
     t0 = time.perf_counter()
     res = workflow.run(start, train_logs, test_logs, workflow.Options(
         free=free_names(start), priors=priors, prior_sd=prior_sd, threshold=0.1, dt=dt, max_iter=max_iter,
@@ -240,7 +243,7 @@ def main(argv=None):
     ap.add_argument("--priors", default="relative", choices=("relative", "minimal", "none"),
                     help="relative: every free coefficient (the default; the captive values are prior "
                          "information); minimal: identification.minimal_priors")
-    ap.add_argument("--prior-sd", type=float, default=0.1, help="relative sd of the priors (default 0.1)")
+    ap.add_argument("--prior-sd", type=float, default=PRIOR_SD, help="relative sd of the priors (default 0.1)")
     ap.add_argument("--calibration", default="rpm", choices=CALIBRATIONS,
                     help="self-propulsion point: rpm (rpm_excess, captive-test propeller; default) or resistance "
                          "(R'_0 with MARIN's propeller)")
@@ -249,7 +252,7 @@ def main(argv=None):
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     global EXTRA_FREE
-    EXTRA_FREE = ()          # ("delta_0",) with --asymmetry if args.asymmetry else ()
+    EXTRA_FREE = ("delta_0",) if args.asymmetry else ()
     d = bj.data_dir(args.data)
     img = Path(args.img)
     img.mkdir(parents=True, exist_ok=True)

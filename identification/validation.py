@@ -144,5 +144,6 @@ def write_json(obj, path):
     with os.fdopen(fd, "w") as fh:
         json.dump(clean(obj), fh, indent=1)
         fh.write("\n")
+    os.chmod(tmp, 0o644)      # mkstemp makes it private; a report is for reading
     os.replace(tmp, path)
     return path

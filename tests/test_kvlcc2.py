@@ -77,14 +77,19 @@ def _approach(kvlcc2_dir):
 
 
 def _straight_speed(ship, n):
+    """Bisection on the surge acceleration of straight running (v = r = 0, rudder 0) at n rpm."""
+    import jax
+
+    x0 = ship.initial_state(u=8.0, n=n)
+    surge = jax.jit(lambda P, u: ship.model.body_accelerations(P, x0._replace(u=u))[0])
     lo, hi = 3.0, 12.0
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        a = ship.model.body_accelerations(ship.params, ship.initial_state(u=mid, n=n))[0]
-        lo, hi = (mid, hi) if float(a) > 0 else (lo, mid)
+        lo, hi = (mid, hi) if float(surge(ship.params, mid)) > 0 else (lo, mid)
     return lo
 
 
+@pytest.mark.slow
 def test_mmg_published_set_is_slow_and_the_fit_calibrates_the_approach(kvlcc2_dir):
     """The published captive-test set runs ~13% slow at the logs' approach rpm (docs/kvlcc2.md:
     6.94 vs 8.04 m/s); kvlcc2-mmg-fit's self-propulsion point is within 1% of the logged approach."""
