@@ -108,11 +108,15 @@ def to_bytes(rng, text):
     return text.encode("utf-8"), ""
 
 
+def _fresh(value):
+    return json.loads(json.dumps(value))
+
+
 def mutate_json(rng, meta):
     """A structurally mutated sidecar (a JSON value) and a description."""
     r = rng.random()
     if r < 0.1:
-        v = rng.choice(JSON_VALUES)
+        v = _fresh(rng.choice(JSON_VALUES))
         return v, f"sidecar replaced by {json.dumps(v)}"
     meta = json.loads(json.dumps(meta))
     what = []
@@ -131,7 +135,7 @@ def mutate_json(rng, meta):
             del target[key]
             what.append(f"delete {path}.{key}")
         else:
-            v = rng.choice(JSON_VALUES)
+            v = _fresh(rng.choice(JSON_VALUES))   # a copy: never share (or cycle) the constants
             target[key] = v
             what.append(f"{path}.{key} = {json.dumps(v)}")
     return meta, "; ".join(what) or "unchanged"
