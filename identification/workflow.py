@@ -30,6 +30,7 @@ Steps of run():
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import sys
 from dataclasses import dataclass, field
@@ -351,9 +352,9 @@ def check_options(opts):
     positive("duration (--duration)", opts.duration, allow_none=True)
     positive("threshold (--threshold)", opts.threshold)
     positive("prior_sd (--prior-rel / --prior-unidentified)", opts.prior_sd)
-    if not (isinstance(opts.max_iter, int) and opts.max_iter >= 0):
+    if not (isinstance(opts.max_iter, numbers.Integral) and opts.max_iter >= 0):
         raise ParameterError(f"max_iter (--max-iter) = {opts.max_iter!r}: must be an integer >= 0")
-    if not (isinstance(opts.segments, int) and opts.segments >= 1):
+    if not (isinstance(opts.segments, numbers.Integral) and opts.segments >= 1):
         raise ParameterError(f"segments (--segments) = {opts.segments!r}: must be an integer >= 1")
     if not (math.isfinite(opts.start_offset) and 0 <= opts.start_offset < 1):
         raise ParameterError(f"start_offset (--start-offset) = {opts.start_offset!r}: must be in [0, 1)")
