@@ -139,7 +139,15 @@ def needs_check(ship, dt) -> bool:
     if dt >= SCREEN_DT:
         return True
     t_rudder = getattr(ship, "params", {}).get("T_rudder")
-    return t_rudder is not None and dt > SCREEN_FRACTION * float(np.min(np.asarray(t_rudder)))
+    if t_rudder is None or _traced(t_rudder):
+        return False   # a ship traced under vmap/grad has no concrete T_rudder to screen with
+    return dt > SCREEN_FRACTION * float(np.min(np.asarray(t_rudder)))
+
+
+def _traced(a) -> bool:
+    import jax
+
+    return isinstance(a, jax.core.Tracer)
 
 
 def check_step(ship, x0, dt, method="rk4", n_c=None, stacklevel=3):
