@@ -16,7 +16,6 @@ from jaxship.state import State
 
 from tests.mmg_numpy import mmg3_accelerations
 
-jax.config.update("jax_enable_x64", True)
 
 DEG = math.pi / 180.0
 SHIP = jaxship.load_ship("kvlcc2-mmg")
