@@ -53,7 +53,7 @@ def test_straight_running_over_ground_is_U_plus_c(sr108):
     from jaxship.linear import speed_at_rpm
 
     n = 80.0
-    U = float(speed_at_rpm(sr108, n))
+    U = float(jax.jit(speed_at_rpm)(sr108, n))     # one compilation, not an eager Newton loop
     x0 = sr108.initial_state(u=U, n=n)
     for c in (1.0, -1.0):
         traj = jaxship.simulate(sr108, x0, jaxship.constant_control(0.0, n), dt=DT, steps=60,
@@ -144,14 +144,18 @@ def test_side_wind_drift_and_heel_match_the_hand_equilibrium(sr108):
     n, V = 80.0, 25.0
     env = Environment(wind=Wind(jnp.asarray(V), jnp.asarray(math.pi / 2)))   # from the east: starboard beam
 
-    def balance(z):
+    @jax.jit
+    def prime_balance(z):   # compiled once: fsolve calls it many times
         u, v, phi, delta = z
         s = jaxship.State(u=u, v=v, r=0.0, x=0.0, y=0.0, psi=0.0, p=0.0, phi=phi, delta=delta, n=n)
         tau, U = son_nomoto.forces(P, s)
         V_r, gamma = wind.relative_wind(u, v, 0.0, 0.0, -V)
-        X, Y, K, N = (float(a) for a in wind.loads(V_r, gamma, sd))
-        f, m = 0.5 * P["rho"] * P["L"] ** 2 * float(U) ** 2, 0.5 * P["rho"] * P["L"] ** 3 * float(U) ** 2
-        return np.asarray(tau, float) + np.array([X / f, Y / f, K / m, N / m])
+        X, Y, K, N = wind.loads(V_r, gamma, sd)
+        f, m = 0.5 * P["rho"] * P["L"] ** 2 * U**2, 0.5 * P["rho"] * P["L"] ** 3 * U**2
+        return tau + jnp.stack([X / f, Y / f, K / m, N / m])
+
+    def balance(z):
+        return np.asarray(prime_balance(jnp.asarray(z, float)))
 
     u, v, phi, delta = fsolve(balance, [8.0, -0.1, 0.01, 0.0], xtol=1e-13)
     assert np.max(np.abs(balance([u, v, phi, delta]))) < 1e-10
@@ -173,9 +177,9 @@ def test_spectrum_moments():
     JONSWAP gamma = 3.3: T1/Tp = 0.834, Tz/Tp = 0.777 by DNV's polynomials)."""
     Hs, Tp = 3.0, 9.0
     omega = jnp.linspace(0.05, 40.0, 400001)
+    spectrum_and_moments = jax.jit(lambda gamma: spectra.moments(spectra.jonswap(omega, Hs, Tp, gamma), omega))
     for gamma, m0_rtol, t1_ratio, tz_ratio in ((1.0, 1e-4, 0.7713, 0.7104), (3.3, 0.02, None, None)):
-        S = spectra.jonswap(omega, Hs, Tp, gamma)
-        m0, m1, m2 = (float(m) for m in spectra.moments(S, omega))
+        m0, m1, m2 = (float(m) for m in spectrum_and_moments(gamma))
         assert m0 == pytest.approx(Hs**2 / 16, rel=m0_rtol)
         if t1_ratio is None:   # DNV-RP-C205 eq. 3.5.5: polynomials in gamma
             t1_ratio = 0.7303 + 0.04936 * gamma - 0.006556 * gamma**2 + 0.000361 * gamma**3
@@ -195,12 +199,12 @@ def test_realisation_energy_within_5_percent_of_the_spectrum():
     comp = env_waves.components
     repeat = 2 * math.pi / float(comp.omega[1] - comp.omega[0])
     t = jnp.arange(0.0, 4 * repeat, 0.25)
-    zeta = waves.elevation(env_waves, t)
+    zeta = jax.jit(waves.elevation)(env_waves, t)
     assert float(jnp.var(zeta)) == pytest.approx(Hs**2 / 16, rel=0.05)
     gust = spectra.norsok_gust(15.0, seed=1, n=60)
     t = jnp.arange(0.0, 4 * 2 * math.pi / float(gust.omega[1] - gust.omega[0]), 0.5)
     f = jnp.linspace(1 / 600, 0.2, 20001)
-    assert float(jnp.var(spectra.evaluate(gust, t))) == pytest.approx(
+    assert float(jnp.var(jax.jit(spectra.evaluate)(gust, t))) == pytest.approx(
         float(jnp.trapezoid(spectra.norsok_wind(f, 15.0), f)), rel=0.05)
     # seeded: the same seed gives the same record, another seed another one
     again = jaxship.environment.sea_state(Hs, Tp, 0.0, seed=3, n=80).components
@@ -294,3 +298,52 @@ def test_first_order_excitation_against_the_wave_field(sr108):
     a_y = (v_body_y(t + dt) - v_body_y(t - dt)) / (2 * dt)
     assert Y == pytest.approx(rho * nabla / L * np.trapezoid(a_y, xi), rel=1e-5)
     assert N == pytest.approx(rho * nabla / L * np.trapezoid(xi * a_y, xi), rel=1e-5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ship_name", ["sr108", "kvlcc2-bj", "kvlcc2-mmg"])
+def test_loads_enter_through_the_models_own_equations(ship_name, monkeypatch):
+    """Claim: tau_E reaches the accelerations as the model's own equations take a force: the
+    change in body_accelerations when the model's force function gets tau_E (Son & Nomoto: its
+    prime generalised forces; Blanke & Jensen: its X_ext.. N_ext terms; MMG: a hull side force
+    acting at the hull's own lever arm) equals loads.inverse_mass_si(ship) @ tau_E."""
+    from jaxship.environment import loads
+
+    if ship_name not in jaxship.builtin_ships():
+        pytest.skip(f"{ship_name} is not a built-in ship here")
+    ship = jaxship.load_ship(ship_name)
+    P = dict(ship.params)
+    s = jaxship.State(u=7.0, v=0.3, r=0.004, x=0.0, y=0.0, psi=0.0, p=0.001, phi=0.0, delta=0.05, n=80.0)
+    U = math.hypot(7.0, 0.3)
+    model = ship.model
+    calm = np.array([float(a) for a in model.body_accelerations(P, s)])
+    if model.NAME == "son_nomoto":
+        from jaxship.models import son_nomoto
+
+        tau_E = np.array([2e5, -3e5, 4e6, 5e7])
+        L, rho = float(P["L"]), float(P["rho"])
+        f, m = 0.5 * rho * L**2 * U**2, 0.5 * rho * L**3 * U**2
+        original = son_nomoto.forces
+        monkeypatch.setattr(son_nomoto, "forces", lambda P_, s_: (
+            original(P_, s_)[0] + jnp.array([tau_E[0] / f, tau_E[1] / f, tau_E[2] / m, tau_E[3] / m]),
+            original(P_, s_)[1]))
+        loaded = np.array([float(a) for a in son_nomoto.body_accelerations(P, s)])
+    elif model.NAME == "blanke_jensen":
+        tau_E = np.array([2e5, -3e5, 4e6, 5e7])
+        L, rho = float(P["L"]), float(P["rho"])
+        f, m = 0.5 * rho * L**2 * U**2, 0.5 * rho * L**3 * U**2
+        Pe = {**P, "X_ext": P["X_ext"] + tau_E[0] / f, "Y_ext": P["Y_ext"] + tau_E[1] / f,
+              "K_ext": P["K_ext"] + tau_E[2] / m, "N_ext": P["N_ext"] + tau_E[3] / m}
+        loaded = np.array([float(a) for a in model.body_accelerations(Pe, s)])
+    else:
+        from jaxship.models import mmg
+
+        Y_E = -3e5
+        arm = float(P["z_H"]) - (float(P["d"]) - float(P["KG"]))
+        tau_E = np.array([0.0, Y_E, -arm * Y_E, 0.0])      # a side force at the hull's lever arm
+        original = mmg.forces
+        monkeypatch.setattr(mmg, "forces", lambda P_, s_: {**original(P_, s_), "Y_H": original(P_, s_)["Y_H"] + Y_E})
+        loaded = np.array([float(a) for a in mmg.body_accelerations(P, s)])
+    expected = np.asarray(loads.inverse_mass_si(ship)) @ tau_E
+    # body_accelerations order (u, v, p, r), as inverse_mass_si's rows
+    np.testing.assert_allclose(loaded - calm, expected, rtol=1e-8, atol=1e-14)
