@@ -90,6 +90,7 @@ def test_mirror_symmetry():
     assert abs(b[3] + a[3]) > 1e-3 * abs(a[3])     # published gamma_neg != gamma_pos: not mirror-symmetric
 
 
+@pytest.mark.slow
 def test_jacobian_against_finite_differences():
     """jax.jacfwd of the accelerations in (u, v, r, p, phi, delta, n) and in a few coefficients
     equals central differences (relative 1e-6)."""
@@ -132,6 +133,7 @@ def test_roll_restoring_period_and_heel_signs():
     assert float(ACC(P, _state(6.0, -1.2, 0.5 * 6.1 / L, 35 * DEG, 91.6))[2]) < 0
 
 
+@pytest.mark.slow
 def test_straight_running_speed_equals_surge_balance():
     """The rollout settles at the speed where the transcription's surge force balances (brentq on
     u_dot(u) = 0 at 91.6 rpm, straight), for the published set: 6.94 m/s, 1.027 m/s at model scale."""
@@ -142,7 +144,7 @@ def test_straight_running_speed_equals_surge_balance():
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if f(mid) > 0 else (lo, mid)
     final = jaxship.simulate(SHIP, SHIP.initial_state(u=8.0, n=91.6), jaxship.constant_control(0.0, 91.6),
-                             3.0, 2000, save="final")
+                             2.5, 2400, save="final")
     assert float(final.u) == pytest.approx(lo, rel=1e-6)
     assert lo / math.sqrt(45.7) == pytest.approx(1.027, abs=0.002)
 
@@ -186,6 +188,7 @@ def test_redundant_products_are_exact():
     assert set(red) == {"epsilon", "a_H"}
 
 
+@pytest.mark.slow
 def test_turning_metrics_end_at_the_pull_out():
     """A measured turning log that ends with a pull-out (rudder to 0, the turn dies out): the steady
     values come from the turn, not from the straight track after it. A circle of radius 500 m at
