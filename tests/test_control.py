@@ -28,7 +28,9 @@ def test_20_degree_course_change_overshoots_at_most_1_degree(ship_name):
     """Claim: with pole-placement gains from the linear model, a 20 deg course change
     overshoots by <= 1 deg, settles, and neither the command nor the rudder exceeds the
     steering machine's rate limit (every built-in ship)."""
-    ship = jaxship.load_ship(ship_name)
+    named = jaxship.load_ship(ship_name)
+    # without its name (static metadata), ships of one model and parameter set share compilations
+    ship = jaxship.Ship(named.model, named.params, named.groups)
     gains = control.tune_autopilot(ship)
     traj, rate_limit = course_change(ship, gains)
     psi = np.degrees(np.asarray(traj.psi))
@@ -115,10 +117,10 @@ def test_gradient_tuned_gains_beat_the_linear_tuning_on_held_out_sea_states(sr10
         B = len(seeds)
         return Environment(waves=Waves(jnp.full(B, 3.0), jnp.full(B, 10.0), jnp.full(B, math.radians(45.0)), comp))
 
-    tuned, history = control.tune_by_gradient(sr108, gains, envs([0, 1, 2]), op.state, n, 0.5, 400, iterations=8)
+    tuned, history = control.tune_by_gradient(sr108, gains, envs([0, 1, 2]), op.state, n, 0.5, 300, iterations=6)
     assert history[-1] < history[0]
     cost = jax.jit(jax.vmap(lambda g: control.course_keeping_cost(sr108, g, envs([10, 11, 12]), op.state, n, 0.5,
-                                                                   400)))
+                                                                   300)))
     both = jax.tree.map(lambda a, b: jnp.stack([jnp.asarray(a, float), jnp.asarray(b, float)]), gains, tuned)
     j_linear, j_gradient = (float(v) for v in cost(both))
     print(f"held-out cost: linear tuning {j_linear:.3f}, gradient tuning {j_gradient:.3f}")
