@@ -241,23 +241,24 @@ def test_time_varying_current_through_the_controller_mechanism_and_its_derivativ
     ctl = jaxship.constant_control(0.05, 80.0)
     steps, c0, a = 60, 0.5, 0.01
 
-    def env_fn(t, state, count):
-        return Environment(current=Current(c0 + a * t, jnp.asarray(0.0))), count + 1
+    def env_fn(t, state, es):   # es = (c0, a, towards): the same compiled rollout for every value
+        return Environment(current=Current(es[0] + es[1] * t, es[2])), es
 
-    calm = jaxship.simulate(sr108, x0, ctl, dt=DT, steps=steps)
-    varying = jaxship.simulate(sr108, x0, ctl, dt=DT, steps=steps, env=env_fn, env_state=jnp.asarray(0))
+    def run(c, rate, towards, save="trajectory"):
+        return jaxship.simulate(sr108, x0, ctl, dt=DT, steps=steps, env=env_fn, save=save, check=False,
+                                env_state=(jnp.asarray(c), jnp.asarray(rate), jnp.asarray(towards)))
+
+    still = run(0.0, 0.0, 0.0)
+    varying = run(c0, a, 0.0)
     k = np.arange(steps + 1)
     drift = c0 * k * DT + a * DT**2 * k * (k - 1) / 2
-    np.testing.assert_allclose(np.asarray(varying.x) - np.asarray(calm.x), drift, atol=1e-9)
-    np.testing.assert_allclose(np.asarray(varying.psi), np.asarray(calm.psi), atol=1e-12)
+    np.testing.assert_allclose(np.asarray(varying.x) - np.asarray(still.x), drift, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(varying.psi), np.asarray(still.psi), atol=1e-12)
+    calm_end = jaxship.simulate(sr108, x0, ctl, dt=DT, steps=steps, save="final")   # the calm rollout itself
+    np.testing.assert_allclose(float(still.x[-1]), float(calm_end.x), atol=1e-9)
 
     towards = 0.7
-
-    def y_end(speed):
-        env = Environment(current=Current(speed, jnp.asarray(towards)))
-        return jaxship.simulate(sr108, x0, ctl, dt=DT, steps=steps, env=env, save="final", check=False).y
-
-    _, dy = jax.jvp(y_end, (jnp.asarray(1.0),), (jnp.asarray(1.0),))
+    _, dy = jax.jvp(lambda c: run(c, 0.0, towards).y[-1], (jnp.asarray(1.0),), (jnp.asarray(1.0),))
     assert float(dy) == pytest.approx(math.sin(towards) * steps * DT, rel=1e-10)
 
 
