@@ -134,7 +134,10 @@ def test_sobol_ship_on_montecarlo(sr108, x0, tmp_path, monkeypatch):
         raise AssertionError("the resumed run evaluated the model instead of reading the chunks")
 
     monkeypatch.setattr(core, "batched", refuse)
+    written = {p: p.stat().st_mtime_ns for p in tmp_path.glob("chunk_*.npz")}
     again = se.sobol_ship(_sobol_fn, sr108, x0, ranges, n=n, chunk_size=1000, out_dir=tmp_path)
+    # and no chunk file was written again (whatever compiled function a recompute would use)
+    assert {p: p.stat().st_mtime_ns for p in tmp_path.glob("chunk_*.npz")} == written
     np.testing.assert_array_equal(again.total, res.total)
     np.testing.assert_array_equal(again.first_order, res.first_order)
 
