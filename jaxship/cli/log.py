@@ -15,7 +15,9 @@ timestamps, lat/lon or easting/northing, SOG/COG, degrees, knots, deg/min,
 rps ...) into NAME.csv + NAME.json (a sidecar template: the noise sigmas are
 estimated from the data and marked so). The map file (TOML) names the raw
 columns and their units; see docs/identification.md, "Fit your own ship".
-Unmapped raw columns are listed, never silently dropped.
+Unmapped raw columns are listed, never silently dropped. The written log is
+in jaxship's units and signs: angles in radians, rates in rad/s, speeds in m/s,
+x north and y east in metres, positive rudder turns the ship to starboard.
 
 check: read a jaxship trial log and report what `jaxship fit` will use (the
 rudder input, fitted channels and sigmas, the initial state) and every
