@@ -77,7 +77,8 @@ def test_los_follows_the_waypoints(sr108):
 def test_rudder_roll_damping_reduces_roll_in_a_beam_sea(sr108):
     """Claim: rudder-roll damping (the roll-rate column of an LQ gain on the linear model)
     reduces the roll RMS in a beam sea against the autopilot alone; the figure is reported
-    (sr108, Hs 3 m, Tp 20 s from starboard, 600 s after 200 s: about 11 % with q_p = 1000)."""
+    (sr108, Hs 3 m, Tp 20 s from starboard, 600 s after 200 s, q_p = 1000: RMS about 11 % lower,
+    the oscillation about the mean heel (the drift force's) about 27 % lower)."""
     from jaxship.environment import Environment, sea_state
 
     gains = control.tune_autopilot(sr108)
@@ -91,13 +92,17 @@ def test_rudder_roll_damping_reduces_roll_in_a_beam_sea(sr108):
     def roll_rms(g):
         ctl, cs = control.heading_autopilot(g, 0.0, float(op.state.n), 0.5, dmax, ddmax)
         traj = jaxship.simulate(sr108, op.state, ctl, dt=0.5, steps=1600, controller_state=cs, env=env)
-        return jnp.sqrt(jnp.mean(traj.phi[400:] ** 2)), jnp.max(jnp.abs(jnp.diff(traj.delta) / 0.5))
+        phi = traj.phi[400:]
+        return jnp.sqrt(jnp.mean(phi**2)), jnp.std(phi), jnp.max(jnp.abs(jnp.diff(traj.delta) / 0.5))
 
-    rms, rate = jax.jit(jax.vmap(roll_rms))(both)     # one compilation for both gain sets
+    rms, std, rate = jax.jit(jax.vmap(roll_rms))(both)     # one compilation for both gain sets
     reduction = 1.0 - float(rms[1]) / float(rms[0])
+    oscillation = 1.0 - float(std[1]) / float(std[0])
     print(f"roll RMS autopilot {math.degrees(float(rms[0])):.3f} deg, with RRD "
-          f"{math.degrees(float(rms[1])):.3f} deg: reduction {100 * reduction:.1f} %")
+          f"{math.degrees(float(rms[1])):.3f} deg: reduction {100 * reduction:.1f} %; about the mean heel "
+          f"(std) {math.degrees(float(std[0])):.3f} -> {math.degrees(float(std[1])):.3f} deg: {100 * oscillation:.1f} %")
     assert reduction > 0.05
+    assert oscillation > 0.15
     assert float(jnp.max(rate)) <= ddmax * (1 + 1e-9)
 
 
