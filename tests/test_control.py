@@ -122,12 +122,13 @@ def test_gradient_tuned_gains_beat_the_linear_tuning_on_held_out_sea_states(sr10
         B = len(seeds)
         return Environment(waves=Waves(jnp.full(B, 3.0), jnp.full(B, 10.0), jnp.full(B, math.radians(45.0)), comp))
 
-    tuned, history = control.tune_by_gradient(sr108, gains, envs([0, 1, 2]), op.state, n, 0.5, 300, iterations=6)
+    objective = control.gradient.objective(sr108, gains, op.state, n, 0.5, 300)
+    tuned, history, theta = control.tune_by_gradient(sr108, gains, envs([0, 1, 2]), op.state, n, 0.5, 300,
+                                                     iterations=6, objective_fn=objective)
     assert history[-1] < history[0]
-    cost = jax.jit(jax.vmap(lambda g: control.course_keeping_cost(sr108, g, envs([10, 11, 12]), op.state, n, 0.5,
-                                                                   300)))
-    both = jax.tree.map(lambda a, b: jnp.stack([jnp.asarray(a, float), jnp.asarray(b, float)]), gains, tuned)
-    j_linear, j_gradient = (float(v) for v in cost(both))
+    held_out = envs([10, 11, 12])            # the training batch's shape: the same compilation
+    j_linear = float(objective[0](jnp.zeros_like(theta), held_out)[0])
+    j_gradient = float(objective[0](theta, held_out)[0])
     print(f"held-out cost: linear tuning {j_linear:.3f}, gradient tuning {j_gradient:.3f}")
     assert j_gradient < 0.9 * j_linear
 

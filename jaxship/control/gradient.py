@@ -42,29 +42,37 @@ def course_keeping_cost(ship, gains: AutopilotGains, env, x0, n_c, dt, steps, ps
     return jnp.mean(per_sample)
 
 
-def tune_by_gradient(ship, gains0: AutopilotGains, env, x0, n_c, dt, steps, free=("Kp", "Ki", "Kd"),
-                     iterations=20, learning_rate=0.15, **cost_options):
-    """(tuned gains, [J per iteration]) by Adam on log-gains (the gains in `free`)."""
+def objective(ship, gains0: AutopilotGains, x0, n_c, dt, steps, free=("Kp", "Ki", "Kd"), **cost_options):
+    """(f, gains_of): f(theta, env) -> (J, dJ/dtheta), compiled once for an environment's shape,
+    and gains_of(theta), the gains g0 exp(theta) on the names in `free`. Evaluating held-out sea
+    states of the training batch's shape with f reuses the compilation."""
     names = list(free)
     base = jnp.array([float(getattr(gains0, k)) for k in names])
 
     def gains_of(theta):
         return gains0._replace(**{k: base[i] * jnp.exp(theta[i]) for i, k in enumerate(names)})
 
-    def cost(theta):
+    def cost(theta, env):
         return course_keeping_cost(ship, gains_of(theta), env, x0, n_c, dt, steps, **cost_options)
 
-    value_and_grad = jax.jit(jax.value_and_grad(cost))
-    theta = jnp.zeros(len(names))
+    return jax.jit(jax.value_and_grad(cost)), gains_of
+
+
+def tune_by_gradient(ship, gains0: AutopilotGains, env, x0, n_c, dt, steps, free=("Kp", "Ki", "Kd"),
+                     iterations=20, learning_rate=0.15, objective_fn=None, **cost_options):
+    """(tuned gains, [J per iteration], theta) by Adam on log-gains (the gains in `free`).
+    objective_fn: an objective(...) pair to reuse (its compilation); built here when None."""
+    value_and_grad, gains_of = objective_fn or objective(ship, gains0, x0, n_c, dt, steps, free, **cost_options)
+    theta = jnp.zeros(len(free))
     m = jnp.zeros_like(theta)
     v = jnp.zeros_like(theta)
     history = []
     b1, b2 = 0.9, 0.999
     for i in range(1, iterations + 1):
-        J, g = value_and_grad(theta)
+        J, g = value_and_grad(theta, env)
         history.append(float(J))
         m = b1 * m + (1 - b1) * g
         v = b2 * v + (1 - b2) * g**2
         theta = theta - learning_rate * (m / (1 - b1**i)) / (jnp.sqrt(v / (1 - b2**i)) + 1e-12)
     tuned = gains_of(theta)
-    return AutopilotGains(*(float(a) if jnp.ndim(a) == 0 else a for a in tuned)), history
+    return AutopilotGains(*(float(a) if jnp.ndim(a) == 0 else a for a in tuned)), history, theta
