@@ -53,5 +53,8 @@ def initial_state(ship):
     return ship.initial_state(u=u0, n=n)
 
 
-# for the costliest checks (reverse-mode compiles): the first ship of each model
+# for the costliest checks (reverse-mode compiles, fits, a tool's whole pipeline): the
+# first ship of each model. Ships that share a model differ only in data (sr108-mss,
+# kvlcc2-mmg-fit), which the cheaper checks over SHIPS still load and run, so every
+# model still meets every tool while CI stays under 15 minutes.
 ONE_SHIP_PER_MODEL = _first_of_each_model(SHIPS)

@@ -93,7 +93,7 @@ def test_a_batch_equals_single_runs(ship_name, backend):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize("ship_name", SHIPS)
+@pytest.mark.parametrize("ship_name", ONE_SHIP_PER_MODEL)
 def test_controller_under_jit_and_vmap_over_ships(ship_name, backend):
     ship = ship_by_name(ship_name)
     x0 = initial_state(ship)

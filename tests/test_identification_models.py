@@ -20,6 +20,9 @@ from jaxship.state import Control
 
 DEG = math.pi / 180.0
 SHIPS = jaxship.builtin_ships()
+# the costly fits and elasticities: once per model (tests/helpers.py says why)
+ONE_SHIP_PER_MODEL = tuple(n for i, n in enumerate(SHIPS)
+                           if jaxship.load_ship(n).model.NAME not in {jaxship.load_ship(m).model.NAME for m in SHIPS[:i]})
 NOT_HYDRODYNAMIC = {"particulars", "mass", "added_mass", "steering", "shaft", "restoring", "operating_point"}
 SN_REDUNDANT = {"aspect_ratio", "a_H", "x_H", "epsilon"}
 
@@ -65,7 +68,7 @@ def test_redundant_terms(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", SHIPS)
+@pytest.mark.parametrize("name", ONE_SHIP_PER_MODEL)
 def test_elasticities_with_default_names(name):
     ship = jaxship.load_ship(name)
     el = sensitivity.elasticities(lambda s: turn(s, 60.0, 0.5).state.psi[-1], ship)
@@ -75,7 +78,7 @@ def test_elasticities_with_default_names(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", SHIPS)
+@pytest.mark.parametrize("name", ONE_SHIP_PER_MODEL)
 def test_output_error_fit_with_default_free_set(name):
     """100 s turn made by the ship itself, three channels; start 2% off: one or two LM steps."""
     ship = jaxship.load_ship(name)

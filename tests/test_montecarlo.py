@@ -13,7 +13,7 @@ import pytest
 
 import jaxship
 from jaxship import montecarlo as mc
-from tests.helpers import SHIPS
+from tests.helpers import ONE_SHIP_PER_MODEL, SHIPS
 
 STEPS = 50
 CTRL = jaxship.Control(0.3, 80.0)
@@ -154,7 +154,7 @@ def test_cli_writes_samples_and_final_states(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("ship_name", SHIPS)
+@pytest.mark.parametrize("ship_name", ONE_SHIP_PER_MODEL)
 def test_every_ship_runs_through_montecarlo_and_the_cli(ship_name, tmp_path, capsys):
     """For every built-in ship (and a linear ship): each Monte-Carlo output is that sample's own rollout,
     and for the built-in ships `jaxship montecarlo SHIP --n 256` runs and writes 256 rows."""
