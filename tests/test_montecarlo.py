@@ -144,11 +144,24 @@ def test_cli_writes_samples_and_final_states(tmp_path, capsys):
 
     out = tmp_path / "mc.csv"
     rc = cli.main(["montecarlo", "sr108", "--n", "12", "--perturb", "N_r=gauss:0.1", "--duration", "1",
+                   "--u0", "8", "--rpm", "80", "--rudder", "10", "--dt", "0.1",
                    "--chunk", "5", "--out", str(out), "--out-dir", str(tmp_path / "run")])
     assert rc == 0
     rows = out.read_text().splitlines()
     assert rows[0].startswith("param:N_r [-],final_u [m/s]") and len(rows) == 13
     assert "3 of 3 chunks" in capsys.readouterr().out
+    # each row is its own sample's rollout: the final state of a single run with that N_r
+    from jaxship import csvio
+
+    cols, _units = csvio.read_columns(out)
+    ship = jaxship.load_ship("sr108")
+    assert len(set(cols["param:N_r"])) == 12   # twelve different draws
+    for i in (0, 11):
+        one = jaxship.simulate(ship.replace(N_r=cols["param:N_r"][i]), ship.initial_state(u=8.0, n=80.0),
+                               jaxship.Control(np.deg2rad(10.0), 80.0), 0.1, 10, save="final")
+        for field in ("u", "v", "r", "psi", "phi"):
+            np.testing.assert_allclose(cols[f"final_{field}"][i], getattr(one, field), rtol=1e-5, atol=1e-9,
+                                       err_msg=f"row {i}, final_{field}")
     rc = cli.main(["montecarlo", "sr108", "--n", "12", "--perturb", "N_r=normal:0.1", "--out", str(out)])
     assert rc == 2 and "KIND must be gauss or uniform" in capsys.readouterr().err
 
