@@ -50,6 +50,7 @@ the first bad step and field.
 from __future__ import annotations
 
 import os
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -248,14 +249,25 @@ def _rollout(ship, x0, given, dt, cs0, *, steps, method, controller, save, adjoi
     return out
 
 
-def _single(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=True):
-    """A natively batched (or unbatched) rollout; batch axes first in the result."""
+class StepHook(NamedTuple):
+    """What an environment adds to the one rollout (jaxship.environment.rollout builds it):
+    `sample(t, state, hook_state) -> (sample, hook_state)` is taken at each step's start and
+    held over the step, as a controller's command is; `derivative(f) -> g` wraps the model's
+    derivative f(v, control) into g(v, (control, sample))."""
+    derivative: Callable
+    sample: Callable
+    state0: object = ()
+
+
+def _single(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=True, hook=None):
+    """A natively batched (or unbatched) rollout; batch axes first in the result. With a hook
+    (an environment) the step also takes the hook's held sample (unbatched: callers vmap)."""
     dtype = x0.u.dtype
     batch = _batch_shape(x0, given)
     nb = len(batch)
     ship = backends.cast_params(ship, dtype)
     stepper = get_stepper(method)
-    f = be.derivative(ship)
+    f = be.derivative(ship) if hook is None else hook.derivative(be.derivative(ship))
     v0 = jnp.stack([jnp.broadcast_to(a, batch) for a in x0])
     remat = (lambda g: jax.checkpoint(g, prevent_cse=False)) if adjoint == "checkpoint" else (lambda g: g)
     record = save == "trajectory"
@@ -270,31 +282,43 @@ def _single(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, 
     def as_control(c):
         return Control(*(jnp.broadcast_to(jnp.asarray(a, dtype=dtype), batch) for a in c))
 
-    if controller is not None:
-        def body(carry, k):
-            v, cs = carry
-            c, cs = controller(k * dt, State(*v), cs)
-            c = as_control(c)
-            y = observe(v, c)
-            return (stepper(f, v, c, dt), cs), ((y, c) if record else y)
-
-        (v_end, cs_end), ys = jax.lax.scan(remat(body), (v0, cs0), jnp.arange(steps))
-        c_end = as_control(controller(steps * dt, State(*v_end), cs_end)[0])
-        if record:
-            ys, c_hist = ys
-            c_hist = Control(*(jnp.concatenate([h, e[None]]) for h, e in zip(c_hist, c_end)))
-    else:
-        series = [a.ndim > nb for a in given]
-        xs = tuple(jnp.moveaxis(a, -1, 0)[:steps] for a, s in zip(given, series) if s)
+    series = [] if given is None else [a.ndim > nb for a in given]
+    xs = () if given is None else tuple(jnp.moveaxis(a, -1, 0)[:steps] for a, s in zip(given, series) if s)
+    if given is not None:
         for name, a, s in zip(Control._fields, given, series):
             if s and a.shape[-1] not in (steps, steps + 1):
                 raise ValueError(f"control {name}: a series needs {steps} or {steps + 1} samples on its last "
                                  f"(time) axis, got shape {a.shape}")
 
-        def control_at(xk):
-            it = iter(xk)
-            return Control(*(next(it) if s else a for a, s in zip(given, series)))
+    def control_at(xk):
+        it = iter(xk)
+        return Control(*(next(it) if s else a for a, s in zip(given, series)))
 
+    if controller is not None or hook is not None:
+        # the state-dependent step: a controller's command and/or a hook's sample at the step's start
+        def body(carry, inp):
+            v, cs, hs = carry
+            k, xk = inp
+            t, s = k * dt, State(*v)
+            c, cs = controller(t, s, cs) if controller is not None else (control_at(xk), cs)
+            c = as_control(c)
+            u = c
+            if hook is not None:
+                sample, hs = hook.sample(t, s, hs)
+                u = (c, sample)
+            y = observe(v, c)
+            return (stepper(f, v, u, dt), cs, hs), ((y, c) if record else y)
+
+        hs0 = () if hook is None else hook.state0
+        (v_end, cs_end, _), ys = jax.lax.scan(remat(body), (v0, cs0, hs0), (jnp.arange(steps), xs), length=steps)
+        if controller is not None:
+            c_end = as_control(controller(steps * dt, State(*v_end), cs_end)[0])
+        else:
+            c_end = as_control(Control(*(a[..., -1] if s else a for a, s in zip(given, series))))
+        if record:
+            ys, c_hist = ys
+            c_hist = Control(*(jnp.concatenate([h, e[None]]) for h, e in zip(c_hist, c_end)))
+    else:
         c_end = as_control(Control(*(a[..., -1] if s else a for a, s in zip(given, series))))
         if adjoint == "parallel":
             full = Control(*(jnp.broadcast_to(a, (steps,) + batch) for a in control_at(xs)))

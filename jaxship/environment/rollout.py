@@ -1,6 +1,7 @@
 """The rollout under an environment: jaxship.simulate(..., env=...) lands here.
 
-env=None never reaches this module (simulate's own path, unchanged). Here:
+env=None never reaches this module. The scan is simulate's own (jaxship.simulate._single,
+the one rollout); this module gives it the environment as a StepHook and batches. Here:
 
 * the environment is sampled once per step, at the step's start, from the
   Environment (or from a function env(t, state, env_state) -> (Environment,
@@ -33,7 +34,8 @@ import numpy as np
 from jaxship import backends
 from jaxship.environment import core, loads, waves, wind
 from jaxship.environment.shipdata import for_ship
-from jaxship.integrate import get_stepper
+from jaxship.simulate import StepHook
+from jaxship.simulate import _single as single_rollout
 from jaxship.state import Control, State, Trajectory
 
 
@@ -82,69 +84,18 @@ def _derivative(f, minv, sd):
     return f_env
 
 
-def _single(ship, x0, given, dt, cs0, env, es0, sd, steps, method, controller, save, adjoint, be, loads_on):
-    dtype = x0.u.dtype
+def _hook(ship, env, es0, sd, dtype, loads_on):
+    """The environment as simulate's StepHook: sampled at each step's start, held over the step."""
     ship = backends.cast_params(ship, dtype)
     P = ship.params
-    stepper = get_stepper(method)
-    f = _derivative(be.derivative(ship), loads.inverse_mass_si(ship) if loads_on else None, sd)
+    minv = loads.inverse_mass_si(ship) if loads_on else None
     env_fn = env if callable(env) else None
-    v0 = jnp.stack([jnp.asarray(a, dtype) for a in x0])
-    remat = (lambda g: jax.checkpoint(g, prevent_cse=False)) if adjoint == "checkpoint" else (lambda g: g)
-    record = save == "trajectory"
 
-    def observe(v, c):
-        if save == "trajectory":
-            return v
-        if save == "final":
-            return None
-        return save(State(*v), c)
-
-    def as_control(c):
-        return Control(*(jnp.asarray(a, dtype=dtype) + jnp.zeros((), dtype) for a in c))
-
-    series = [] if given is None else [a.ndim > 0 for a in given]
-    xs = () if given is None else tuple(jnp.moveaxis(a, -1, 0)[:steps] for a, s in zip(given, series) if s)
-    if given is not None:
-        for name, a, s in zip(Control._fields, given, series):
-            if s and a.shape[-1] not in (steps, steps + 1):
-                raise ValueError(f"control {name}: a series needs {steps} or {steps + 1} samples on its last "
-                                 f"(time) axis, got shape {a.shape}")
-
-    def control_at(t, s, cs, xk):
-        if controller is not None:
-            c, cs = controller(t, s, cs)
-            return as_control(c), cs
-        it = iter(xk)
-        return as_control(Control(*(next(it) if ser else a for a, ser in zip(given, series)))), cs
-
-    def body(carry, inp):
-        v, cs, es = carry
-        k, xk = inp
-        t = k * dt
-        s = State(*v)
-        c, cs = control_at(t, s, cs, xk)
+    def sample(t, s, es):
         e, es = env_fn(t, s, es) if env_fn is not None else (env, es)
-        sdk = e.ship if e.ship is not None else sd
-        smp = _sample(e, t, s, sdk, P)
-        y = observe(v, c)
-        return (stepper(f, v, (c, smp), dt), cs, es), ((y, c) if record else y)
+        return _sample(e, t, s, e.ship if e.ship is not None else sd, P), es
 
-    (v_end, cs_end, _), ys = jax.lax.scan(remat(body), (v0, cs0, es0), (jnp.arange(steps), xs), length=steps)
-    if save == "final":
-        return State(*v_end)
-    if controller is not None:
-        c_end = as_control(controller(steps * dt, State(*v_end), cs_end)[0])
-    else:
-        c_end = as_control(Control(*(a[..., -1] if ser else a for a, ser in zip(given, series))))
-    if record:
-        rows, c_hist = ys
-        rows = jnp.concatenate([rows, v_end[None]])
-        states = State(*(rows[:, i] for i in range(rows.shape[1])))
-        control = Control(*(jnp.concatenate([h, e[None]]) for h, e in zip(c_hist, c_end)))
-        return states, control
-    last = observe(v_end, c_end)
-    return jax.tree.map(lambda h, e: jnp.concatenate([h, e[None]]), ys, last)
+    return StepHook(derivative=lambda f: _derivative(f, minv, sd), sample=sample, state0=es0)
 
 
 def _rollout(ship, x0, given, dt, cs0, env, es0, sd, *, steps, method, controller, save, adjoint, backend,
@@ -172,8 +123,10 @@ def _rollout(ship, x0, given, dt, cs0, env, es0, sd, *, steps, method, controlle
     fenv = env if callable(env) else core.flatten_batch(env, batch, size)
     fsd = core.flatten_batch(sd, batch, size)
 
-    def one(s, x, g, e, d):
-        return _single(s, x, g, dt, cs0, e, es0, d, steps, method, controller, save, adjoint, be, loads_on)
+    def one(s, x, g, e, d):   # the one rollout (jaxship.simulate), with the environment as its step hook
+        hook = _hook(s, e, es0, d, x.u.dtype, loads_on)
+        return single_rollout(s, x, g, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=False,
+                              hook=hook)
 
     if callable(env):
         out = jax.vmap(lambda s, x, g, d: one(s, x, g, env, d))(fship, fx0, fgiven, fsd)
