@@ -118,7 +118,7 @@ def build_report(result, ident, truth=None, notes=(), command=None, adequacy=Non
 
 def write_report(rep, path):
     """Write the JSON report atomically."""
-    from identification.atomic import write_text
+    from jaxship.atomic import write_text
 
     write_text(path, json.dumps(rep, indent=1, default=_json_default) + "\n")
 

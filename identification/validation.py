@@ -28,13 +28,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from identification import workflow
+from jaxship import atomic
 from jaxship.metrics import turning_metrics
 
 DEG = math.pi / 180.0
@@ -140,10 +139,4 @@ def write_json(obj, path):
             return clean(o.tolist())
         return o
 
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(clean(obj), fh, indent=1)
-        fh.write("\n")
-    os.chmod(tmp, 0o644)      # mkstemp makes it private; a report is for reading
-    os.replace(tmp, path)
-    return path
+    return atomic.write_text(path, json.dumps(clean(obj), indent=1) + "\n")

@@ -41,7 +41,7 @@ import numpy as np
 import jaxship
 from identification.fit import fit as fit_problem
 from identification import losses, report as report_mod, uncertainty
-from identification import atomic
+from jaxship import atomic
 from identification.trials.inputs import CHOICES as RUDDER_CHOICES, choose_rudder
 from identification.trials.prepare import PreparedLog
 from jaxship.errors import ParameterError

@@ -16,13 +16,12 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from jaxship import atomic
 from jaxship.errors import CSVFormatError
 from jaxship.state import CONTROL_UNITS, STATE_UNITS
 
@@ -87,26 +86,7 @@ def write_columns(path, columns: dict, units: dict) -> Path:
     w.writerow([header_cell(k, units[k]) for k in names])
     for row in zip(*data):
         w.writerow([_format(v) for v in row])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(buf.getvalue())
-        os.chmod(tmp, 0o666 & ~_umask())   # mkstemp makes it 0600; give it a normal file's mode
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
+    return atomic.write_text(path, buf.getvalue())
 
 
 def read_columns(path) -> tuple[dict, dict]:

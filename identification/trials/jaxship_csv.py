@@ -223,7 +223,7 @@ def write_trial(log: TrialLog, path, units=None) -> Path:
             out_units[name], factors[name] = None, 1.0
     header = [f"{n} [{out_units[n]}]" if out_units[n] else n for n in names]
     cols = [np.asarray(log.t if n == "t" else log.columns[n], dtype=float) / factors[n] for n in names]
-    from identification.atomic import write_text
+    from jaxship.atomic import write_text
 
     lines = [",".join(header)]
     lines.extend(",".join(_fmt(v) for v in row) for row in zip(*cols))

@@ -26,12 +26,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from jaxship import atomic
 from jaxship.errors import ShipFileError
 from jaxship.models import get as get_model
 
@@ -294,21 +294,5 @@ def dump(model, params, groups, meta, comments=None) -> str:
 
 
 def write_text_atomic(path, text: str) -> Path:
-    """Write text to path atomically: a temporary file in the same folder, then os.replace."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        mask = os.umask(0o022)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    """Write text to path atomically (jaxship.atomic: a temporary file in the same folder, then os.replace)."""
+    return atomic.write_text(path, text)

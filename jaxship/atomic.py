@@ -35,6 +35,8 @@ def target(path):
 
 
 def write_text(path, text: str) -> Path:
+    """Write text (UTF-8, line endings as given) to path atomically."""
     with target(path) as tmp:
-        Path(tmp).write_text(text)
+        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
     return Path(path)
