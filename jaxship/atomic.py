@@ -40,3 +40,10 @@ def write_text(path, text: str) -> Path:
         with open(tmp, "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
     return Path(path)
+
+
+def write_json(path, obj, indent=1) -> Path:
+    """json.dump obj to path atomically (a trailing newline)."""
+    import json
+
+    return write_text(path, json.dumps(obj, indent=indent) + "\n")

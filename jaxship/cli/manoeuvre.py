@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from jaxship import atomic
 from jaxship.cli.common import add_ship_argument, finite_float, nonnegative_float, positive_float
 
 HELP = """\
@@ -128,8 +128,7 @@ def run(args):
         rep = imo.report(ship, x0=x0, n=rpm, dt=args.dt or M.DEFAULT_DT, method=args.method)
         print(imo.format_text(rep))
         if args.json:
-            with open(args.json, "w") as fh:
-                json.dump(imo.as_json(rep), fh, indent=1)
+            atomic.write_json(args.json, imo.as_json(rep))
             print(f"wrote {args.json}")
         if args.plot:
             prefix = args.plot[:-4] if args.plot.lower().endswith(".png") else args.plot
@@ -144,9 +143,8 @@ def run(args):
     if args.kind == "stopping" and not M.supports_astern(ship):
         print(f"jaxship manoeuvre: stopping not evaluated: {M.astern_reason(ship)}")
         if args.json:
-            with open(args.json, "w") as fh:
-                json.dump({"ship": ship.name, "manoeuvre": "stopping", "status": "not evaluated",
-                           "reason": M.astern_reason(ship)}, fh, indent=1)
+            atomic.write_json(args.json, {"ship": ship.name, "manoeuvre": "stopping", "status": "not evaluated",
+                                          "reason": M.astern_reason(ship)})
         return 3
 
     env = _environment(args)
@@ -224,10 +222,9 @@ def run(args):
               f"{m['rudder_actual_max_deg']:.3f} deg)")
     _print_metrics(m)
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"ship": ship.name, "manoeuvre": args.kind, "spec": args.spec, "side": args.side,
-                       "u0_m_s": U0, "rpm": rpm, "dt_s": dt, "method": args.method,
-                       "execute_time_s": args.execute, "metrics": m}, fh, indent=1)
+        atomic.write_json(args.json, {"ship": ship.name, "manoeuvre": args.kind, "spec": args.spec, "side": args.side,
+                                      "u0_m_s": U0, "rpm": rpm, "dt_s": dt, "method": args.method,
+                                      "execute_time_s": args.execute, "metrics": m})
         print(f"  wrote {args.json}")
     if args.csv:
         csvio.write_trajectory(args.csv, traj)
@@ -279,10 +276,9 @@ def _course_keeping(ship, args, env):
           f"{args.wind or '-'}{' with gusts' if args.gusts else ''}, sea {args.sea or '-'} (seed {args.seed})")
     _print_metrics(stats)
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"ship": ship.name, "manoeuvre": "course-keeping", "current": args.current, "wind": args.wind,
-                       "gusts": args.gusts, "sea": args.sea, "seed": args.seed, "rrd": args.rrd, "dt_s": dt,
-                       "duration_s": duration, "metrics": stats}, fh, indent=1)
+        atomic.write_json(args.json, {"ship": ship.name, "manoeuvre": "course-keeping", "current": args.current,
+                                      "wind": args.wind, "gusts": args.gusts, "sea": args.sea, "seed": args.seed,
+                                      "rrd": args.rrd, "dt_s": dt, "duration_s": duration, "metrics": stats})
         print(f"  wrote {args.json}")
     if args.csv:
         csvio.write_trajectory(args.csv, traj)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxship import state
+from jaxship import atomic, state
 
 DPI = 110                 # PNG resolution unless a function says otherwise
 MIN_FONT = 7.0            # no text in a figure is smaller (points)
@@ -137,16 +137,18 @@ def save(fig, path, dpi=DPI, colours=None):
     """Write the figure as PNG (parent folders created). colours: quantise to
     that many palette colours (line art: a third of the size)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    if colours:
-        try:
-            from PIL import Image
-        except ImportError:
-            return path
-        with Image.open(path) as im:
-            small = im.convert("RGB").quantize(colours)
-        small.save(path, optimize=True)
+    fmt = path.suffix.lstrip(".").lower() or "png"   # the format the caller's name asks for
+    with atomic.target(path) as tmp:   # a kill mid-write leaves the previous figure whole
+        fig.savefig(tmp, dpi=dpi, format=fmt)
+        if colours and fmt == "png":
+            try:
+                from PIL import Image
+            except ImportError:
+                Image = None
+            if Image is not None:
+                with Image.open(tmp) as im:
+                    small = im.convert("RGB").quantize(colours)
+                small.save(tmp, format="PNG", optimize=True)
     return path
 
 
