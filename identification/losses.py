@@ -145,17 +145,22 @@ class ParameterSet:
         return (th[idx] - mean) / sd
 
 
-def check_dt(dt, name="dt"):
-    """A simulation step must be a finite number > 0 (ParameterError naming it)."""
+def check_positive(value, name, what="must be a finite number > 0"):
+    """value as a float, or a ParameterError naming it when it is not a finite number > 0."""
     from jaxship.errors import ParameterError
 
     try:
-        ok = np.isfinite(float(dt)) and float(dt) > 0
+        ok = np.isfinite(float(value)) and float(value) > 0
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise ParameterError(f"{name} = {dt!r}: the simulation step must be a finite number of seconds > 0")
-    return float(dt)
+        raise ParameterError(f"{name} = {value!r}: {what}")
+    return float(value)
+
+
+def check_dt(dt, name="dt"):
+    """A simulation step must be a finite number > 0 (ParameterError naming it)."""
+    return check_positive(dt, name, "the simulation step must be a finite number of seconds > 0")
 
 
 # Initial-state fields that may be estimated (nuisance parameters of output error).

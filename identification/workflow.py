@@ -339,14 +339,8 @@ def _atomic_plots(result, rep, out, plot_path):
 def check_options(opts):
     """Clear errors, naming the option, before anything is compiled or fitted."""
     def positive(name, v, allow_none=False):
-        if v is None and allow_none:
-            return
-        try:
-            ok = math.isfinite(float(v)) and float(v) > 0
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise ParameterError(f"{name} = {v!r}: must be a finite number > 0")
+        if not (v is None and allow_none):
+            losses.check_positive(v, name)
 
     positive("dt (--dt)", opts.dt)
     positive("duration (--duration)", opts.duration, allow_none=True)
