@@ -156,29 +156,56 @@ class Nomoto(NamedTuple):
 
 def _first_order(p, t):
     K, T = p
-    return K * (1.0 - jnp.exp(-t / T))
+    return K * (1.0 - np.exp(-t / T))
 
 
 def _second_order(p, t):
     K, T1, T2, T3 = p
-    return K * (1.0 + (T3 - T1) / (T1 - T2) * jnp.exp(-t / T1) + (T2 - T3) / (T1 - T2) * jnp.exp(-t / T2))
+    return K * (1.0 + (T3 - T1) / (T1 - T2) * np.exp(-t / T1) + (T2 - T3) / (T1 - T2) * np.exp(-t / T2))
 
 
-@partial(jax.jit, static_argnums=0)
-def _fit_jit(model, p0, t, y, scale):
-    import optimistix as optx
+def _fit(model, p0, t, y, scale, max_steps=500):
+    """Levenberg-Marquardt in NumPy float64 on the scaled parameters p / scale, residuals
+    relative to max |y|; -> (p, rms). NumPy, not JAX: the fit is post-processing of a few
+    hundred samples and needs no gradient through it, and tracing an optimiser would cost
+    the CLI's `linearize` about a second of start-up on every run."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    scale = np.asarray(scale, dtype=float)
+    ymax = np.max(np.abs(y))
 
-    def res(p, _):
-        return (model(p * scale, t) - y) / jnp.max(jnp.abs(y))
+    def res(q):
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            r = (model(q * scale, t) - y) / ymax
+        return np.where(np.isfinite(r), r, 1e10)
 
-    solver = optx.LevenbergMarquardt(rtol=1e-12, atol=1e-14)
-    sol = optx.least_squares(res, solver, p0 / scale, max_steps=500, throw=False)
-    return sol.value * scale, jnp.sqrt(jnp.mean(res(sol.value, None) ** 2))
+    def jac(q):   # central differences in the scaled (order-one) parameters
+        h = 1e-7 * np.maximum(np.abs(q), 1.0)
+        cols = [(res(q + h[i] * e) - res(q - h[i] * e)) / (2 * h[i]) for i, e in enumerate(np.eye(q.size))]
+        return np.stack(cols, axis=1)
 
-
-def _fit(model, p0, t, y, scale):
-    p, rms = _fit_jit(model, p0, t, y, scale)
-    return np.asarray(p), float(rms)
+    q = np.asarray(p0, dtype=float) / scale
+    r = res(q)
+    cost, lam = r @ r, 1e-3
+    for _ in range(max_steps):
+        J = jac(q)
+        H, g = J.T @ J, J.T @ r
+        try:
+            step = np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-300), -g)
+        except np.linalg.LinAlgError:
+            lam *= 10.0
+            continue
+        r_new = res(q + step)
+        cost_new = r_new @ r_new
+        if cost_new < cost:
+            done = cost - cost_new <= 1e-14 * cost or np.linalg.norm(step) <= 1e-12 * (np.linalg.norm(q) + 1e-12)
+            q, r, cost, lam = q + step, r_new, cost_new, max(lam * 0.3, 1e-12)
+            if done:
+                break
+        else:
+            lam *= 10.0
+            if lam > 1e12:
+                break
+    return q * scale, float(np.sqrt(np.mean(r ** 2)))
 
 
 _NOMOTO_SAMPLES = 800
@@ -196,7 +223,7 @@ def nomoto(lin: Linearization, duration=None) -> Nomoto:
     t, y = step_response(lin, "r", duration=duration, dt=duration / _NOMOTO_SAMPLES)
     K0 = tf.dc_gain
     T0 = T_eq if T_eq > 0 else duration / 6.0
-    p1, rms1 = _fit(_first_order, jnp.array([K0, T0]), t, y, jnp.array([abs(K0), abs(T0)]))
+    p1, rms1 = _fit(_first_order, np.array([K0, T0]), t, y, np.array([abs(K0), abs(T0)]))
     # Start the second-order fit from the sway-yaw model without roll, whose
     # transfer function has exactly Nomoto's second-order form.
     A = np.asarray(lin.A)[np.ix_([0, 2], [0, 2])]
@@ -207,8 +234,8 @@ def nomoto(lin: Linearization, duration=None) -> Nomoto:
     # (b1 s + b0) / (s^2 + a1 s + a0) = (b0/a0)(1 + (b1/b0) s) / (...)
     T3 = num[0] / num[1] if abs(num[1]) > 0 else 0.1 * T0
     K2 = num[1] / den[2] if abs(den[2]) > 0 else K0
-    p0 = jnp.array([K2, Ts[0], Ts[1], T3])
-    p2, rms2 = _fit(_second_order, p0, t, y, jnp.abs(p0) + 1e-3)
+    p0 = np.array([K2, Ts[0], Ts[1], T3])
+    p2, rms2 = _fit(_second_order, p0, t, y, np.abs(p0) + 1e-3)
     K2, T1, T2, T3 = (float(v) for v in p2)
     if abs(T2) > abs(T1):
         T1, T2 = T2, T1
