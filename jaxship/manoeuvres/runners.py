@@ -99,12 +99,18 @@ def _batch_shape(tree):
 
 @partial(jax.jit, static_argnames=("kind", "dt", "steps", "method", "batched"))
 def _run_jit(kind, ship, x0, args, fixed, dt, steps, method, batched, env=None):
-    def one(ship, x0, args):
-        ctrl, cs0 = _FACTORIES[kind](*fixed, *args)
-        return simulate(ship, x0, ctrl, dt=dt, steps=steps, method=method, controller_state=cs0, check=False,
-                        env=env)
+    def one(ship, x0, args, cs0=None):
+        ctrl, own = _FACTORIES[kind](*fixed, *args)
+        return simulate(ship, x0, ctrl, dt=dt, steps=steps, method=method,
+                        controller_state=own if cs0 is None else cs0, check=False, env=env)
 
-    return jax.vmap(one)(ship, x0, args) if batched else one(ship, x0, args)
+    if not batched:
+        return one(ship, x0, args)
+    # The controller's initial state comes out of its own vmap, so every leaf is batched from
+    # the start: otherwise the scan's batching rule finds the state batched only after a first
+    # pass and batches the whole (checkpointed) step a second time, which doubled the trace.
+    cs0 = jax.vmap(lambda a: _FACTORIES[kind](*fixed, *a)[1])(args)
+    return jax.vmap(one)(ship, x0, args, cs0)
 
 
 def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, fixed=(), env=None):
