@@ -63,7 +63,11 @@ def write_columns(path, columns: dict, units: dict) -> Path:
     columns: name -> 1-D array; units: name -> unit string ("-" for a pure
     number). NaN is written as an empty cell. Parent folders are created.
     """
-    path = Path(path)
+    return atomic.write_text(path, columns_text(columns, units, path))
+
+
+def columns_text(columns: dict, units: dict, path="<columns>") -> str:
+    """The CSV text write_columns writes (path only names the target in errors)."""
     names = list(columns)
     if not names:
         raise CSVFormatError(f"{path}: no columns to write")
@@ -86,7 +90,7 @@ def write_columns(path, columns: dict, units: dict) -> Path:
     w.writerow([header_cell(k, units[k]) for k in names])
     for row in zip(*data):
         w.writerow([_format(v) for v in row])
-    return atomic.write_text(path, buf.getvalue())
+    return buf.getvalue()
 
 
 def read_columns(path) -> tuple[dict, dict]:
@@ -139,3 +143,8 @@ def trajectory_columns(traj) -> tuple[dict, dict]:
 def write_trajectory(path, traj) -> Path:
     """Write one (unbatched) trajectory: t, u, v, r, p, phi, psi, x, y, delta, n, delta_c, n_c."""
     return write_columns(path, *trajectory_columns(traj))
+
+
+def trajectory_text(traj) -> str:
+    """The CSV text write_trajectory writes (for a stream such as stdout)."""
+    return columns_text(*trajectory_columns(traj), path="<stdout>")

@@ -88,6 +88,22 @@ def test_simulate_csv_matches_the_api(tmp_path, capsys):
         np.testing.assert_allclose(cols[k], api[k], rtol=1e-9, atol=1e-300, err_msg=k)
 
 
+def test_simulate_writes_only_a_named_file_and_streams_with_dash(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "simulation.csv").write_text("the user's own file\n")   # the old default name
+    args = ["simulate", "sr108-mss", "--duration", "5", "--dt", "0.5", "--rudder", "10"]
+    assert main(args) == 0
+    assert "no CSV written" in capsys.readouterr().out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["simulation.csv"]
+    assert (tmp_path / "simulation.csv").read_text() == "the user's own file\n"
+    assert main(args + ["--out", "-"]) == 0
+    got = capsys.readouterr()
+    assert "final speed" in got.err and "final speed" not in got.out      # the summary stays off the CSV stream
+    (tmp_path / "piped.csv").write_text(got.out)
+    assert main(args + ["--out", str(tmp_path / "file.csv")]) == 0
+    assert (tmp_path / "piped.csv").read_text() == (tmp_path / "file.csv").read_text()   # the same CSV both ways
+
+
 @pytest.mark.slow
 def test_manoeuvre_csv_matches_the_api(tmp_path, capsys):
     from jaxship import manoeuvres as M

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from jaxship import csvio
 from jaxship.cli.common import add_open_loop_options, add_ship_argument, finite_float
@@ -30,7 +31,9 @@ def add_parser(sub):
     add_open_loop_options(p, duration=600.0)
     p.add_argument("--execute", type=finite_float, default=0.0, help="time the rudder command is given, s (default 0)")
     p.add_argument("--method", choices=("rk4", "euler"), default="rk4", help="integrator (default rk4)")
-    p.add_argument("--out", default="simulation.csv", help="CSV file to write (default simulation.csv)")
+    p.add_argument("--out", metavar="FILE.csv",
+                   help="CSV file to write ('-': the CSV to stdout, the summary to stderr); without --out "
+                        "nothing is written, so no file the user did not name is ever replaced")
     p.add_argument("--plot", metavar="FILE.png", help="also draw track and time histories to this PNG")
     p.set_defaults(func=run)
 
@@ -61,17 +64,25 @@ def run(args):
     controls = jaxship.Control(delta_c, jnp.full_like(t, args.rpm))
     x0 = ship.initial_state(u=args.u0, n=args.rpm)
     traj = jaxship.simulate(ship, x0, controls, dt=args.dt, steps=steps, method=args.method)
-    csvio.write_trajectory(args.out, traj)
+    to_stdout = args.out == "-"
+    say = (lambda line: print(line, file=sys.stderr)) if to_stdout else print   # keep a piped CSV clean
+    if to_stdout:
+        sys.stdout.write(csvio.trajectory_text(traj))
+    elif args.out:
+        csvio.write_trajectory(args.out, traj)
     U = float(traj.speed[-1])
-    print(f"{ship.name}: {args.duration:g} s, rudder {args.rudder:g} deg, {args.rpm:g} rpm, {args.method} dt={args.dt:g} s")
-    print(f"  final speed {U:.3f} m/s (Fn {ship.froude(U):.3f}), yaw rate {math.degrees(float(traj.r[-1])):.4f} deg/s, "
-          f"heel {math.degrees(float(traj.phi[-1])):.3f} deg, max rudder {math.degrees(float(jnp.max(jnp.abs(traj.delta)))):.2f} deg")
-    print(f"  wrote {args.out}")
+    say(f"{ship.name}: {args.duration:g} s, rudder {args.rudder:g} deg, {args.rpm:g} rpm, {args.method} dt={args.dt:g} s")
+    say(f"  final speed {U:.3f} m/s (Fn {ship.froude(U):.3f}), yaw rate {math.degrees(float(traj.r[-1])):.4f} deg/s, "
+        f"heel {math.degrees(float(traj.phi[-1])):.3f} deg, max rudder {math.degrees(float(jnp.max(jnp.abs(traj.delta)))):.2f} deg")
+    if args.out and not to_stdout:
+        say(f"  wrote {args.out}")
+    elif not args.out:
+        say("  no CSV written (give --out FILE.csv, or --out - for stdout)")
     if args.plot:
         from jaxship.plots import trajectory
 
         trajectory.overview(traj, title=f"{ship.name}: rudder {args.rudder:g} deg, {args.rpm:g} rpm", path=args.plot)
-        print(f"  wrote {args.plot}")
+        say(f"  wrote {args.plot}")
 
 
 def write_csv(traj, path):
