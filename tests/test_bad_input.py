@@ -196,6 +196,20 @@ def test_manoeuvre_warns_above_the_stability_limit(sr108):
         manoeuvres.zigzag(sr108, 10.0, 10.0, dt=5.0, duration=10.0)
 
 
+@pytest.mark.slow   # the jacobian's compilation and a 2-sample, 2-step batch
+def test_montecarlo_warns_above_the_stability_limit_on_the_nominal_ship(sr108):
+    import warnings
+
+    from jaxship import montecarlo as mc
+
+    sampler = mc.Sampler(sr108, sr108.initial_state(u=8.0, n=80.0), params={"N_r": mc.Gaussian(0.1)}, seed=1)
+    with pytest.warns(jaxship.errors.StabilityWarning, match=r"dt = 5 s is above the rk4 stability limit"):
+        mc.run(mc.final_state_metric(jaxship.Control(0.1, 80.0), dt=5.0, steps=2), sampler, n=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", jaxship.errors.StabilityWarning)
+        mc.run(mc.final_state_metric(jaxship.Control(0.1, 80.0), dt=2.7, steps=2), sampler, n=2)
+
+
 def test_envelope_warnings_name_the_limit(sr108):
     from jaxship import checks
 

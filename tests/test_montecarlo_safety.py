@@ -4,6 +4,7 @@ chunk files recomputed, non-finite samples reported, bad counts refused."""
 
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -55,7 +56,8 @@ def test_manifest_is_keyed_on_coefficients_initial_state_and_function(sr108, ref
                          (mc.final_state_metric(CTRL, dt=DT, steps=STEPS, method="euler"), "function.method"),
                          (mc.final_state_metric(jaxship.Control(0.31, 80.0), dt=DT, steps=STEPS),
                           "function.controls.delta_c")):
-        with pytest.raises(ValueError, match=where.replace(".", r"\.")):
+        with pytest.raises(ValueError, match=where.replace(".", r"\.")), warnings.catch_warnings():
+            warnings.simplefilter("ignore", jaxship.errors.StabilityWarning)   # euler at 0.5 s is (rightly) warned of
             mc.run(other, _sampler(sr108), n=10, chunk_size=4, out_dir=run)
     with pytest.raises(ValueError, match=r"sampler.*seed"):
         mc.run(FN, _sampler(sr108, seed=8), n=10, chunk_size=4, out_dir=run)

@@ -317,6 +317,21 @@ def _positive_int(value, name):
     return int(value)
 
 
+def _check_time_step(fn, sampler):
+    """simulate's time-step stability check, which cannot run on the traced samples under vmap:
+    once here, on the nominal ship and initial state, with the dt and method that a function
+    built in this package states (a StabilityWarning above the limit; samples near the nominal
+    share its fastest mode)."""
+    spec = getattr(fn, "mc_spec", None) or {}
+    if "dt" not in spec or not hasattr(sampler, "ship"):
+        return
+    from jaxship import checks
+
+    dt, method = float.fromhex(spec["dt"]), spec.get("method", "rk4")
+    if checks.needs_check(sampler.ship, dt):
+        checks.check_step(sampler.ship, sampler.x0, dt, method, stacklevel=4)
+
+
 def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=None, max_chunks=None,
         label="", progress=False, process_index=None, process_count=None, wait_timeout=None, poll_s=0.5):
     """Evaluate fn(ship, x0) for samples 0 .. n-1 of sampler, chunk by chunk.
@@ -340,6 +355,7 @@ def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=
     """
     n = _positive_int(n, "n (the number of samples)")
     chunk_size = _positive_int(chunk_size, "chunk_size (samples per chunk)")
+    _check_time_step(fn, sampler)
     chunk_size = min(chunk_size, n)
     pcount = jax.process_count() if process_count is None else _positive_int(process_count, "process_count")
     pindex = jax.process_index() if process_index is None else int(process_index)
