@@ -146,6 +146,7 @@ def _equilibrium(ship, s0, control, free, iterations):
     return s0._replace(**{k: z[i] for i, k in enumerate(free)})
 
 
+@jax.jit   # one compiled call, not one per primitive (the CLI's linearize paid ~0.3 s eager)
 def residual(ship, op: OperatingPoint):
     """|[u_dot v_dot p_dot r_dot]| at an operating point (SI), 0 at an equilibrium."""
     d = ship.derivatives(op.state, op.control)
