@@ -3,19 +3,19 @@ four SR108 logs at 2 Hz whose rudder commands switch between samples, made
 by a ship with 10 coefficients changed, written as jaxship trial logs with
 no initial state (plus the true ship file).
 
-    python -m identification.acceptance OUT_DIR
+    python -m identification.acceptance OUT_DIR [--seed N]
     jaxship fit sr108 OUT_DIR/{zz10,zz20,turn35,prbs}.csv --free "$(cat OUT_DIR/free.txt)" \\
         --truth OUT_DIR/truth.toml --report OUT_DIR/report.json
 
 Simulation: RK4 on a 0.01 s step with the exact switch instants; noise
-identification.synthetic.SIGMAS; seeds fixed. docs/identification.md
+identification.synthetic.SIGMAS; seeds fixed (--seed N: other noise and
+another PRBS schedule, N = 0 being the default set). docs/identification.md
 ("Measured results") reports the fit.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +35,7 @@ def prbs(amplitude_deg, duration, seed):
     return synthetic.schedule(sw, duration)
 
 
-def write(out_dir) -> list:
+def write(out_dir, seed=0) -> list:
     import identification  # noqa: F401  (float64)
     import jaxship
     from identification import synthetic
@@ -52,14 +52,21 @@ def write(out_dir) -> list:
     schedules = {"zz10": synthetic.zigzag_schedule(10, 50, 6.21, 300, 0.29),
                  "zz20": synthetic.zigzag_schedule(20, 60, 5.83, 300, 0.41),
                  "turn35": synthetic.schedule([(0.0, 0.0), (7.77, 35 * DEG), (160.31, -35 * DEG)], 320),
-                 "prbs": prbs(25, 400, 3)}
+                 "prbs": prbs(25, 400, 3 + seed)}
     paths = []
     for i, (name, sched) in enumerate(schedules.items()):
-        log = synthetic.logger_log(truth, sched, x0, rate_hz=2.0, fine_dt=0.01, seed=10 + i, name=name)
+        log = synthetic.logger_log(truth, sched, x0, rate_hz=2.0, fine_dt=0.01, seed=10 + i + 100 * seed,
+                                  name=name)
         paths.append(write_trial(log, out / f"{name}.csv"))
     return paths
 
 
 if __name__ == "__main__":
-    for p in write(sys.argv[1] if len(sys.argv) > 1 else "acceptance_logs"):
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m identification.acceptance", description=__doc__.split("\n")[0])
+    ap.add_argument("out_dir", nargs="?", default="acceptance_logs")
+    ap.add_argument("--seed", type=int, default=0, help="noise and PRBS seed set (0 = the documented set)")
+    args = ap.parse_args()
+    for p in write(args.out_dir, args.seed):
         print(p)

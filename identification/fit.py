@@ -104,6 +104,17 @@ class FitResult:
         return s.replace(params={k: np.float64(np.asarray(v)) for k, v in s.params.items()})
 
 
+def _z_bounds(problem):
+    """Bounds of the full z: the problem's own (z_bounds, e.g. switch instants
+    within their sample intervals) when it has them, else the coefficients'
+    bounds and open nuisance parameters."""
+    if hasattr(problem, "z_bounds"):
+        return problem.z_bounds()
+    lo, hi = problem.params.z_bounds()
+    extra = problem.size - problem.params.size
+    return (np.concatenate([lo, np.full(extra, -np.inf)]), np.concatenate([hi, np.full(extra, np.inf)]))
+
+
 def _project(z, lo, hi):
     return np.clip(z, lo, hi)
 
@@ -298,9 +309,7 @@ def _bar(progress, total, initial, desc):
 
 def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0):
     res_fn, jac_fn = problem.compiled()
-    lo, hi = problem.params.z_bounds() if problem.size == problem.params.size else (
-        np.concatenate([problem.params.z_bounds()[0], np.full(problem.size - problem.params.size, -np.inf)]),
-        np.concatenate([problem.params.z_bounds()[1], np.full(problem.size - problem.params.size, np.inf)]))
+    lo, hi = _z_bounds(problem)
     if saved is not None:
         z = np.asarray(saved["z"], dtype=float)
         lam, nu, it = float(saved["lam"]), float(saved["nu"]), int(saved["iteration"])
@@ -319,10 +328,17 @@ def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress
         with _SigintGuard() as guard:
             while it < max_iter:
                 g = J.T @ r
-                if np.max(np.abs(g)) < gtol:
+                # active set: a parameter on a bound whose gradient points out of the box stays there
+                # (otherwise its projected step spoils the model's predicted reduction and LM crawls)
+                held = ((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0))
+                if np.max(np.abs(np.where(held, 0.0, g))) < gtol:
                     status, message = "converged", f"gradient below {gtol:g}"
                     break
                 H = J.T @ J
+                if held.any():
+                    keep = ~held
+                    H = H * np.outer(keep, keep) + np.diag(held.astype(float))
+                    g = np.where(held, 0.0, g)
                 if method == "lm":
                     D = np.maximum(np.diag(H), 1e-12 * max(np.max(np.diag(H)), 1e-300))
                     accepted, tries = False, 0
@@ -397,10 +413,7 @@ def _solve(A, b):
 def _optax(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, learning_rate):
     import optax
 
-    lo, hi = problem.params.z_bounds()
-    if problem.size != problem.params.size:
-        lo = np.concatenate([lo, np.full(problem.size - problem.params.size, -np.inf)])
-        hi = np.concatenate([hi, np.full(problem.size - problem.params.size, np.inf)])
+    lo, hi = _z_bounds(problem)
     opt = optax.lbfgs() if method == "lbfgs" else optax.adam(learning_rate)
     data = problem.data
 

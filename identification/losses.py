@@ -240,7 +240,7 @@ class _Loss:
         family = self.__dict__.get("_family")
         if family is None:
             res = jax.jit(lambda z, d: self.data_residuals(z, d))
-            jac = jax.jit(jax.jacfwd(lambda z, d: (self.data_residuals(z, d),) * 2, has_aux=True))
+            jac = jax.jit(self._data_jacobian)
             family = self._family = (res, jac)
         res, jac = family
         data, Jp, params = self.data, self.prior_jacobian(), self.params
@@ -259,6 +259,10 @@ class _Loss:
                     jnp.concatenate([r, params.prior_residuals(jnp.asarray(z)[: params.size])]))
 
         return residuals, jacobian
+
+    def _data_jacobian(self, z, data):
+        """(d data_residuals / dz, data_residuals) at z (forward mode)."""
+        return jax.jacfwd(lambda z, d: (self.data_residuals(z, d),) * 2, has_aux=True)(z, data)
 
     def cost(self, z):
         """0.5 |residuals(z)|^2 (data and priors), through the compiled residuals."""
@@ -330,12 +334,18 @@ class OutputError(_Loss):
     parameters (see initial_fields: None, "auto", "all", or field names); z is
     then [coefficients, per log its fields / STATE_SCALES], and the
     covariance of the coefficients is their marginal one.
+    estimate_switches: "auto" (default) = the rudder-command switch instants
+    of every log whose rudder input is "estimated" (meta["switch_plan"], see
+    identification.trials.switches) are nuisance parameters too, after the
+    initial states: (t_s - retimed start) / SWITCH_SCALE, bounded to the
+    sample interval of each switch (z_bounds); False = none (such a log's
+    rudder is then its retimed replay).
     """
 
     kind = "output-error"
 
     def __init__(self, ship, logs, free=None, dt=0.1, method="rk4", channels=None, priors=None, bounds=None,
-                 checkpoint=None, estimate_initial=None):
+                 checkpoint=None, estimate_initial=None, estimate_switches="auto"):
         if not isinstance(logs, (list, tuple)):
             logs = [logs]
         self.logs = list(logs)
@@ -349,18 +359,62 @@ class OutputError(_Loss):
         self.data = [p.data() for p in self.prepared]
         self._spec = estimate_initial
         self.init_fields = initial_fields(self.logs, self.prepared, estimate_initial)
+        self._switch_spec = estimate_switches
+        self.switch_plans = [lg.meta.get("switch_plan") if (estimate_switches and p.prescribe_delta) else None
+                             for lg, p in zip(self.logs, self.prepared)]
         self._batches = self._groups()
         if self.n_data == 0:
             raise ValueError("the logs have no measured samples to fit")
 
     @property
     def size(self):
-        return self.params.size + self.n_init
+        return self.params.size + self.n_init + self.n_switch
 
     @property
     def n_init(self):
         """Number of nuisance parameters: estimated initial-state fields, all logs."""
         return sum(len(f) for f in self.init_fields)
+
+    @property
+    def n_switch(self):
+        """Number of nuisance parameters: estimated rudder-command switch instants, all logs."""
+        return sum(len(pl["index"]) for pl in self.switch_plans if pl is not None)
+
+    def switch_offsets(self):
+        """Per log, the z index of its first switch instant (None without)."""
+        k, out = self.params.size + self.n_init, []
+        for pl in self.switch_plans:
+            out.append(None if pl is None else k)
+            k += 0 if pl is None else len(pl["index"])
+        return out
+
+    def switch_times(self, z):
+        """Per log, its switch instants (s) at z (None for a log without)."""
+        from identification.trials.switches import SWITCH_SCALE
+        z = np.asarray(z, dtype=float)
+        out = []
+        for pl, k in zip(self.switch_plans, self.switch_offsets()):
+            if pl is None:
+                out.append(None)
+                continue
+            n = len(pl["index"])
+            dz = z[k: k + n] if len(z) >= k + n else np.zeros(n)
+            out.append(pl["start"] + SWITCH_SCALE * dz)
+        return out
+
+    def z_bounds(self):
+        """(lo, hi) of the full z: the coefficients' bounds, open initial
+        states, each switch instant within its sample interval."""
+        from identification.trials.switches import SWITCH_SCALE
+        lo0, hi0 = self.params.z_bounds()
+        lo, hi = np.full(self.size, -np.inf), np.full(self.size, np.inf)
+        lo[: self.params.size], hi[: self.params.size] = lo0, hi0
+        for pl, k in zip(self.switch_plans, self.switch_offsets()):
+            if pl is not None:
+                n = len(pl["index"])
+                lo[k: k + n] = (pl["lo"] - pl["start"]) / SWITCH_SCALE
+                hi[k: k + n] = (pl["hi"] - pl["start"]) / SWITCH_SCALE
+        return lo, hi
 
     def z0(self):
         return np.zeros(self.size)
@@ -404,8 +458,30 @@ class OutputError(_Loss):
             offsets = np.cumsum([self.params.size] + [len(f) for f in self.init_fields])
             scatter = [(offsets[i] + j, b, STATE_FIELDS.index(f), STATE_SCALES[f])
                        for b, i in enumerate(idx) for j, f in enumerate(self.init_fields[i])]
-            out.append((idx, pd, pn, steps, np.stack(ctrl), x0, scatter))
+            switched = [(b, i) for b, i in enumerate(idx) if self.switch_plans[i] is not None]
+            out.append((idx, pd, pn, steps, np.stack(ctrl), x0, scatter, switched))
         return out
+
+    def _controls(self, ctrl, switched, ship, z):
+        """The batch's controls, with the rudder rate of every log whose switch
+        instants are estimated rebuilt from z (switches.step_rates)."""
+        if not switched or z is None:
+            return jnp.asarray(ctrl)
+        from identification.trials.switches import SWITCH_SCALE, step_rates
+        ctrl = jnp.asarray(ctrl)
+        offsets = self.switch_offsets()
+        steering = {k: ship.params[k] for k in ("delta_max", "delta_dot_max", "T_rudder")}
+        for b, i in switched:
+            pl, p, k = self.switch_plans[i], self.prepared[i], offsets[i]
+            n = len(pl["index"])
+            ts = jnp.asarray(pl["start"]) + SWITCH_SCALE * z[k: k + n]
+            layouts = self.__dict__.setdefault("_switch_layouts", {})
+            if i not in layouts:
+                from identification.trials.switches import step_layout
+                layouts[i] = step_layout(pl, p.t0, p.dt, p.steps)
+            rates = step_rates(pl, p.t0, p.dt, p.steps, ts, steering, layouts[i])
+            ctrl = ctrl.at[b, : p.steps, 0].set(rates)
+        return ctrl
 
     def _x0(self, x0, scatter, z):
         if not scatter or z is None:
@@ -417,18 +493,140 @@ class OutputError(_Loss):
         """Trajectories (state vectors on each log's grid, padded) per log index.
         z: the full parameter vector (for the estimated initial states)."""
         trajs = {}
-        for idx, pd, pn, steps, ctrl, x0, scatter in self._batches:
+        for idx, pd, pn, steps, ctrl, x0, scatter, switched in self._batches:
             model = PrescribedInputs(ship, pd, pn) if (pd or pn) else ship
             x0 = self._x0(x0, scatter, z)
+            ctrl = self._controls(ctrl, switched, ship, z)
 
             def run(x0v, c):
                 return simulate(model, State.from_vector(x0v), Control.from_vector(c), dt=self.dt, steps=steps,
                                 method=self.method, checkpoint=self.checkpoint, check=False).state
 
-            states = jax.vmap(run)(x0, jnp.asarray(ctrl))
+            states = jax.vmap(run)(x0, ctrl)
             for b, i in enumerate(idx):
                 trajs[i] = jax.tree.map(lambda a: a[b], states)
         return trajs
+
+    def local_nuisance(self):
+        """Per log, the z indices of its own nuisance parameters (initial
+        states, then switch instants): no other log depends on them."""
+        k0 = np.cumsum([self.params.size] + [len(f) for f in self.init_fields])
+        sw = self.switch_offsets()
+        out = []
+        for i, pl in enumerate(self.switch_plans):
+            idx = list(range(k0[i], k0[i] + len(self.init_fields[i])))
+            if pl is not None:
+                idx += list(range(sw[i], sw[i] + len(pl["index"])))
+            out.append(np.asarray(idx, dtype=int))
+        return out
+
+    def _data_jacobian(self, z, data):
+        """The jacobian by blocks: each log's simulation is differentiated
+        (forward mode, vmapped over the logs of a batch) only with respect to
+        the coefficients and its own nuisance parameters, which are then
+        scattered into their columns. The same matrix as jacfwd over all of z,
+        at a fraction of the cost when many nuisance parameters are free."""
+        npar = self.params.size
+        local = self.local_nuisance()
+        if sum(len(ix) for ix in local) == 0:
+            return super()._data_jacobian(z, data)
+        zc = z[:npar]
+        tangents = {}
+        for batch in self._batches:
+            idx = batch[0]
+            arrays, width = self._block_arrays(batch, local)
+            zl = jnp.stack([jnp.concatenate([z[local[i]], jnp.zeros(width - len(local[i]))]) for i in idx])
+            per_log = self._block_simulation(batch)
+            jac = jax.jacfwd(lambda a, l, *arr: (per_log(a, l, *arr),) * 2, argnums=(0, 1), has_aux=True)
+            (Jc, Jl), x = jax.vmap(jac, in_axes=(None, 0) + (0,) * len(arrays))(zc, zl, *arrays)
+            for b, i in enumerate(idx):
+                tangents[i] = (Jc[b], Jl[b], x[b])
+        rows_J, rows_r = [], []
+        data = self.data if data is None else data
+        for i, (p, ys) in enumerate(zip(self.prepared, data)):
+            Jc, Jl, x = tangents[i]
+            r = p.residuals(jaxship.Trajectory(None, State.from_vector(x), None), ys)
+            blocks = []
+            for c in p.channels:
+                def at(a):
+                    a0, a1 = a[c["idx"], c["field"]], a[c["idx"] + 1, c["field"]]
+                    return (a0 + c["w"][:, None] * (a1 - a0)) / c["sigma"]
+                Ji = jnp.zeros((len(c["y"]), self.size)).at[:, :npar].set(at(Jc))
+                if len(local[i]):
+                    Ji = Ji.at[:, local[i]].set(at(Jl)[:, : len(local[i])])
+                blocks.append(Ji)
+            rows_J.append(jnp.concatenate(blocks))
+            rows_r.append(r)
+        return jnp.concatenate(rows_J), jnp.concatenate(rows_r)
+
+    def _block_arrays(self, batch, local):
+        """Per-log arrays (stacked over the batch) for _block_simulation: the
+        approach state and controls, which state field each local nuisance
+        entry offsets (and by what scale; 0 = a switch instant), and the
+        switch layout (switches.step_layout, padded to the batch)."""
+        from identification.trials.switches import SWITCH_SCALE, step_layout
+        idx, pd, pn, steps, ctrl, x0, scatter, switched = batch
+        width = max(1, max(len(local[i]) for i in idx))
+        n_sw = max([1] + [len(self.switch_plans[i]["index"]) for i in idx if self.switch_plans[i] is not None])
+        lays = {i: step_layout(self.switch_plans[i], self.prepared[i].t0, self.dt, steps)
+                for i in idx if self.switch_plans[i] is not None}
+        slots = max([1] + [lay[1].shape[1] for lay in lays.values()])
+        fields, scales, sw_pos, starts, layout_idx, layout_lev, grid, d0, has_sw, live = ([] for _ in range(10))
+        for b, i in enumerate(idx):
+            f = np.zeros(width, dtype=int)
+            sc = np.zeros(width)
+            for j, name in enumerate(self.init_fields[i]):
+                f[j], sc[j] = STATE_FIELDS.index(name), STATE_SCALES[name]
+            fields.append(f)
+            scales.append(sc)
+            pl, n_i = self.switch_plans[i], len(self.init_fields[i])
+            pos, st = np.zeros(n_sw, dtype=int), np.full(n_sw, np.inf)
+            li, lv = np.full((steps, slots), n_sw, dtype=int), np.zeros((steps, slots + 1))
+            s0 = self.prepared[i].t0 + self.dt * np.arange(steps)
+            if pl is not None:
+                m = len(pl["index"])
+                pos[:m] = n_i + np.arange(m)
+                st[:m] = pl["start"]
+                _, lay_i, lay_v = lays[i]
+                li[:, : lay_i.shape[1]] = np.where(lay_i < 0, n_sw, lay_i)
+                lv[:, : lay_v.shape[1]] = lay_v
+                lv[:, lay_v.shape[1]:] = lay_v[:, -1:]
+            has_sw.append(pl is not None)
+            sw_pos.append(pos)
+            starts.append(st)
+            layout_idx.append(li)
+            layout_lev.append(lv)
+            grid.append(s0)
+            d0.append(0.0 if pl is None else pl["d0"])
+            live.append(np.arange(steps) < self.prepared[i].steps)
+        arrays = (x0, ctrl, np.stack(fields), np.stack(scales), np.stack(sw_pos), np.stack(starts),
+                  np.stack(layout_idx), np.stack(layout_lev), np.stack(grid), np.asarray(d0), np.asarray(has_sw),
+                  np.stack(live))
+        self._switch_scale = SWITCH_SCALE
+        return tuple(jnp.asarray(a) for a in arrays), width
+
+    def _block_simulation(self, batch):
+        """One log's state vectors (steps + 1, fields) as a function of the
+        coefficients, its local nuisance entries and its _block_arrays row
+        (vmapped over the batch by _data_jacobian)."""
+        from identification.trials.switches import SWITCH_SCALE, replay_rates
+        idx, pd, pn, steps, *_ = batch
+        npar = self.params.size
+
+        def per_log(zc, zl, x0, ctrl, fields, scales, sw_pos, starts, lay_idx, lay_lev, grid, d0, has_sw, live):
+            ship = self.params.ship_at(zc)
+            model = PrescribedInputs(ship, pd, pn) if (pd or pn) else ship
+            x = x0.at[fields].add(zl * scales)
+            if pd:
+                ts = jnp.concatenate([starts + SWITCH_SCALE * zl[sw_pos], jnp.array([jnp.inf])])
+                steering = {k: ship.params[k] for k in ("delta_max", "delta_dot_max", "T_rudder")}
+                rates = replay_rates(grid, lay_idx, lay_lev, ts, d0, self.dt, steering)
+                ctrl = ctrl.at[:, 0].set(jnp.where(has_sw, jnp.where(live, rates, 0.0), ctrl[:, 0]))
+            return simulate(model, State.from_vector(x), Control.from_vector(ctrl), dt=self.dt, steps=steps,
+                            method=self.method, checkpoint=self.checkpoint, check=False).state.to_vector()
+
+        del npar
+        return per_log
 
     def data_residuals(self, z, data=None):
         ship = self.params.ship_at(z[: self.params.size])
@@ -468,8 +666,17 @@ class OutputError(_Loss):
         z = np.asarray(z, dtype=float)
         ship = self.params.ship_at(jnp.asarray(z[: self.params.size]))
         x0s = self.initial_states(z)
-        return [p.simulate(ship, x0=State(**{k: jnp.asarray(x0[k], dtype=float) for k in STATE_FIELDS}),
-                           method=self.method) for p, x0 in zip(self.prepared, x0s)]
+        out = []
+        for i, (p, x0) in enumerate(zip(self.prepared, x0s)):
+            x0 = State(**{k: jnp.asarray(x0[k], dtype=float) for k in STATE_FIELDS})
+            if self.switch_plans[i] is None:
+                out.append(p.simulate(ship, x0=x0, method=self.method))
+                continue
+            ctrl = np.stack([np.asarray(p.controls.delta_c), np.asarray(p.controls.n_c)], axis=-1)[None]
+            ctrl = self._controls(ctrl, [(0, i)], ship, jnp.asarray(z))[0]
+            out.append(simulate(p.model(ship), x0, Control.from_vector(ctrl), dt=p.dt, steps=p.steps,
+                                method=self.method, check=False))
+        return out
 
     def with_params(self, ship=None, free=None, logs=None, priors=None):
         """A copy with another ship / free set / logs (same dt, method, initial-state choice)."""
@@ -477,7 +684,8 @@ class OutputError(_Loss):
                            free if free is not None else self.params.names, self.dt, self.method,
                            priors=self.params.priors if priors is None else priors,
                            bounds=self.params.bounds,
-                           estimate_initial=self.init_fields if logs is None else self._estimate_spec)
+                           estimate_initial=self.init_fields if logs is None else self._estimate_spec,
+                           estimate_switches=getattr(self, "_switch_spec", "auto"))
 
     @property
     def _estimate_spec(self):
@@ -515,7 +723,8 @@ class MultipleShooting(_Loss):
 
     def __init__(self, ship, logs, free=None, segments=4, dt=0.1, method="rk4", continuity_weight=100.0,
                  priors=None, bounds=None, channels=None):
-        self.base = OutputError(ship, logs, free, dt, method, channels, priors, bounds)
+        # no switch-time parameters here: a log with rudder input "estimated" keeps its retimed rudder
+        self.base = OutputError(ship, logs, free, dt, method, channels, priors, bounds, estimate_switches=False)
         self.params = self.base.params
         self.logs = self.base.logs
         self.method = method

@@ -175,6 +175,11 @@ def report_text(rep) -> str:
         if has_true:
             line += f" {c['true']:>13.6g} {_pct(c['error_rel']):>9}"
         L.append(line + flag)
+    if rep.get("switch_times"):
+        from identification.workflow import switch_text
+        L.append("")
+        L.append("  rudder-command switch instants (rudder input 'estimated'), estimate+-se in s:")
+        L.extend(switch_text(rep["switch_times"]))
     ident = rep["identifiability"]
     L.append("")
     L.append(f"  condition number of the scaled jacobian: {ident['condition_number']:.3g}")

@@ -44,6 +44,7 @@ class Identifiability:
     condition: float = float("nan")
     n_data: int = 0
     noise_scale: float = 1.0
+    nuisance_sd_z: object = None  # sd of the nuisance entries of z (initial states, switch instants), z units
 
     def interval(self, level_z=Z95):
         return self.values - level_z * self.se, self.values + level_z * self.se
@@ -177,8 +178,9 @@ def analyse(problem, z, J=None, threshold=0.1, scale_by_residual=False, data_onl
                      "suggest": suggest_manoeuvre([c for c, _ in comb], params.ship.model)})
     poorly = [n for n, rs in zip(params.names, rel) if not rs <= threshold]
     cond = float(S.max() / S.min()) if S.size and S.min() > 0 else float("inf")
+    nuisance = np.sqrt(np.maximum(np.diag(cov_full)[npar:] * noise, 0.0))
     return Identifiability(list(params.names), values, se, rel, corr, S, weak, poorly, threshold, cond,
-                           int(n_data), noise)
+                           int(n_data), noise, nuisance)
 
 
 def minimal_priors(problem, z, rel_sd=0.3, threshold=0.1, J=None) -> list:

@@ -94,7 +94,7 @@ class Options:
     predict_start: bool = False       # also predict the validation logs with the starting ship
     echo: object = None               # print-like callable for progress lines; None = quiet
     initial_state: str = "auto"       # "auto" (estimate where the sidecar gives none) | "estimate" | "given"
-    rudder_input: str = "auto"        # "auto" | "command" | "measured" | "retimed" (identification.trials.inputs)
+    rudder_input: str = "auto"        # "auto" | "command" | "measured" | "retimed" | "estimated" (trials.inputs)
 
 
 @dataclass
@@ -118,6 +118,7 @@ class WorkflowResult:
     validation: list = field(default_factory=list)      # prediction rows of the validation logs
     start_validation: list = field(default_factory=list)
     simulations: dict = field(default_factory=dict)     # {"fitted"|"validation": [(log, Trajectory)]}
+    validation_report: dict | None = None               # identification.validation.validate of the validation logs
     files: list = field(default_factory=list)
 
     @property
@@ -182,7 +183,9 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
     notes = []
     warnings = []
     logs, rudder_notes = _choose_inputs(logs, opts, ship, notes, warnings)
-    validation = [choose_rudder(lg, opts.rudder_input, ship)[0] for lg in validation]
+    # validation logs are predicted, not fitted: their switch instants stay retimed
+    validation = [choose_rudder(lg, "retimed" if opts.rudder_input == "estimated" else opts.rudder_input, ship,
+                                auto_switched="retimed")[0] for lg in validation]
     for lg in logs:
         warnings.extend(plausibility(lg, ship))
     if redundant:
@@ -223,7 +226,7 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
     if opts.initial_guess:
         ee = losses.EquationError(ship, logs, free=free, priors=priors)
         guess = fit_problem(ee, method="lm", max_iter=10, progress=False)
-        z0 = np.concatenate([guess.z, np.zeros(oe.n_init)])
+        z0 = np.concatenate([guess.z, np.zeros(oe.size - oe.params.size)])
         notes.append(f"initial guess from equation-error regression ({guess.iterations} iterations)")
     if opts.loss == "multiple-shooting":
         problem = losses.MultipleShooting(ship, logs, free=free, segments=opts.segments, dt=opts.dt, priors=priors)
@@ -247,6 +250,7 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
     rep = report_mod.build_report(result, ident, truth=truth, notes=notes + [f"WARNING: {w}" for w in warnings],
                                   command=opts.command, initial_state=init_report)
     rep["rudder_input"] = rudder_notes
+    rep["switch_times"] = switch_report(result.problem, result.z, ident)
     rep["warnings"] = warnings
     text = report_mod.report_text(rep)
     _say(opts, text)
@@ -277,11 +281,20 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
         out.start_validation = [predict(ship, lg, opts.dt)[0] for lg in validation]
     rep["prediction"] = {"fitted": out.fitted, "validation": out.validation,
                          "start_validation": out.start_validation}
-    lines = ["validation (not fitted) " + prediction_text(row) for row in out.validation]
+    lines = []
+    if validation:
+        # what identification.validation.validate reports (RMS, zigzag overshoots, turning figures)
+        from identification import validation as validation_mod
+        out.validation_report = validation_mod.validate(out.ship, validation, dt=opts.dt)
+        rep["validation"] = out.validation_report
+        lines = validation_mod.text(out.validation_report, "validation (not fitted)").splitlines()
     for line in lines:
         _say(opts, line)
     out.text = "\n".join([text, *lines])
     if opts.report:
+        if opts.plot and out.validation_report is not None:
+            pp = Path(opts.plot)
+            out.validation_report["plots"] = [str(pp.with_name(pp.stem + "_validation" + pp.suffix))]
         json_path, text_path = report_paths(opts.report)
         report_mod.write_report(rep, json_path)
         atomic.write_text(text_path, out.text + "\n")
@@ -325,7 +338,8 @@ def _atomic_plots(result, rep, out, plot_path):
         tmp_path = tmpdir / target.name
         written = list(plots.all_plots(result.problem, result, rep, tmp_path))
         if out.validation:
-            written += _validation_plot(out.simulations["validation"], tmp_path)
+            written += _validation_plot(out, tmp_path, opts_dt=result.problem.dt if hasattr(result.problem, "dt")
+                                        else 0.5)
         final = []
         for w in written:
             dest = target.parent / Path(w).name
@@ -358,10 +372,55 @@ def check_options(opts):
         raise ParameterError(f"rudder_input (--rudder-input) = {opts.rudder_input!r}: one of {RUDDER_CHOICES}")
 
 
+def switch_report(problem, z, ident):
+    """Per log whose switch instants were fitted: each instant (s) with its
+    standard error (from the full covariance, identification.uncertainty),
+    its sample interval, the retimed start and whether it ended on a bound.
+    None when no instant was fitted."""
+    from identification.trials.switches import SWITCH_SCALE
+
+    if not getattr(problem, "n_switch", 0):
+        return None
+    sd = getattr(ident, "nuisance_sd_z", None)
+    out = {}
+    for lg, pl, k, ts in zip(problem.logs, problem.switch_plans, problem.switch_offsets(), problem.switch_times(z)):
+        if pl is None:
+            continue
+        rows = []
+        for j, t_s in enumerate(ts):
+            se = None if sd is None else float(sd[k + j - problem.params.size] * SWITCH_SCALE)
+            lo, hi = float(pl["lo"][j]), float(pl["hi"][j])
+            rows.append({"sample": int(pl["index"][j]), "interval_s": [lo, hi], "retimed_s": float(pl["start"][j]),
+                         "estimate_s": float(t_s), "se_s": se,
+                         "at_bound": bool(min(t_s - lo, hi - t_s) < 1e-6)})
+        out[lg.name] = rows
+    return out
+
+
+def switch_text(rows_by_log) -> list:
+    """Report lines for switch_report's dict."""
+    lines = []
+    for name, rows in (rows_by_log or {}).items():
+        ses = [r["se_s"] for r in rows if r["se_s"] is not None]
+        moved = max((abs(r["estimate_s"] - r["retimed_s"]) for r in rows), default=0.0)
+        lines.append(f"  {name}: {len(rows)} switch instants fitted (nuisance parameters, each bounded to its sample "
+                     f"interval): se {min(ses, default=float('nan')):.3g}-{max(ses, default=float('nan')):.3g} s, "
+                     f"at most {moved:.3g} s from the retimed start, {sum(r['at_bound'] for r in rows)} on a bound")
+        lines.append("    " + ", ".join(f"{r['estimate_s']:.3f}" + (f"+-{r['se_s']:.3f}" if r["se_s"] is not None
+                                                                       else "") for r in rows))
+    return lines
+
+
 def _choose_inputs(logs, opts, ship, notes, warnings):
     out, rows = [], []
+    # multiple shooting has no switch-time parameters: a switched log is retimed there
+    auto_switched = "retimed" if opts.loss == "multiple-shooting" else "estimated"
+    choice = opts.rudder_input
+    if choice == "estimated" and opts.loss == "multiple-shooting":
+        notes.append("--rudder-input estimated with multiple shooting: switch instants retimed, not fitted")
+        choice = "retimed"
     for lg in logs:
-        new, note = choose_rudder(lg, opts.rudder_input, ship)
+        new, note = choose_rudder(lg, choice, ship, auto_switched=auto_switched)
         out.append(new)
         rows.append(note)
         if note.get("warning"):
@@ -495,9 +554,14 @@ def prediction_text(row):
     return " ".join(parts)
 
 
-def _validation_plot(pairs, plot_path):
-    from jaxship.plots import trajectory
+def _validation_plot(out, plot_path, opts_dt=0.5):
+    """STEM_validation.png: identification.validation.validate's measured vs
+    predicted figure of the validation logs."""
+    from identification import validation as validation_mod
     path = Path(plot_path)
-    return trajectory.measured_vs_simulated(pairs, path.with_name(path.stem + "_validation" + path.suffix),
-                                            title="validation logs (not used in the fit)",
-                                            labels=("measured", "predicted"))
+    logs = [lg for lg, _ in out.simulations["validation"]]
+    target = path.with_name(path.stem + "_validation" + path.suffix)
+    rep = validation_mod.validate(out.ship, logs, plot=target, dt=opts_dt)
+    if out.validation_report is not None:
+        out.validation_report["plots"] = [str(target.parent.parent / Path(p).name) for p in rep["plots"]]
+    return rep["plots"]

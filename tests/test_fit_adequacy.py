@@ -89,7 +89,8 @@ def test_between_sample_switches_are_detected(case):
     true_t = np.array([s[0] for s in sched["switches"][1:]])
     est_t = np.array([log.t[k] - lead for k, lead in zip(check["index"], check["lead_all_s"])])
     np.testing.assert_allclose(est_t, true_t, atol=0.05)        # switch instants to 0.05 s at 2 Hz
-    assert choose_rudder(log, "auto", ship)[1]["rudder_input"] == "retimed"
+    assert choose_rudder(log, "auto", ship)[1]["rudder_input"] == "estimated"
+    assert choose_rudder(log, "auto", ship, auto_switched="retimed")[1]["rudder_input"] == "retimed"
     note = choose_rudder(log, "command", ship)[1]
     assert "--rudder-input" in note["warning"]                  # a forced replay is warned about
 
@@ -100,8 +101,25 @@ def test_fit_with_the_tools_options_recovers_truth_and_wrong_model_is_flagged(ca
     res = workflow.run(ship, [log], options=workflow.Options(free=FREE, dt=0.5, progress=False, truth=truth))
     rep = res.report
     assert rep["initial_state"]["logs"]["zz"]["choice"] == "estimated"
-    assert rep["rudder_input"][0]["rudder_input"] == "retimed"
+    assert rep["rudder_input"][0]["rudder_input"] == "estimated"
     assert rep["verdict"] == "adequate", rep["adequacy"]["message"]
+    # the switch instants, fitted as nuisance parameters, recover the true ones
+    # (the generator holds the command over each 0.02 s step: a switch acts at the next step)
+    true_t = np.ceil(np.array([s[0] for s in sched["switches"][1:]]) / 0.02 - 1e-9) * 0.02
+    rows = rep["switch_times"]["zz"]
+    est_t, se_t = np.array([r["estimate_s"] for r in rows]), np.array([r["se_s"] for r in rows])
+    assert np.all(np.abs(est_t - true_t) < np.maximum(4 * se_t, 0.005)), (est_t - true_t, se_t)
+    assert np.all(se_t < 0.02) and np.all(np.abs(est_t - true_t) < 0.02)
+    assert all(r["interval_s"][0] <= r["estimate_s"] <= r["interval_s"][1] for r in rows)
+    assert "switch instants fitted" in res.text
+    # without them (each switch at the sample that first logs it: a sample-and-hold timing) the same
+    # fit is inadequate: the measured rudder, now compared, disagrees
+    problem = res.result.problem
+    lo, hi = problem.z_bounds()
+    z_hold = np.array(res.result.z)
+    k = problem.switch_offsets()[0]
+    z_hold[k:] = hi[k:]
+    assert adequacy.assess(problem, z_hold)["verdict"] == "inadequate"
     for n in FREE:
         c = rep["coefficients"][n]
         assert abs(c["estimate"] - c["true"]) < 3 * c["se"], (n, c)

@@ -14,13 +14,19 @@ bypassing the steering machine), or both. The choice, per log:
                 rudder (a command that changed between samples), replayed
                 through the steering machine on a fine grid and prescribed:
                 the measured rudder's timing without its noise
+    "estimated" like "retimed", but each switch instant is then a nuisance
+                parameter of the fit (started from the retimed instant,
+                bounded to its sample interval; identification.trials.switches),
+                and the measured rudder stays a compared channel
     "auto"      the sidecar's "rudder_input" when it declares one; else
                 "command", unless the log has both and the measured rudder
                 moves before the logged command does (a command that
                 switched between samples, which a sample-and-hold replay
-                simulates up to one sample late): then "retimed"
+                simulates up to one sample late): then "estimated"
+                (auto_switched picks "retimed" instead, e.g. for multiple
+                shooting, which has no switch-time parameters)
 
-The sidecar key is ``"rudder_input": "command" | "measured"``; the CLI option
+The sidecar key is ``"rudder_input": "command" | "measured" | "retimed" | "estimated"``; the CLI option
 ``jaxship fit --rudder-input`` overrides it for every log.
 
 Early-switch detection (early_switches): replay the logged command through
@@ -40,7 +46,8 @@ import numpy as np
 
 from identification.trials.log import TrialLog
 
-CHOICES = ("auto", "command", "measured", "retimed")
+CHOICES = ("auto", "command", "measured", "retimed", "estimated")
+DECLARABLE = ("command", "measured", "retimed", "estimated")
 FINE_STEP = 0.01        # s: the grid of a retimed rudder
 MIN_EXCESS = math.radians(0.05)
 
@@ -122,32 +129,36 @@ def retimed_rudder(log: TrialLog, ship, check=None, step=FINE_STEP):
     return tf, replay_steering(tf, cmd, ship, d0, substeps=2)
 
 
-def choose_rudder(log: TrialLog, choice="auto", ship=None):
-    """(log with meta["rudder_input"] set, note dict) for one log; see the module docstring."""
+def choose_rudder(log: TrialLog, choice="auto", ship=None, auto_switched="estimated"):
+    """(log with meta["rudder_input"] set, note dict) for one log; see the module
+    docstring. auto_switched: what "auto" picks for a log whose commands
+    switched between samples ("estimated" or "retimed")."""
     if choice not in CHOICES:
         raise ValueError(f"rudder input {choice!r}: choose one of {CHOICES}")
     declared = log.meta.get("rudder_input")
     name = log.path or log.name
-    if declared is not None and declared not in ("command", "measured"):
-        raise ValueError(f"{name}: sidecar field 'rudder_input' is {declared!r}; use \"command\" or \"measured\"")
+    if declared is not None and declared not in DECLARABLE:
+        raise ValueError(f"{name}: sidecar field 'rudder_input' is {declared!r}; use one of {list(DECLARABLE)}")
     has_c, has_m = "delta_c" in log.columns, "delta" in log.columns
     check = early_switches(log, ship) if (ship is not None and has_c and has_m) else None
     if choice == "auto":
         if declared is not None:
             chosen, why = declared, "declared in the sidecar"
         elif check is not None and check["detected"]:
-            chosen = "retimed"
+            chosen = auto_switched
             why = (f"the measured rudder moves before the logged command at {check['early']} of "
                    f"{check['switches']} command changes (commands switched between samples, by up to "
-                   f"{max(check['lead_s']):.2f} s): switch instants estimated from the measured rudder")
+                   f"{max(check['lead_s']):.2f} s): switch instants "
+                   + ("fitted as nuisance parameters, started from the measured rudder's timing"
+                      if chosen == "estimated" else "estimated from the measured rudder"))
         else:
             chosen, why = ("command" if has_c else "measured"), "default"
     else:
         chosen, why = choice, "chosen (--rudder-input)"
-    if chosen in ("measured", "retimed") and not has_m:
+    if chosen in ("measured", "retimed", "estimated") and not has_m:
         raise ValueError(f"{name}: rudder input {chosen!r} needs a measured rudder column 'delta'")
-    if chosen == "retimed" and (not has_c or ship is None):
-        raise ValueError(f"{name}: rudder input 'retimed' needs the commanded rudder 'delta_c' and the ship")
+    if chosen in ("retimed", "estimated") and (not has_c or ship is None):
+        raise ValueError(f"{name}: rudder input {chosen!r} needs the commanded rudder 'delta_c' and the ship")
     if chosen == "command" and not has_c:
         raise ValueError(f"{name}: rudder input 'command' needs a commanded rudder column 'delta_c'")
     meta = dict(log.meta)
@@ -157,13 +168,17 @@ def choose_rudder(log: TrialLog, choice="auto", ship=None):
     if chosen == "measured":
         cols.pop("delta_c", None)   # the prescribed rudder is the input; delta is no longer compared
         fine.pop("delta", None)
-    if chosen == "retimed":
+    if chosen in ("retimed", "estimated"):
         check = check if check is not None else early_switches(log, ship)
         fine["delta"] = retimed_rudder(log, ship, check)
+    if chosen == "estimated":
+        from identification.trials.switches import refine_from_rudder, switch_plan
+        # read by losses.OutputError; started from the instants that fit the measured rudder alone
+        meta["switch_plan"] = refine_from_rudder(log, switch_plan(log, check), ship)
     note = {"log": log.name, "rudder_input": chosen, "why": why,
             "early_switches": None if check is None else {k: v for k, v in check.items()
                                                           if k not in ("index", "lead_all_s")}}
-    if chosen == "retimed":
+    if chosen in ("retimed", "estimated"):
         note["switch_leads_s"] = [round(x, 4) for x in check["lead_all_s"]]
     if chosen == "command" and check is not None and check["detected"]:
         note["warning"] = (f"{log.name}: the measured rudder moves before the logged command at {check['early']} "

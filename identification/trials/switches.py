@@ -1,0 +1,205 @@
+"""Rudder-command switch instants as fit parameters (rudder input "estimated").
+
+A logger records the rudder command as held at each sample, so a command
+that changed between samples k-1 and k appears first at sample k. The switch
+instant t_s is then only known to lie in (t[k-1], t[k]]. Rudder input
+"estimated" makes each such instant a nuisance parameter of output error
+(like the estimated initial states): started from the retimed estimate
+(identification.trials.inputs.early_switches), bounded to its sample
+interval, and fitted together with the coefficients. The measured rudder
+delta stays a compared channel, so it is what mostly pins the instants.
+
+The rudder is rebuilt, differentiably in the instants, from the ship's
+steering machine (jaxship.actuators.steering_rate: first order with time
+constant T_rudder, rate-limited to delta_dot_max, command clipped to
+delta_max) by its exact solution: under a constant command c the error
+e = c - delta shrinks at the rate limit until |e| = delta_dot_max * T_rudder,
+then decays as exp(-t / T_rudder) (flow). Each simulation step is split at
+the switch instants that may fall in it (known statically from the sample
+intervals), and the flows under the old and the new command are chained:
+
+    delta(s + dt) = flow(flow(delta(s), old, t_s - s), new, s + dt - t_s)
+
+which is exact and differentiable in t_s (with t_s clipped to the step).
+The rebuilt rudder, sampled on the simulation grid, is prescribed to the
+hull simulation as piecewise linear (PrescribedInputs), like a retimed or
+measured rudder; the measured rudder is compared with it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+SWITCH_SCALE = 0.1      # s: one unit of a switch-time nuisance parameter
+
+
+def switch_plan(log, check) -> dict:
+    """Static description of a log's switches for the fit: the sample index k
+    of each command change, its interval (t[k-1], t[k]], its start (the retimed
+    instant t[k] - lead), the command levels before/after each, and the
+    approach rudder d0 (mean of the first measured samples)."""
+    t = np.asarray(log.t, dtype=float)
+    dc = np.asarray(log.columns["delta_c"], dtype=float)
+    index = [int(k) for k in check["index"]]
+    lo = np.array([t[k - 1] for k in index], dtype=float)
+    hi = np.array([t[k] for k in index], dtype=float)
+    start = np.array([t[k] - lead for k, lead in zip(index, check["lead_all_s"])], dtype=float)
+    start = np.clip(start, lo, hi)
+    levels = np.array([dc[0]] + [dc[k] for k in index], dtype=float)
+    dm = np.asarray(log.columns["delta"], dtype=float)[:5]
+    d0 = float(np.mean(dm[np.isfinite(dm)])) if np.isfinite(dm).any() else 0.0
+    return {"index": index, "lo": lo, "hi": hi, "start": start, "levels": levels, "d0": d0}
+
+
+def flow(d, c, tau, rate, T):
+    """The steering machine's exact solution: the rudder after `tau` s under the
+    constant command c from the rudder d (JAX)."""
+    e = c - d
+    a = jnp.abs(e)
+    band = rate * T
+    t_full = jnp.maximum(a - band, 0.0) / rate        # time spent at the rate limit
+    e_lin = e - jnp.sign(e) * rate * tau
+    e_exp = jnp.sign(e) * jnp.minimum(a, band) * jnp.exp(-(tau - t_full) / T)
+    return c - jnp.where(tau <= t_full, e_lin, e_exp)
+
+
+def step_layout(plan, t0, dt, steps):
+    """Static per-step arrays for rudder_on_grid: the switches that may fall in
+    each step (index into the instants, -1 = none; P slots) and the command
+    levels in force before, between and after them (P + 1)."""
+    lo, hi, levels = np.asarray(plan["lo"]), np.asarray(plan["hi"]), np.asarray(plan["levels"], dtype=float)
+    s = t0 + dt * np.arange(steps)
+    slots = []
+    for k in range(steps):
+        js = [j for j in range(len(lo)) if lo[j] < s[k] + dt and hi[j] > s[k]]
+        slots.append(js)
+    P = max([1] + [len(js) for js in slots])
+    idx = np.full((steps, P), -1, dtype=int)
+    lev = np.empty((steps, P + 1))
+    for k, js in enumerate(slots):
+        before = int(np.sum(hi <= s[k])) if not js else js[0]
+        seq = [levels[before]] + [levels[j + 1] for j in js]
+        seq += [seq[-1]] * (P + 1 - len(seq))
+        idx[k, : len(js)] = js
+        lev[k] = seq
+    return s, idx, lev
+
+
+def rudder_on_grid(t0, dt, steps, d0, levels, t_switch, delta_max, delta_dot_max, T_rudder, layout=None,
+                   plan=None):
+    """The rudder angle at t0 + dt * [0..steps] (JAX, differentiable in
+    t_switch and the steering parameters) when the command steps from
+    levels[j] to levels[j + 1] at t_switch[j] (ordered); see the module
+    docstring. layout: step_layout's arrays (computed from plan when not given)."""
+    if layout is None:
+        plan = dict(plan or {}, levels=levels)
+        if "lo" not in plan:   # no intervals given: each instant's own step
+            plan["lo"] = plan["hi"] = np.asarray(t_switch, dtype=float)
+        layout = step_layout(plan, t0, dt, steps)
+    s, idx, lev = layout
+    ts = jnp.concatenate([jnp.asarray(t_switch, dtype=jnp.float64), jnp.array([jnp.inf])])
+    # split points of each step: its start, the switches in it (clipped to it), its end
+    cuts = jnp.clip(ts[jnp.asarray(np.where(idx < 0, len(ts) - 1, idx))] - s[:, None], 0.0, dt)
+    taus = jnp.diff(jnp.concatenate([jnp.zeros((steps, 1)), cuts, jnp.full((steps, 1), dt)], axis=1), axis=1)
+    lev = jnp.clip(jnp.asarray(lev), -delta_max, delta_max)
+
+    def body(d, x):
+        tau, c = x
+        for j in range(tau.shape[0]):
+            d = flow(d, c[j], tau[j], delta_dot_max, T_rudder)
+        return d, d
+
+    d0 = jnp.asarray(d0, dtype=jnp.float64)
+    _, ds = jax.lax.scan(body, d0, (taus, lev))
+    return jnp.concatenate([d0[None], ds])
+
+
+def replay_rates(grid, idx, lev, ts, d0, dt, steering):
+    """rudder_on_grid's per-step rates from traced layout arrays (for vmap):
+    grid (steps,) step starts, idx (steps, P) indices into ts (ts[-1] = inf
+    marks an empty slot), lev (steps, P + 1) command levels."""
+    cuts = jnp.clip(ts[idx] - grid[:, None], 0.0, dt)
+    steps = grid.shape[0]
+    taus = jnp.diff(jnp.concatenate([jnp.zeros((steps, 1)), cuts, jnp.full((steps, 1), dt)], axis=1), axis=1)
+    lev = jnp.clip(lev, -steering["delta_max"], steering["delta_max"])
+
+    def body(d, x):
+        tau, c = x
+        d_new = d
+        for j in range(tau.shape[0]):
+            d_new = flow(d_new, c[j], tau[j], steering["delta_dot_max"], steering["T_rudder"])
+        return d_new, (d_new - d) / dt
+
+    _, rates = jax.lax.scan(body, jnp.asarray(d0, dtype=jnp.float64), (taus, lev))
+    return rates
+
+
+def step_rates(plan, t0, dt, steps, t_switch, ship_params, layout=None):
+    """Per simulation step, the rate of the piecewise-linear rudder (the
+    prescribed input of PrescribedInputs): diff(rudder_on_grid) / dt."""
+    d = rudder_on_grid(t0, dt, steps, plan["d0"], plan["levels"], t_switch, ship_params["delta_max"],
+                       ship_params["delta_dot_max"], ship_params["T_rudder"], layout=layout, plan=plan)
+    return (d[1:] - d[:-1]) / dt
+
+
+def rudder_numpy(plan, t0, dt, steps, t_switch, ship):
+    """The rebuilt rudder on the grid as NumPy (for fine_inputs and plots)."""
+    P = {k: float(np.asarray(ship.params[k])) for k in ("delta_max", "delta_dot_max", "T_rudder")}
+    d = rudder_on_grid(t0, dt, steps, plan["d0"], plan["levels"], np.asarray(t_switch, dtype=float),
+                       P["delta_max"], P["delta_dot_max"], P["T_rudder"], plan=plan)
+    return t0 + dt * np.arange(steps + 1), np.asarray(d)
+
+
+def refine_from_rudder(log, plan, ship, grid_step=0.05, iterations=20):
+    """The plan with its starts refined by fitting the switch instants to the
+    measured rudder alone (the rebuilt rudder on a `grid_step` grid against
+    delta at its samples; projected Gauss-Newton with Levenberg damping,
+    instants kept in their intervals). Cheap (no hull simulation), it starts
+    the joint fit next to its optimum; the joint fit then refines the
+    instants with every channel and reports their standard errors."""
+    if not len(plan["index"]):
+        return plan
+    t = np.asarray(log.t, dtype=float)
+    dm = np.asarray(log.columns["delta"], dtype=float)
+    ok = np.isfinite(dm)
+    sigma = float((log.meta.get("sigmas") or {}).get("delta", 0.0)) or math.radians(0.1)
+    t0, steps = float(t[0]), max(1, int(math.ceil((t[-1] - t[0]) / grid_step - 1e-9)))
+    layout = step_layout(plan, t0, grid_step, steps)
+    P = {k: float(np.asarray(ship.params[k])) for k in ("delta_max", "delta_dot_max", "T_rudder")}
+    pos = (t[ok] - t0) / grid_step
+    i = np.clip(np.floor(pos + 1e-9).astype(int), 0, steps - 1)
+    w = np.clip(pos - i, 0.0, 1.0)
+    y = dm[ok]
+
+    def residuals(ts):
+        d = rudder_on_grid(t0, grid_step, steps, plan["d0"], plan["levels"], ts, P["delta_max"],
+                           P["delta_dot_max"], P["T_rudder"], layout=layout)
+        return (d[i] + w * (d[i + 1] - d[i]) - y) / sigma
+
+    jac = jax.jit(jax.jacfwd(residuals))
+    res = jax.jit(residuals)
+    ts = np.asarray(plan["start"], dtype=float).copy()
+    lo, hi = np.asarray(plan["lo"]), np.asarray(plan["hi"])
+    r = np.asarray(res(ts))
+    cost, lam = float(r @ r), 1e-3
+    for _ in range(iterations):
+        J = np.asarray(jac(ts))
+        g, H = J.T @ r, J.T @ J
+        D = np.maximum(np.diag(H), 1e-12)
+        improved = False
+        for _ in range(10):
+            new = np.clip(ts - np.linalg.solve(H + lam * np.diag(D), g), lo, hi)
+            r_new = np.asarray(res(new))
+            c_new = float(r_new @ r_new)
+            if c_new < cost:
+                improved = cost - c_new > 1e-10 * cost
+                ts, r, cost, lam = new, r_new, c_new, max(lam / 3, 1e-9)
+                break
+            lam *= 4
+        if not improved:
+            break
+    return dict(plan, start=ts, start_retimed=np.asarray(plan["start"]))

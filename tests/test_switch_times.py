@@ -1,0 +1,124 @@
+"""Rudder-command switch instants as fit parameters (rudder input "estimated",
+identification.trials.switches): the exact steering-machine replay against a
+fine-step NumPy integration, its derivative in the switch instant against the
+rate limit, the block jacobian of output error against plain jacfwd, the
+bounded Levenberg-Marquardt step, and the choices around it."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import identification as idf
+from identification import losses, synthetic, workflow
+from identification.trials.inputs import choose_rudder, replay_steering
+from identification.trials.switches import rudder_on_grid
+
+DEG = math.pi / 180.0
+RATE, T, DMAX = 5 * DEG, 1.0, 35 * DEG          # sr108's steering machine
+
+
+@pytest.mark.slow
+def test_exact_replay_matches_a_fine_numpy_integration(sr108):
+    ts = np.array([3.13, 9.71, 10.2])             # two switches 0.49 s apart share a step
+    levels = np.array([0.0, 20.0, -10.0, 40.0]) * DEG   # 40 deg is clipped to delta_max
+    d = np.asarray(rudder_on_grid(0.0, 0.5, 40, 0.0, levels, ts, DMAX, RATE, T,
+                                  plan={"lo": ts - 0.5, "hi": ts + 0.01}))
+    tf = np.arange(0.0, 20.0 + 1e-9, 0.002)
+    cmd = levels[np.searchsorted(ts, tf + 1e-12, side="right")]
+    ref = np.interp(0.5 * np.arange(41), tf, replay_steering(tf, cmd, sr108, 0.0, substeps=2))
+    assert np.max(np.abs(d - ref)) < 0.002 * DEG
+
+
+@pytest.mark.slow
+def test_switch_derivative_is_minus_the_rate_limit_on_the_ramp():
+    # from rest at 0, a 20 deg command at t_s: on the ramp delta(t) = RATE (t - t_s), so d delta / d t_s = -RATE
+    def at_grid(t_s):
+        return rudder_on_grid(0.0, 0.5, 10, 0.0, jnp.array([0.0, 20 * DEG]), t_s[None], DMAX, RATE, T,
+                              plan={"lo": np.array([1.0]), "hi": np.array([1.5])})
+    t_s = jnp.array(1.23)
+    deriv = np.asarray(jax.jacfwd(at_grid)(t_s))
+    np.testing.assert_allclose(deriv[3:6], -RATE, rtol=1e-12)   # t = 1.5, 2.0, 2.5 s: on the ramp
+    np.testing.assert_allclose(deriv[:3], 0.0, atol=0)           # before the switch
+    fd = (np.asarray(at_grid(t_s + 1e-6)) - np.asarray(at_grid(t_s - 1e-6))) / 2e-6
+    np.testing.assert_allclose(deriv, fd, atol=1e-7)             # also in the exponential tail
+
+
+@pytest.fixture(scope="module")
+def short_logs(sr108):
+    from jaxship.manoeuvres.runners import approach_state
+    x0 = approach_state(sr108, 80.0)
+    sched = synthetic.zigzag_schedule(15, 20, 3.3, 30)
+    switched = synthetic.logger_log(sr108, sched, x0, seed=3, name="zz", fine_dt=0.1)
+    plain = synthetic.logger_log(sr108, synthetic.schedule([(0.0, 0.0), (5.0, 10 * DEG)], 30.0), x0, seed=4,
+                                 name="step", fine_dt=0.1)
+    return ([choose_rudder(switched, "estimated", sr108)[0], choose_rudder(plain, "measured", sr108)[0]],
+            sched)
+
+
+@pytest.mark.slow
+def test_block_jacobian_equals_jacfwd_over_all_parameters(sr108, short_logs):
+    logs, _ = short_logs
+    # (Euler: the same algebra as RK4 for this comparison, a quarter of the compile time)
+    oe = losses.OutputError(sr108, logs, free="Y_v,N_r", dt=1.0, method="euler", estimate_initial="auto")
+    assert oe.n_switch == len(logs[0].meta["switch_plan"]["index"]) > 0 and oe.n_init > 0
+    z = jnp.asarray(np.random.default_rng(0).normal(0.0, 0.05, oe.size))
+    J_dense, r_dense = jax.jit(losses._Loss._data_jacobian.__get__(oe))(z, oe.data)
+    J_block, r_block = jax.jit(oe._data_jacobian)(z, oe.data)
+    np.testing.assert_allclose(np.asarray(r_block), np.asarray(r_dense), rtol=0, atol=1e-12)
+    scale = np.max(np.abs(np.asarray(J_dense)))
+    np.testing.assert_allclose(np.asarray(J_block), np.asarray(J_dense), rtol=0, atol=1e-12 * scale)
+    lo, hi = oe.z_bounds()
+    k = oe.switch_offsets()[0]
+    plan = logs[0].meta["switch_plan"]
+    np.testing.assert_allclose(plan["start"] + 0.1 * lo[k:k + oe.n_switch], plan["lo"])   # t[k-1] .. t[k]
+    np.testing.assert_allclose(plan["start"] + 0.1 * hi[k:k + oe.n_switch], plan["hi"])
+
+
+class _Box(losses._Loss):
+    """r = z - target: a problem whose optimum lies outside the box [-1, 1] in z_0."""
+
+    kind = "test"
+
+    def __init__(self, ship):
+        self.params = losses.ParameterSet(ship, ["Y_v", "N_r"])
+        self.size, self.n_data, self.logs = 2, 2, []
+        self.target = jnp.array([3.0, 0.5])
+
+    def data_residuals(self, z, data=None):
+        return jnp.stack([z[0] - self.target[0] + 0.1 * z[1] ** 2, 2.0 * (z[1] - self.target[1])])
+
+    def z0(self):
+        return np.zeros(2)
+
+    def z_bounds(self):
+        return np.array([-1.0, -np.inf]), np.array([1.0, np.inf])
+
+
+def test_lm_holds_a_parameter_on_its_bound_and_converges(sr108):
+    res = idf.fit(_Box(sr108), method="lm", progress=False, max_iter=50, tol=1e-12)
+    assert res.status == "converged"
+    assert res.z[0] == 1.0                                 # on its bound, not past it
+    # with z_0 = 1: d/dz_1 [(0.1 z_1^2 - 2)^2 + 4 (z_1 - 0.5)^2] = 0, i.e. 0.04 z^3 + 7.2 z - 4 = 0
+    roots = np.roots([0.04, 0.0, 7.2, -4.0])
+    z1 = float(roots[np.abs(roots.imag) < 1e-12].real[0])
+    assert abs(res.z[1] - z1) < 1e-6 and res.iterations < 15
+
+
+@pytest.mark.slow
+def test_estimated_choices(sr108, short_logs):
+    logs, _ = short_logs
+    log = logs[0]
+    # the sidecar may declare it; multiple shooting, which has no switch parameters, retimes instead
+    declared = type(log)(log.t, log.columns, {**log.meta, "rudder_input": "estimated"}, None)
+    assert choose_rudder(declared, "auto", sr108)[1]["rudder_input"] == "estimated"
+    notes, warnings = [], []
+    opts = workflow.Options(rudder_input="estimated", loss="multiple-shooting")
+    (ms_log,), (note,) = workflow._choose_inputs([log], opts, sr108, notes, warnings)
+    assert note["rudder_input"] == "retimed" and any("retimed, not fitted" in n for n in notes)
+    assert "delta" in log.channels and "delta" not in ms_log.channels    # compared only when estimated
+    with pytest.raises(ValueError, match="rudder_input"):
+        choose_rudder(type(log)(log.t, log.columns, {**log.meta, "rudder_input": "guessed"}, "x.csv"), "auto",
+                      sr108)
