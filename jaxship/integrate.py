@@ -15,6 +15,7 @@ def euler_step(f, x, c, dt):
 
 
 def rk4_step(f, x, c, dt):
+    f = jax.jit(f)   # the four stages share one trace of the model (same shapes): a quarter of the tracing
     k1 = f(x, c)
     k2 = f(_axpy(dt / 2, k1, x), c)
     k3 = f(_axpy(dt / 2, k2, x), c)
