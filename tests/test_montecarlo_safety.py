@@ -113,6 +113,15 @@ def test_bad_sample_counts_are_refused(sr108, tmp_path, capsys):
     assert not (tmp_path / "x.csv").exists()
 
 
+def test_default_csv_never_replaces_a_file_the_user_did_not_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "montecarlo.csv").write_text("someone's results\n")
+    rc = cli.main(["montecarlo", "sr108", "--n", "2", "--chunk", "2", "--duration", "1", "--dt", "0.5"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "montecarlo.csv exists and --out was not given" in err, err
+    assert (tmp_path / "montecarlo.csv").read_text() == "someone's results\n"
+
+
 @pytest.mark.slow
 def test_out_defaults_into_out_dir_and_nonfinite_samples_fail_loudly(tmp_path, capsys):
     """N_r = gauss:3 (the probe's case) makes some rollouts blow up: they are counted, named, and the

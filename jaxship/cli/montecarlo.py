@@ -91,7 +91,8 @@ def add_parser(sub):
                    help="samples per chunk (default 10000; --manoeuvre 200, imo 25: each keeps its whole trajectory "
                         "in memory while it runs)")
     p.add_argument("--out-dir", help="keep per-chunk results here and resume from them (shared by all processes)")
-    p.add_argument("--out", default=None, help="CSV to write (default montecarlo.csv, inside --out-dir if given)")
+    p.add_argument("--out", default=None, help="CSV to write (default montecarlo.csv, inside --out-dir if given; "
+                                               "without either, an existing ./montecarlo.csv is not replaced)")
     p.add_argument("--json", metavar="FILE.json", help="--manoeuvre: write bands and IMO probabilities as JSON")
     p.add_argument("--plot", metavar="PREFIX", help="--manoeuvre: PREFIX_fan.png and PREFIX_metrics.png")
     p.add_argument("--allow-nonfinite", action="store_true",
@@ -175,6 +176,10 @@ def run(args):
     pindex, pcount = _start_processes(args)
     ship = _ship(args)
     out = args.out or (str(Path(args.out_dir) / "montecarlo.csv") if args.out_dir else "montecarlo.csv")
+    if not args.out and not args.out_dir and Path(out).exists():
+        # the default name is the user's only if they named it: never replace a file they did not
+        raise FileExistsError(f"{Path(out).resolve()} exists and --out was not given: name the CSV with "
+                              f"--out (the same name replaces it) or give --out-dir")
     rpm = args.rpm
     x0 = ship.initial_state(u=args.u0, n=rpm)
     state = {"u": mc.Gaussian(args.u0_sd, relative=False)} if args.u0_sd > 0 else {}
