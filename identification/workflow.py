@@ -257,6 +257,7 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
     if rep.get("verdict") == "inadequate":
         _say(opts, "jaxship fit: WARNING: " + rep["adequacy"]["message"], file=sys.stderr)
     fitted = result.ship()
+    logs = _with_fitted_switches(logs, result)
     if opts.meta:
         fitted.meta.update(opts.meta)
     out = WorkflowResult(ship, truth, free, notes, priors, raw, result, ident, rep, text, fitted, rms_start,
@@ -394,6 +395,26 @@ def switch_report(problem, z, ident):
                          "estimate_s": float(t_s), "se_s": se,
                          "at_bound": bool(min(t_s - lo, hi - t_s) < 1e-6)})
         out[lg.name] = rows
+    return out
+
+
+def _with_fitted_switches(logs, result):
+    """The logs whose switch instants were fitted, with their rebuilt rudder at
+    the fitted instants as the prescribed input (for predictions of them)."""
+    problem = result.problem
+    if not getattr(problem, "n_switch", 0):
+        return logs
+    from identification.trials import TrialLog
+    from identification.trials.switches import rudder_numpy
+
+    step = 0.05
+    out = []
+    for lg, pl, ts in zip(logs, problem.switch_plans, problem.switch_times(result.z)):
+        if pl is not None:
+            steps = max(1, int(math.ceil((lg.t[-1] - lg.t[0]) / step - 1e-9)))
+            fine = rudder_numpy(pl, float(lg.t[0]), step, steps, ts, result.ship())
+            lg = TrialLog(lg.t, lg.columns, lg.meta, lg.path, {**lg.fine_inputs, "delta": fine})
+        out.append(lg)
     return out
 
 

@@ -1,0 +1,57 @@
+"""`jaxship fit --validate` (identification.workflow) reports what
+identification.validation.validate reports: for a turning log the advance,
+transfer, tactical and steady diameters and the speed loss, measured and
+predicted, in the text and JSON reports, and the measured-vs-predicted plot."""
+
+import json
+import math
+
+import jax.numpy as jnp
+import pytest
+
+import jaxship
+from identification import workflow
+from identification.trials import from_trajectory
+from jaxship.metrics import turning_metrics
+from jaxship.state import Control
+
+DEG = math.pi / 180.0
+
+
+def turn(ship, seconds, rudder_deg, dt=0.5):
+    u = 7.0
+    n = float(ship.params.get("n_max", 100.0)) * 0.8 if "n_max" in ship.params else 100.0
+    steps = int(round(seconds / dt))
+    ctrl = Control(jnp.full(steps, rudder_deg * DEG), jnp.full(steps, n))
+    x0 = ship.initial_state(u=u, n=n)
+    return jaxship.simulate(ship, x0, ctrl, dt=dt, steps=steps)
+
+
+@pytest.mark.slow
+def test_validate_reports_turning_figures_and_plots(tmp_path, sr108):
+    sig = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "u": 0.02, "x": 1.0, "y": 1.0}
+    train = from_trajectory(turn(sr108, 60.0, 20.0), ("psi", "r", "u"), every=2, sigmas=sig,
+                            meta={"name": "stbd"})
+    held_out = turn(sr108, 200.0, -30.0)
+    check = from_trajectory(held_out, tuple(sig), every=2, sigmas=sig, meta={"name": "port"})
+    report, plot = tmp_path / "fit.json", tmp_path / "fit.png"
+    res = workflow.run(sr108, [train], [check], free="N_r", dt=0.5, max_iter=1, progress=False,
+                       report=str(report), plot=str(plot))
+    (row,) = res.validation_report["logs"]
+    assert row["log"] == "port" and row["kind"] == "turning"
+    # the measured figures against jaxship.metrics on the simulated history itself (an independent call)
+    ref = turning_metrics(held_out, execute_time=0.0, L=float(sr108.params["L"]))
+    for key in ("advance_m", "transfer_m", "tactical_diameter_m", "steady_diameter_m", "speed_loss_frac"):
+        assert row["turning"][key]["measured"] == pytest.approx(float(ref[key]), rel=0.05, abs=1.0), key   # 1 s samples vs 0.5 s
+        # fitted from the true ship and noise-free logs, predicted on the same 0.5 s grid: the true figures
+        assert row["turning"][key]["predicted"] == pytest.approx(float(ref[key]), rel=1e-3, abs=0.05), key
+    data = json.loads(report.read_text())
+    assert data["validation"]["logs"][0]["turning"]["tactical_diameter_m"]["measured"] > 0
+    assert data["validation"]["summary"]["n_logs"] == 1
+    text = report.with_suffix(".txt").read_text()
+    assert "validation (not fitted)" in text and "tactical_diameter_m" in text and "advance_m" in text
+    validation_png = tmp_path / "fit_validation.png"
+    assert validation_png.exists() and validation_png.stat().st_size > 1000
+    assert data["validation"]["plots"] == [str(validation_png)]
+    # the older prediction rows stay (datasets/fit_kvlcc2.py reads them)
+    assert res.validation[0]["log"] == "port" and res.simulations["validation"][0][0] is not None
