@@ -21,16 +21,24 @@ The start (every change from kvlcc2-mmg is listed in the written file):
     propeller leaves the ship 13-15% slow at the logged rpm (the captive tests
     used another model and propeller); R'_0 then stays free in the fit, held
     by the u channel;
-  * delta_0 (a static inflow-angle offset at the rudder, the propeller's
-    asymmetry) starts at minus the mean approach rudder of the training logs
-    (so that the start runs straight as the logs do) and is fitted.
+  * with --asymmetry only, delta_0 (a static inflow-angle offset at the
+    rudder, the propeller's asymmetry) is freed, started at 0: a coefficient
+    that starts at 0 gets the prior scale 0.1 rad (losses.ParameterSet), so it
+    is in effect free (started at -(approach rudder) with a relative prior it
+    came out the same, +0.23 deg; docs/kvlcc2.md).
 Priors: the captive-test values are real prior information. The fit puts
 relative priors (sd 30%, centred on the published values) on the coefficients
 identification.minimal_priors selects at the start: those without which some
 other coefficient is not identified (relative se > 10%).
 Free: the model's default free set (hull; wake and thrust deduction; rudder
-inflow epsilon, kappa, l'_R, gamma_R; roll lever arms and damping) plus
-delta_0; the exact products (jaxship.models.mmg.IDENTIFICATION) stay fixed.
+inflow epsilon, kappa, l'_R, gamma_R; roll lever arms and damping) less FIXED
+(plus delta_0 with --asymmetry); the exact products stay fixed.
+The fit prescribes the logged rudder (the input the model saw). Every
+prediction is reported twice (identification.validation): with the logged
+rudder prescribed, and as the zigzag manoeuvre closed loop (rudder="zigzag":
+reversals triggered by the simulated heading through the steering machine,
+from the log's approach and set-up; the held-out run's reversal instants are
+its response, not an input). docs/kvlcc2.md gives both.
 """
 
 from __future__ import annotations
@@ -123,7 +131,7 @@ def start_ship(d, train, calibration="rpm"):
     prop, kt_err = marin_propeller(d)
     U0, n0 = sv.approach(train)
     trim = approach_rudder(train)
-    ship = pub.replace(delta_0=np.float64(-trim if "delta_0" in EXTRA_FREE else 0.0), delta_dot_max=np.float64(sv.rudder_rate(train) * DEG))
+    ship = pub.replace(delta_0=np.float64(0.0), delta_dot_max=np.float64(sv.rudder_rate(train) * DEG))
     marin = ship.replace(**{k: np.float64(v) for k, v in prop.items()})
     info = {"calibration": calibration, "U0_m_s": U0, "n0_rpm": n0, "approach_rudder_deg": trim / DEG,
             "kt_fit_max_err": kt_err, "published_speed_m_s": straight_speed(pub, n0),
@@ -248,7 +256,7 @@ def main(argv=None):
                     help="self-propulsion point: rpm (rpm_excess, captive-test propeller; default) or resistance "
                          "(R'_0 with MARIN's propeller)")
     ap.add_argument("--asymmetry", action="store_true",
-                    help="also fit delta_0 (a static rudder inflow-angle offset), starting at -(mean approach rudder)")
+                    help="also fit delta_0 (a static rudder inflow-angle offset), started at 0 (in effect no prior)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     global EXTRA_FREE
@@ -263,7 +271,9 @@ def main(argv=None):
         results["approach"] = info
         for name, ship in (("kvlcc2-mmg", pub), ("kvlcc2-bj", jaxship.load_ship("kvlcc2-bj"))):
             results[name] = validation.validate(ship, logs, plot=img / f"kvlcc2_published_{name}.png")
-            print(validation.text(results[name], name))
+            results[name + "_closed_loop"] = validation.validate(ship, logs, rudder="zigzag")
+            print(validation.text(results[name], name + ", logged rudder"))
+            print(validation.text(results[name + "_closed_loop"], name + ", zigzag closed loop"))
         results["turning_kvlcc2-mmg"] = turning_predictions(pub, info["n0_rpm"], 0.0)
         results["turning_kvlcc2-bj"] = turning_predictions(jaxship.load_ship("kvlcc2-bj"), info["n0_rpm"], 0.0)
         print(json.dumps({k: results[k] for k in ("approach", "turning_kvlcc2-mmg", "turning_kvlcc2-bj")}, indent=1))
@@ -277,9 +287,11 @@ def main(argv=None):
                                           progress=not args.no_progress, priors=args.priors,
                                            prior_sd=args.prior_sd, calibration=args.calibration)
             v = validation.validate(res.ship, test_logs)
+            vc = validation.validate(res.ship, test_logs, rudder="zigzag")
             rows.append({"held_out": held, "train": train, "fit_s": info["fit_s"], "status": res.status,
-                         "iterations": res.result.iterations, "validation": v})
-            print(f"held out {held}: {res.status}, {info['fit_s']:.0f} s; " + validation.text(v, "prediction"))
+                         "iterations": res.result.iterations, "validation": v, "validation_closed_loop": vc})
+            print(f"held out {held}: {res.status}, {info['fit_s']:.0f} s; " + validation.text(v, "logged rudder")
+                  + "\n" + validation.text(vc, "zigzag closed loop"), flush=True)
         results["leave_one_out"] = rows
         validation.write_json(results, img / "kvlcc2_mmg_loo.json")
         return 0
@@ -297,6 +309,11 @@ def main(argv=None):
                     if hasattr(res.ident, "names") else None})
     results["fitted"] = validation.validate(res.ship, train_logs, plot=img / "kvlcc2_mmg_fit.png")
     results["predicted"] = validation.validate(res.ship, test_logs, plot=img / "kvlcc2_mmg_prediction.png")
+    results["fitted_closed_loop"] = validation.validate(res.ship, train_logs, rudder="zigzag")
+    results["predicted_closed_loop"] = validation.validate(res.ship, test_logs, rudder="zigzag",
+                                                           plot=img / "kvlcc2_mmg_prediction_closed_loop.png")
+    bj_ship = jaxship.load_ship("kvlcc2-bj")
+    results["kvlcc2-bj_closed_loop"] = validation.validate(bj_ship, train_logs + test_logs, rudder="zigzag")
     print(f"{res.status} after {res.result.iterations} iterations in {info['fit_s']:.1f} s; straight speed at "
           f"{info['n0_rpm']:.1f} rpm {info['fitted_speed_m_s']:.4f} vs approach {info['U0_m_s']:.4f} m/s "
           f"({100 * info['fitted_speed_error_frac']:+.2f}%); priors on {list(res.priors)}; poorly {res.ident.poorly}")
@@ -304,6 +321,9 @@ def main(argv=None):
     print(json.dumps(results["turning"], indent=1))
     print(validation.text(results["fitted"], "fitted"))
     print(validation.text(results["predicted"], "predicted"))
+    print(validation.text(results["fitted_closed_loop"], "fitted, zigzag closed loop"))
+    print(validation.text(results["predicted_closed_loop"], "predicted, zigzag closed loop"))
+    print(validation.text(results["kvlcc2-bj_closed_loop"], "kvlcc2-bj, zigzag closed loop"))
     validation.write_json(results, img / "kvlcc2_mmg_fit.json")
     return 0 if res.status == "converged" else 1
 

@@ -22,6 +22,20 @@ grid of identification.workflow.simulate_log. Per log it reports:
 
 and a summary (the largest heading RMS and overshoot errors). `plot` writes
 one figure of measured against predicted histories (jaxship.plots.trajectory).
+
+rudder="zigzag" predicts a zigzag log as the manoeuvre it is, closed loop
+(zigzag_replay): the rudder is reversed when the SIMULATED heading change
+from the execute heading reaches the switching angle, through the ship's
+steering machine, so the log's reversal instants (its response) are not an
+input. What is taken from the log is the test's definition and set-up only:
+the approach state, the approach rudder (held until execute), the execute
+time, the first side, the switching angle, the rudder angle held on each side
+(the median of the log's plateaus; MARIN's zz_10 holds -10.7/+9.9 deg) and
+the mean shaft speed (commanded). With the logged rudder prescribed
+(rudder="logged", the default) a prediction whose heading lags the run still
+reverses at the run's instants, so its second overshoot measures the timing
+mismatch rather than the ship; for a course-unstable ship (the KVLCC2) that
+mismatch grows through the slow second leg of a 10/10 zigzag.
 """
 
 from __future__ import annotations
@@ -30,11 +44,14 @@ import json
 import math
 from pathlib import Path
 
+import jax.numpy as jnp
 import numpy as np
 
 from identification import workflow
+from identification.trials.prepare import PreparedLog
 from jaxship import atomic
-from jaxship.metrics import turning_metrics
+from jaxship.metrics import turning_metrics, zigzag_metrics
+from jaxship.state import Control, Trajectory
 
 DEG = math.pi / 180.0
 TURNING_KEYS = ("advance_m", "transfer_m", "tactical_diameter_m", "steady_diameter_m", "speed_loss_frac",
@@ -68,14 +85,97 @@ def _turning_row(ship, log, sim):
             for k in TURNING_KEYS}
 
 
-def validate(ship, logs, *, plot=None, dt=0.5, labels=("measured", "predicted")) -> dict:
+RUDDER_INPUTS = ("logged", "zigzag")
+_STEP_BLOCK = 200   # closed-loop runs are padded to a multiple of this many steps: one compilation for similar logs
+
+
+def zigzag_set_up(log):
+    """The zigzag's definition and set-up from a log (not its response): a dict of execute_time_s,
+    first_side, switch_rad, approach_rudder_rad (mean before execute), rudder_starboard_rad and
+    rudder_port_rad (medians of the plateaus beyond half the switching angle) and n_rpm (mean)."""
+    t, d = np.asarray(log.t), workflow.rudder(log)
+    te = workflow.execute_time(log)
+    switch = workflow.switch_deg(log) * DEG
+    stbd, port = d[d > 0.5 * switch], d[d < -0.5 * switch]
+    if stbd.size == 0 or port.size == 0:
+        raise ValueError(f"{log.name}: a zigzag needs rudder plateaus on both sides (rudder column "
+                         f"{log.rudder_input!r} has {stbd.size} samples beyond +{switch / 2 / DEG:g} deg and "
+                         f"{port.size} beyond -{switch / 2 / DEG:g} deg)")
+    n = np.asarray(log.columns[log.shaft_input], dtype=float)
+    return {"execute_time_s": float(te), "first_side": float(workflow.first_side(log)), "switch_rad": float(switch),
+            "approach_rudder_rad": float(np.mean(d[t <= te])), "rudder_starboard_rad": float(np.median(stbd)),
+            "rudder_port_rad": float(np.median(port)), "n_rpm": float(np.mean(n[np.isfinite(n)]))}
+
+
+def _zigzag_replay_controller(t, x, cs):
+    """Heading-triggered zigzag; the set-up rides in the controller state (one compilation for all logs)."""
+    side, psi_ref, executed, te, switch, approach, stbd, port, n_c = cs
+    now = executed | (t >= te - 1e-9)
+    psi_ref = jnp.where(executed, psi_ref, x.psi)       # latched at the execute sample
+    dpsi = x.psi - psi_ref
+    flip = now & (((side > 0) & (dpsi >= switch)) | ((side < 0) & (dpsi <= -switch)))
+    side = jnp.where(flip, -side, side)
+    delta_c = jnp.where(now, jnp.where(side > 0, stbd, port), approach)
+    return Control(delta_c + 0.0 * x.u, n_c + 0.0 * x.u), (side, psi_ref, now, te, switch, approach, stbd, port, n_c)
+
+
+def zigzag_replay(ship, log, dt=0.5):
+    """The log's zigzag simulated closed loop from its approach state (see the module docstring):
+    a Trajectory on the log's dt grid."""
+    from jaxship import simulate
+
+    p = PreparedLog(log, dt)
+    su = zigzag_set_up(log)
+    x0 = p.x0_state()._replace(delta=jnp.asarray(su["approach_rudder_rad"]), n=jnp.asarray(float(p.x0["n"])))
+    cs0 = tuple(jnp.asarray(v) for v in (su["first_side"], 0.0)) + (jnp.asarray(False),) + tuple(
+        jnp.asarray(su[k]) for k in ("execute_time_s", "switch_rad", "approach_rudder_rad", "rudder_starboard_rad",
+                                      "rudder_port_rad", "n_rpm"))
+    steps = int(math.ceil(p.steps / _STEP_BLOCK) * _STEP_BLOCK)
+    traj = simulate(ship, x0, _zigzag_replay_controller, dt=p.dt, steps=steps, controller_state=cs0, check=False)
+    keep = p.steps + 1
+    st = type(traj.state)(*(np.asarray(f)[:keep] for f in traj.state))
+    ctrl = Control(*(np.asarray(f)[:keep] for f in traj.control)) if traj.control is not None else Control(st.delta, st.n)
+    return Trajectory(np.asarray(traj.t)[:keep], st, ctrl)
+
+
+def _predict_closed_loop(ship, log, dt):
+    """workflow.predict's row, with the zigzag simulated closed loop (zigzag_replay)."""
+    sim = zigzag_replay(ship, log, dt)
+    t = np.asarray(sim.t)
+    row = {"log": Path(log.path).name if log.path else log.name, "duration_s": float(log.duration),
+           "rudder": "zigzag", "set_up": zigzag_set_up(log)}
+    for name, key, unit in workflow.PREDICTED:
+        if name not in log.columns:
+            continue
+        col = np.asarray(log.columns[name], dtype=float)
+        ok = np.isfinite(col)
+        y = np.interp(t, log.t[ok], col[ok])
+        row[key] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
+    kw = dict(switch_deg=workflow.switch_deg(log), first_side=workflow.first_side(log),
+              execute_time=workflow.execute_time(log))
+    ms, mm = zigzag_metrics(sim, **kw), zigzag_metrics(workflow.log_trajectory(log), **kw)
+    for k in workflow.ZIGZAG_METRICS:
+        row[k] = {"measured": float(mm[k]), "simulated": float(ms[k]), "error": float(ms[k] - mm[k])}
+    return row, sim
+
+
+def validate(ship, logs, *, plot=None, dt=0.5, labels=("measured", "predicted"),
+             rudder="logged") -> dict:
     """Predict each log from its own initial state and inputs; {"logs": [row per log],
     "summary": {...}, "plots": [paths]}. Rows hold the RMS errors (rms_psi_deg, rms_r_deg_s,
     rms_phi_deg, rms_u_m_s), for zigzags overshoot_1_deg / overshoot_2_deg / time_to_first_reversal_s
-    as {"measured", "predicted", "error"}, for turning logs the TURNING_KEYS the same way."""
+    as {"measured", "predicted", "error"}, for turning logs the TURNING_KEYS the same way.
+    rudder: "logged" (the log's rudder prescribed) or "zigzag" (zigzag logs closed loop,
+    zigzag_replay; other logs as logged)."""
+    if rudder not in RUDDER_INPUTS:
+        raise ValueError(f"validate: rudder={rudder!r}, one of {RUDDER_INPUTS}")
     rows, pairs = [], []
     for log in logs:
-        row, sim = workflow.predict(ship, log, dt)
+        if rudder == "zigzag" and workflow.is_zigzag(log):
+            row, sim = _predict_closed_loop(ship, log, dt)
+        else:
+            row, sim = workflow.predict(ship, log, dt)
+            row["rudder"] = "logged"
         for k in workflow.ZIGZAG_METRICS:
             if k in row:
                 row[k] = {"measured": row[k]["measured"], "predicted": row[k]["simulated"], "error": row[k]["error"]}
@@ -84,7 +184,7 @@ def validate(ship, logs, *, plot=None, dt=0.5, labels=("measured", "predicted"))
             row["turning"] = _turning_row(ship, log, sim)
         rows.append(row)
         pairs.append((log, sim))
-    summary = {"ship": ship.name, "n_logs": len(rows)}
+    summary = {"ship": ship.name, "n_logs": len(rows), "rudder": rudder}
     for key in ("rms_psi_deg", "rms_r_deg_s", "rms_phi_deg"):
         vals = [r[key] for r in rows if key in r]
         if vals:

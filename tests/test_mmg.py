@@ -249,3 +249,39 @@ def test_validate_a_turning_log_with_a_pull_out():
     assert abs(turn["steady_diameter_m"]["error"]) < 1e-6 * L and abs(turn["tactical_diameter_m"]["error"]) < 1e-6 * L
     assert turn["end_time_s"]["measured"] == pytest.approx(900.0, abs=1.5 * dt)
     assert 0.2 < turn["speed_loss_frac"]["measured"] < 0.9
+
+
+@pytest.mark.slow
+def test_validate_a_zigzag_closed_loop_is_the_manoeuvre_runner():
+    """validation.validate(rudder="zigzag") predicts a zigzag log closed loop: on a 20/20 zigzag made
+    by jaxship.manoeuvres.runners.zigzag (its own controller, another implementation), the replay of
+    the log with the same ship reproduces it (errors ~0); with a changed ship (N'_r x 0.8, a less
+    damped yaw) the replay is that ship's own zigzag from the runner (its reversals, not the log's),
+    while the logged-rudder prediction keeps the log's reversal instants."""
+    from identification import validation
+    from identification.trials.log import TrialLog
+    from jaxship.manoeuvres import runners
+    from jaxship.metrics import zigzag_metrics
+
+    dt, n0, u0 = 1.0, 91.6, 6.94
+    x0 = SHIP.initial_state(u=u0, n=n0)
+    kw = dict(rudder_deg=20.0, switch_deg=20.0, n=n0, dt=dt, duration=500.0, first_side=-1, execute_time=10.0, x0=x0)
+    made = runners.zigzag(SHIP, **kw)
+    t = np.asarray(made.t)
+    cols = {f: np.asarray(getattr(made.state, f)) for f in ("u", "v", "r", "x", "y", "psi", "p", "phi", "delta", "n")}
+    log = TrialLog(t=t, columns=cols, meta={"initial_state": {f: float(cols[f][0]) for f in cols},
+                                            "manoeuvre": "zigzag 20/20", "sigmas": {f: 1.0 for f in cols}},
+                   path="synthetic_zigzag.csv")
+    same = validation.validate(SHIP, [log], dt=dt, rudder="zigzag")["logs"][0]
+    assert same["rudder"] == "zigzag" and same["rms_psi_deg"] < 1e-6
+    assert abs(same["overshoot_1_deg"]["error"]) < 1e-6 and abs(same["overshoot_2_deg"]["error"]) < 1e-6
+    other = SHIP.replace(N_r=SHIP.params["N_r"] * 0.8)
+    closed = validation.validate(other, [log], dt=dt, rudder="zigzag")["logs"][0]
+    own = zigzag_metrics(runners.zigzag(other, **kw), switch_deg=20.0, first_side=-1, execute_time=10.0)
+    for k in ("overshoot_1_deg", "overshoot_2_deg", "time_to_first_reversal_s"):
+        assert closed[k]["predicted"] == pytest.approx(float(own[k]), abs=1e-6)
+    assert abs(closed["time_to_first_reversal_s"]["error"]) >= dt      # the changed ship reverses at its own time
+    logged = validation.validate(other, [log], dt=dt)["logs"][0]
+    assert logged["rudder"] == "logged" and abs(closed["overshoot_2_deg"]["error"]) > 0.1
+    with pytest.raises(ValueError, match="rudder='helm'"):
+        validation.validate(SHIP, [log], rudder="helm")
