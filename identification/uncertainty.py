@@ -174,6 +174,8 @@ def analyse(problem, z, J=None, threshold=0.1, scale_by_residual=False, data_onl
             break
         order = np.argsort(-np.abs(v))
         comb = [(params.names[i], round(float(v[i]), 4)) for i in order[:4] if abs(v[i]) > 0.15]
+        if not comb:   # a direction of the nuisance parameters (initial states, switch instants) only
+            continue
         weak.append({"sd_relative": float(sd), "combination": comb,
                      "suggest": suggest_manoeuvre([c for c, _ in comb], params.ship.model)})
     poorly = [n for n, rs in zip(params.names, rel) if not rs <= threshold]

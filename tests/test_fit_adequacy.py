@@ -7,6 +7,7 @@ the commands, or data from another model, is flagged inadequate."""
 
 import math
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -120,6 +121,15 @@ def test_fit_with_the_tools_options_recovers_truth_and_wrong_model_is_flagged(ca
     k = problem.switch_offsets()[0]
     z_hold[k:] = hi[k:]
     assert adequacy.assess(problem, z_hold)["verdict"] == "inadequate"
+    # the block jacobian (each log differentiated only in its own nuisance parameters) against
+    # central differences of the plain residuals, every column (coefficients, initial states, instants)
+    res_fn, jac_fn = problem.compiled()
+    z = np.array(res.result.z)
+    J = np.asarray(jac_fn(jnp.asarray(z))[0])[: problem.n_data]
+    h = 1e-6
+    J_fd = np.stack([(np.asarray(res_fn(jnp.asarray(z + h * e))) - np.asarray(res_fn(jnp.asarray(z - h * e))))
+                     [: problem.n_data] / (2 * h) for e in np.eye(problem.size)], axis=1)
+    np.testing.assert_allclose(J, J_fd, rtol=0, atol=1e-6 * np.max(np.abs(J_fd)))
     for n in FREE:
         c = rep["coefficients"][n]
         assert abs(c["estimate"] - c["true"]) < 3 * c["se"], (n, c)
@@ -137,3 +147,19 @@ def test_fit_with_the_tools_options_recovers_truth_and_wrong_model_is_flagged(ca
     assert ad["verdict"] == "inadequate" and not ad["reliable_covariance"]
     text = report_mod.report_text(report_mod.build_report(wrong, idf.analyse(problem, wrong.z), adequacy=ad))
     assert "MODEL AND DATA DISAGREE" in text and "every free coefficient identified" not in text
+
+
+@pytest.mark.slow
+def test_estimated_choices(case):
+    ship, _, log, _, _ = case
+    # the sidecar may declare it; multiple shooting, which has no switch parameters, retimes instead
+    declared = type(log)(log.t, log.columns, {**log.meta, "rudder_input": "estimated"}, None)
+    est, note = choose_rudder(declared, "auto", ship)
+    assert note["rudder_input"] == "estimated" and "delta" in est.channels   # compared when estimated
+    notes, warnings = [], []
+    opts = workflow.Options(rudder_input="estimated", loss="multiple-shooting")
+    (ms_log,), (ms_note,) = workflow._choose_inputs([log], opts, ship, notes, warnings)
+    assert ms_note["rudder_input"] == "retimed" and any("retimed, not fitted" in n for n in notes)
+    assert "delta" not in ms_log.channels
+    with pytest.raises(ValueError, match="rudder_input"):
+        choose_rudder(type(log)(log.t, log.columns, {**log.meta, "rudder_input": "guessed"}, "x.csv"), "auto", ship)

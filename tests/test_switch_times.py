@@ -1,8 +1,9 @@
 """Rudder-command switch instants as fit parameters (rudder input "estimated",
 identification.trials.switches): the exact steering-machine replay against a
 fine-step NumPy integration, its derivative in the switch instant against the
-rate limit, the block jacobian of output error against plain jacfwd, the
-bounded Levenberg-Marquardt step, and the choices around it."""
+rate limit, and the bounded Levenberg-Marquardt step. (The block jacobian of
+output error against central differences and the choices around "estimated"
+are in tests/test_fit_adequacy.py, on its compiled acceptance case.)"""
 
 import math
 
@@ -12,8 +13,8 @@ import numpy as np
 import pytest
 
 import identification as idf
-from identification import losses, synthetic, workflow
-from identification.trials.inputs import choose_rudder, replay_steering
+from identification import losses
+from identification.trials.inputs import replay_steering
 from identification.trials.switches import rudder_on_grid
 
 DEG = math.pi / 180.0
@@ -46,37 +47,6 @@ def test_switch_derivative_is_minus_the_rate_limit_on_the_ramp():
     np.testing.assert_allclose(deriv, fd, atol=1e-7)             # also in the exponential tail
 
 
-@pytest.fixture(scope="module")
-def short_logs(sr108):
-    from jaxship.manoeuvres.runners import approach_state
-    x0 = approach_state(sr108, 80.0)
-    sched = synthetic.zigzag_schedule(15, 20, 3.3, 30)
-    switched = synthetic.logger_log(sr108, sched, x0, seed=3, name="zz", fine_dt=0.1)
-    plain = synthetic.logger_log(sr108, synthetic.schedule([(0.0, 0.0), (5.0, 10 * DEG)], 30.0), x0, seed=4,
-                                 name="step", fine_dt=0.1)
-    return ([choose_rudder(switched, "estimated", sr108)[0], choose_rudder(plain, "measured", sr108)[0]],
-            sched)
-
-
-@pytest.mark.slow
-def test_block_jacobian_equals_jacfwd_over_all_parameters(sr108, short_logs):
-    logs, _ = short_logs
-    # (Euler: the same algebra as RK4 for this comparison, a quarter of the compile time)
-    oe = losses.OutputError(sr108, logs, free="Y_v,N_r", dt=1.0, method="euler", estimate_initial="auto")
-    assert oe.n_switch == len(logs[0].meta["switch_plan"]["index"]) > 0 and oe.n_init > 0
-    z = jnp.asarray(np.random.default_rng(0).normal(0.0, 0.05, oe.size))
-    J_dense, r_dense = jax.jit(losses._Loss._data_jacobian.__get__(oe))(z, oe.data)
-    J_block, r_block = jax.jit(oe._data_jacobian)(z, oe.data)
-    np.testing.assert_allclose(np.asarray(r_block), np.asarray(r_dense), rtol=0, atol=1e-12)
-    scale = np.max(np.abs(np.asarray(J_dense)))
-    np.testing.assert_allclose(np.asarray(J_block), np.asarray(J_dense), rtol=0, atol=1e-12 * scale)
-    lo, hi = oe.z_bounds()
-    k = oe.switch_offsets()[0]
-    plan = logs[0].meta["switch_plan"]
-    np.testing.assert_allclose(plan["start"] + 0.1 * lo[k:k + oe.n_switch], plan["lo"])   # t[k-1] .. t[k]
-    np.testing.assert_allclose(plan["start"] + 0.1 * hi[k:k + oe.n_switch], plan["hi"])
-
-
 class _Box(losses._Loss):
     """r = z - target: a problem whose optimum lies outside the box [-1, 1] in z_0."""
 
@@ -105,20 +75,3 @@ def test_lm_holds_a_parameter_on_its_bound_and_converges(sr108):
     roots = np.roots([0.04, 0.0, 7.2, -4.0])
     z1 = float(roots[np.abs(roots.imag) < 1e-12].real[0])
     assert abs(res.z[1] - z1) < 1e-6 and res.iterations < 15
-
-
-@pytest.mark.slow
-def test_estimated_choices(sr108, short_logs):
-    logs, _ = short_logs
-    log = logs[0]
-    # the sidecar may declare it; multiple shooting, which has no switch parameters, retimes instead
-    declared = type(log)(log.t, log.columns, {**log.meta, "rudder_input": "estimated"}, None)
-    assert choose_rudder(declared, "auto", sr108)[1]["rudder_input"] == "estimated"
-    notes, warnings = [], []
-    opts = workflow.Options(rudder_input="estimated", loss="multiple-shooting")
-    (ms_log,), (note,) = workflow._choose_inputs([log], opts, sr108, notes, warnings)
-    assert note["rudder_input"] == "retimed" and any("retimed, not fitted" in n for n in notes)
-    assert "delta" in log.channels and "delta" not in ms_log.channels    # compared only when estimated
-    with pytest.raises(ValueError, match="rudder_input"):
-        choose_rudder(type(log)(log.t, log.columns, {**log.meta, "rudder_input": "guessed"}, "x.csv"), "auto",
-                      sr108)

@@ -30,13 +30,14 @@ def turn(ship, seconds, rudder_deg, dt=0.5):
 @pytest.mark.slow
 def test_validate_reports_turning_figures_and_plots(tmp_path, sr108):
     sig = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "u": 0.02, "x": 1.0, "y": 1.0}
-    train = from_trajectory(turn(sr108, 60.0, 20.0), ("psi", "r", "u"), every=2, sigmas=sig,
+    # (both 200 s: one compiled simulation)
+    train = from_trajectory(turn(sr108, 200.0, 20.0), ("psi", "r", "u"), every=4, sigmas=sig,
                             meta={"name": "stbd"})
     held_out = turn(sr108, 200.0, -30.0)
     check = from_trajectory(held_out, tuple(sig), every=2, sigmas=sig, meta={"name": "port"})
-    report, plot = tmp_path / "fit.json", tmp_path / "fit.png"
+    report = tmp_path / "fit.json"
     res = workflow.run(sr108, [train], [check], free="N_r", dt=0.5, max_iter=1, progress=False,
-                       report=str(report), plot=str(plot))
+                       report=str(report))
     (row,) = res.validation_report["logs"]
     assert row["log"] == "port" and row["kind"] == "turning"
     # the measured figures against jaxship.metrics on the simulated history itself (an independent call)
@@ -50,8 +51,9 @@ def test_validate_reports_turning_figures_and_plots(tmp_path, sr108):
     assert data["validation"]["summary"]["n_logs"] == 1
     text = report.with_suffix(".txt").read_text()
     assert "validation (not fitted)" in text and "tactical_diameter_m" in text and "advance_m" in text
+    # the figure --plot PATH adds beside PATH (drawn here without the fit's own figures)
     validation_png = tmp_path / "fit_validation.png"
+    assert workflow._validation_plot(res, tmp_path / "fit.png") == [str(validation_png)]
     assert validation_png.exists() and validation_png.stat().st_size > 1000
-    assert data["validation"]["plots"] == [str(validation_png)]
     # the older prediction rows stay (datasets/fit_kvlcc2.py reads them)
     assert res.validation[0]["log"] == "port" and res.simulations["validation"][0][0] is not None
