@@ -98,8 +98,8 @@ def report(ship, x0=None, n=None, u0=None, dt=runners.DEFAULT_DT, method="rk4",
     turn, it = _take(runs, slice(0, 2)), _take(runs, slice(6, 8))
     zz = _take(runs, slice(2, 6))
     tm = metrics.turning_metrics(turn, ship)
-    z10 = metrics.zigzag_metrics(_take(zz, slice(0, 2)), 10.0, ship=ship)
-    z20 = metrics.zigzag_metrics(_take(zz, slice(2, 4)), 20.0, ship=ship)
+    z = metrics.zigzag_metrics(zz, jnp.array([10.0, 10.0, 20.0, 20.0]), ship=ship)   # one trace for both
+    z10, z20 = (jax.tree.map(lambda a, part=part: a[part], z) for part in (slice(0, 2), slice(2, 4)))
     im = metrics.initial_turning_metrics(it, 10.0, ship=ship)
 
     rows = []

@@ -285,14 +285,18 @@ def zigzag_metrics(traj, switch_deg, first_side=None, execute_time=0.0, max_over
     reversal_times_s (absolute), time_to_first_reversal_s (from execute: the
     initial turning time), overshoot_times_s (time of each peak), period_s
     (reversal 1 to reversal 3), peak_roll_deg (signed, after execute),
-    n_reversals, and the rudder commanded/actual maxima with rudder_capped."""
-    return _zigzag(traj, {"delta_max": _ship_dmax(ship, delta_max)}, math.radians(abs(float(switch_deg))),
+    n_reversals, and the rudder commanded/actual maxima with rudder_capped.
+
+    switch_deg may be an array with the trajectory's batch shape (e.g. 10/10 and 20/20
+    trials evaluated in one call)."""
+    switch = jnp.deg2rad(jnp.abs(jnp.asarray(switch_deg, dtype=float)))
+    return _zigzag(traj, {"delta_max": _ship_dmax(ship, delta_max), "switch": switch},
                    None if first_side is None else float(first_side), float(execute_time), int(max_overshoots))
 
 
 @_batched
-def _zigzag(traj, dyn, switch, first_side, execute_time, M):
-    delta_max = dyn.get("delta_max")
+def _zigzag(traj, dyn, first_side, execute_time, M):
+    delta_max, switch = dyn.get("delta_max"), dyn["switch"]
     t = traj.t
     n = t.shape[-1]
     ke = _execute_index(t, execute_time)
