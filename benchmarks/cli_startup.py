@@ -1,6 +1,8 @@
 """CLI start-up: wall time of repeated `jaxship` commands with a warm compilation cache.
 
-    python -m benchmarks.cli_startup [--repeats 5] [--out FILE.json]
+    python -m benchmarks.cli_startup [--repeats 5] [--out benchmarks/results/cli_startup.json]
+
+(benchmarks/render.py puts that JSON's table into docs/benchmarks.md.)
 
 Each command runs once into a fresh cache folder (the cold run: it compiles and
 fills the cache), then --repeats more times (warm: every compilation is read back
@@ -73,7 +75,8 @@ def main(argv=None):
     if args.out:
         from jaxship import atomic
 
-        atomic.write_json(args.out, {"load_average": load, "repeats": args.repeats, "rows": rows})
+        atomic.write_json(args.out, {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                                     "load_average": load, "repeats": args.repeats, "rows": rows})
     return 0
 
 

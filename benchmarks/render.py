@@ -161,6 +161,27 @@ def one_rollout_targets(res, rows, per_step):
     return L
 
 
+def cli_section(path=None):
+    """Warm CLI commands, from cli_startup.json (written by python -m benchmarks.cli_startup --out ...)."""
+    path = Path(path) if path else ROOT / "benchmarks" / "results" / "cli_startup.json"
+    if not path.exists():
+        return []
+    c = json.loads(path.read_text())
+    L = ["## CLI start-up (a repeated command, warm compilation cache)", "",
+         f"`python -m benchmarks.cli_startup --repeats {c['repeats']} --out {path.relative_to(ROOT)}`"
+         f" ({c.get('date', '')}, load average {c['load_average']:.2f}): each command once into a fresh cache "
+         f"(cold), then {c['repeats']} more times (warm); medians of the wall time, with the interpreter and "
+         f"`import jax` measured the same way in the same run. Target: a warm `manoeuvre sr108 turning` "
+         f"<= 2 s on 2 cores.", "",
+         "| command | warm wall (median) | min-max | / import jax | cold |", "| --- | --- | --- | --- | --- |"]
+    for name, r in c["rows"].items():
+        cold = f"{r['cold_s']:.2f} s" if "cold_s" in r else ""
+        L.append(f"| `{name}` | {r['median_s']:.2f} s | {min(r['warm_s']):.2f}-{max(r['warm_s']):.2f} s | "
+                 f"{r['ratio_to_import_jax']:.2f}x | {cold} |")
+    L.append("")
+    return L
+
+
 def render(res: dict) -> str:
     env = res["environment"]
     L = ["# Benchmarks", "",
@@ -250,6 +271,7 @@ def render(res: dict) -> str:
 
     L += bj_table(rows)
     L += compare_section()
+    L += cli_section()
 
     if base:
         L += ["## Baselines (same model, same inputs, same run)", "", "| baseline | measured | agrees to |", "| --- | --- | --- |"]
