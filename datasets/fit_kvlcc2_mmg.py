@@ -33,7 +33,11 @@ other coefficient is not identified (relative se > 10%).
 Free: the model's default free set (hull; wake and thrust deduction; rudder
 inflow epsilon, kappa, l'_R, gamma_R; roll lever arms and damping) less FIXED
 (plus delta_0 with --asymmetry); the exact products stay fixed.
-The fit prescribes the logged rudder (the input the model saw). Every
+Two stages: the output-error fit (identification.workflow, LM) prescribes the
+logged rudder (the input the model saw); then fit_closed_loop refines the
+heading-response coefficients on the same logs simulated as the zigzags were
+run (closed loop, validation.zigzag_replay), the simulation the closed-loop
+predictions use (--no-closed-loop skips it; chosen by leave-one-out). Every
 prediction is reported twice (identification.validation): with the logged
 rudder prescribed, and as the zigzag manoeuvre closed loop (rudder="zigzag":
 reversals triggered by the simulated heading through the steering machine,
@@ -214,24 +218,86 @@ def comments(res, train, test, info):
         "wake (w_P0, t_P, C_1, C_2), the rudder and interaction (A_R, f_alpha, t_R, a_H, x_H), added masses.",
         ("delta_0 (static rudder inflow offset) fitted. " if "delta_0" in res.free else "")
         + "Exact products (jaxship.models.mmg.IDENTIFICATION) would be fixed if their partners were free.",
+        *closed_loop_lines(info.get("closed_loop")),
         "Roll: GM, k_xx (HSVA), KG (assumed) fixed; lever-arm depths z_H, z_R and zeta_roll fitted. docs/kvlcc2.md.",
     ]
 
 
+# The closed-loop stage (fit_closed_loop): the coefficients that shape the heading response, refined on the
+# zigzags simulated as they were run (validation.zigzag_replay), the same simulation as the closed-loop
+# predictions; roll (z_H, z_R, zeta_roll) stays at the output-error fit (the closed-loop residuals are
+# psi, r, u). Chosen by leave-one-out (docs/kvlcc2.md): it improved every held-out log's closed-loop
+# prediction there.
+CLOSED_LOOP_FREE = ("R_0", "Y_v", "Y_r", "N_v", "N_r", "epsilon", "kappa", "l_R", "gamma_neg", "gamma_pos")
+CLOSED_LOOP_CHANNELS = {"psi": 0.5 * DEG, "r": 0.01 * DEG, "u": 0.05}     # the output-error fit's weights (SI)
+
+
+def fit_closed_loop(ship, prior_ship, logs, prior_sd=PRIOR_SD, names=CLOSED_LOOP_FREE, max_nfev=40, dt=0.5):
+    """Refine `names` of `ship` on zigzag `logs` simulated closed loop: least squares (scipy, finite
+    differences of 1%, the switching is discrete) on the weighted psi, r, u residuals, with the
+    output-error fit's priors (relative sd prior_sd, centred on prior_ship's values). -> (ship, info)."""
+    from scipy.optimize import least_squares
+
+    centre = np.array([float(prior_ship.params[n]) for n in names])
+    sd = prior_sd * np.abs(centre)
+    if np.any(sd == 0):
+        raise ValueError(f"fit_closed_loop: {[n for n, s in zip(names, sd) if s == 0]} have a captive value of 0 "
+                         "(a relative prior needs a non-zero centre)")
+
+    def with_values(x):
+        return ship.replace(**{n: np.float64(v) for n, v in zip(names, x)})
+
+    def residuals(x):
+        s, out = with_values(x), []
+        for lg in logs:
+            sim = validation.zigzag_replay(s, lg, dt)
+            t = np.asarray(sim.t)
+            for name, sigma in CLOSED_LOOP_CHANNELS.items():
+                y = np.interp(t, lg.t, lg.columns[name])
+                out.append((np.asarray(getattr(sim.state, name)) - y) / sigma)
+        return np.concatenate(out + [(x - centre) / sd])
+
+    x0 = np.array([float(ship.params[n]) for n in names])
+    r0 = residuals(x0)
+    sol = least_squares(residuals, x0, diff_step=0.01, x_scale=np.abs(x0), max_nfev=max_nfev)
+    info = {"names": list(names), "status": int(sol.status), "evaluations": int(sol.nfev),
+            "cost_start": float(0.5 * r0 @ r0), "cost_end": float(0.5 * sol.fun @ sol.fun),
+            "before": dict(zip(names, map(float, x0))), "after": dict(zip(names, map(float, sol.x)))}
+    return with_values(sol.x), info
+
+
+def closed_loop_lines(cl):
+    if not cl:
+        return ["No closed-loop stage (--no-closed-loop): the output-error fit as it is."]
+    return ["Then refined closed loop (fit_closed_loop: the zigzags simulated as run, heading-triggered reversals",
+            f"through the steering machine; same priors): {', '.join(cl['names'])}; cost {cl['cost_start']:.4g} -> "
+            f"{cl['cost_end']:.4g} in {cl['evaluations']} evaluations."]
+
+
 def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, prior_sd=PRIOR_SD, priors="relative",
-        calibration="rpm"):
+        calibration="rpm", closed_loop=True):
     train_logs, test_logs = read_logs(d, train), read_logs(d, test)
     pub, start, info = start_ship(d, train_logs, calibration)
     info["prior_sd"] = prior_sd
     t0 = time.perf_counter()
     res = workflow.run(start, train_logs, test_logs, workflow.Options(
         free=free_names(start), priors=priors, prior_sd=prior_sd, threshold=0.1, dt=dt, max_iter=max_iter,
-        tol=tol, progress=progress, out=out, out_comments=(lambda r: comments(r, train, test, info)) if out else None,
+        tol=tol, progress=progress, out=None,
         meta={"name": "kvlcc2-mmg-fit", "model": "mmg",
               "description": "KVLCC2 tanker (full scale, Froude-scaled 1:45.7), MMG standard method identified from "
                              "the MARIN SIMMAN 2008 free-running zigzags, starting from the captive-test set",
               "source": f"identified by `{COMMAND}` from MARIN {', '.join(train)} (kvlcc2-mmg as the start and prior)"}))
+    info["output_error_fit_s"] = time.perf_counter() - t0
+    info["closed_loop"] = None
+    if closed_loop:
+        zigzags = [lg for lg in train_logs if workflow.is_zigzag(lg)]
+        ship, info["closed_loop"] = fit_closed_loop(res.ship, start, zigzags, prior_sd=prior_sd, dt=dt)
+        ship.meta.update(res.ship.meta)
+        res.ship = ship
     info["fit_s"] = time.perf_counter() - t0
+    if out:
+        workflow.write_ship(res.ship, out, comments(res, train, test, info))
+        res.ship = jaxship.load_ship(out)   # predictions use the ship as written
     fitted = res.ship
     U0, n0 = info["U0_m_s"], info["n0_rpm"]
     info["fitted_speed_m_s"] = straight_speed(fitted, n0, info["approach_rudder_deg"] * DEG)
@@ -257,6 +323,8 @@ def main(argv=None):
                          "(R'_0 with MARIN's propeller)")
     ap.add_argument("--asymmetry", action="store_true",
                     help="also fit delta_0 (a static rudder inflow-angle offset), started at 0 (in effect no prior)")
+    ap.add_argument("--no-closed-loop", action="store_true",
+                    help="skip the closed-loop stage (fit_closed_loop): the output-error fit alone")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     global EXTRA_FREE
@@ -285,7 +353,8 @@ def main(argv=None):
             train = [k for k in ZIGZAGS if k != held]
             res, info, _, test_logs = fit(d, train, [held], out=None, max_iter=args.max_iter,
                                           progress=not args.no_progress, priors=args.priors,
-                                           prior_sd=args.prior_sd, calibration=args.calibration)
+                                           prior_sd=args.prior_sd, calibration=args.calibration,
+                                           closed_loop=not args.no_closed_loop)
             v = validation.validate(res.ship, test_logs)
             vc = validation.validate(res.ship, test_logs, rudder="zigzag")
             rows.append({"held_out": held, "train": train, "fit_s": info["fit_s"], "status": res.status,
@@ -299,7 +368,8 @@ def main(argv=None):
     test = [k for k in ZIGZAGS if k not in train]
     res, info, train_logs, test_logs = fit(d, train, test, out=args.out, max_iter=args.max_iter,
                                            progress=not args.no_progress, priors=args.priors,
-                                           prior_sd=args.prior_sd, calibration=args.calibration)
+                                           prior_sd=args.prior_sd, calibration=args.calibration,
+                                           closed_loop=not args.no_closed_loop)
     results.update({"approach": info, "free": res.free, "priors": list(res.priors), "status": res.status,
                     "iterations": res.result.iterations, "poorly_identified": list(res.ident.poorly),
                     "weighted_rms_start": res.rms_start, "weighted_rms_end": res.rms_end,
