@@ -113,7 +113,7 @@ LOGGER_MAP = """\
 time = "timestamp"              # ISO 8601 timestamps
 [columns]
 psi = "heading_deg [deg]"
-delta = "rudder_deg [°]"        # the measured rudder angle (prescribed in the fit)
+delta = "rudder_deg [°]"        # the measured rudder angle (rebuilt or prescribed in the fit)
 n = "rpm [rpm]"
 u = "speed_kn [knots]"          # speed log, through the water
 phi = "roll_deg [deg]"

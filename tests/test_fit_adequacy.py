@@ -163,3 +163,25 @@ def test_estimated_choices(case):
     assert "delta" not in ms_log.channels
     with pytest.raises(ValueError, match="rudder_input"):
         choose_rudder(type(log)(log.t, log.columns, {**log.meta, "rudder_input": "guessed"}, "x.csv"), "auto", ship)
+
+
+@pytest.mark.slow
+def test_rebuilt_infers_commands_from_the_measured_rudder_only(case):
+    ship, _, log, sched, _ = case
+    rudder_only = type(log)(log.t, {k: v for k, v in log.columns.items() if k != "delta_c"}, dict(log.meta), None)
+    rebuilt, note = choose_rudder(rudder_only, "rebuilt", ship)
+    plan = rebuilt.meta["switch_plan"]
+    levels = np.array([s[1] for s in sched["switches"]])
+    np.testing.assert_allclose(plan["levels"], levels, atol=0.1 * DEG)    # plateau medians (0.1 deg sensor)
+    true_t = np.ceil(np.array([s[0] for s in sched["switches"][1:]]) / 0.02 - 1e-9) * 0.02
+    assert np.all(np.abs(plan["start"] - true_t) < 0.03)                 # the rudder-only prefit
+    assert np.all((plan["lo"] < true_t) & (true_t <= plan["hi"]))
+    assert note["rudder_input"] == "rebuilt" and "delta" in rebuilt.channels and "delta_c" not in rebuilt.columns
+    assert choose_rudder(rudder_only, "auto", ship)[1]["rudder_input"] == "rebuilt"
+    # a rudder moved smoothly (an autopilot, a helmsman) is no steering machine's response to steps: kept
+    cols = dict(rudder_only.columns)
+    cols["delta"] = 10 * DEG * np.sin(2 * np.pi * log.t / 30.0) + np.random.default_rng(0).normal(0, 0.1 * DEG,
+                                                                                                   len(log.t))
+    smooth = type(log)(log.t, cols, dict(log.meta), None)
+    kept = choose_rudder(smooth, "auto", ship)[1]
+    assert kept["rudder_input"] == "measured" and "misses the measured one" in kept["why"]

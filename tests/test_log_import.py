@@ -54,7 +54,7 @@ def test_logger_export_imports_with_a_map(tmp_path, truth_log):
     kept = {u["column"]: u["kept_as"] for u in rep["unmapped"]}
     assert kept["time_s"] == "time_s" and kept["operator"] is None
     # estimated sigmas (high-pass) close to the true noise
-    for ch in ("psi", "phi", "x", "u"):
+    for ch in ("psi", "phi", "x", "u", "delta"):     # delta too: compared when the rudder is rebuilt
         assert 0.7 < rep["sigmas"][ch] / synthetic.SIGMAS[ch] < 1.4, ch
     # the CLI writes NAME.csv + NAME.json that read back; check reports what a fit uses
     assert main(["log", "import", str(raw), "--map", str(tmp_path / "map.toml"), "--out",
@@ -66,7 +66,8 @@ def test_logger_export_imports_with_a_map(tmp_path, truth_log):
     assert main(["log", "import", str(raw), "--map", str(tmp_path / "map.toml"), "--out",
                  str(tmp_path / "trial")]) == 2      # never overwrites without --force
     rep = check(back, jaxship.load_ship("sr108"))
-    assert rep["rudder_input"]["rudder_input"] == "measured"
+    # a measured rudder that is the steering machine's response to steps is rebuilt (inputs.rebuild_check)
+    assert rep["rudder_input"]["rudder_input"] == "rebuilt"
     assert any("estimated" in w for w in rep["warnings"])
 
 

@@ -22,9 +22,10 @@ def test_fit_your_own_ship_notebook_runs(tmp_path, monkeypatch):
     assert rep["verdict"] in ("adequate", "sigmas_misdeclared"), rep["adequacy"]["message"]
     (init,) = rep["initial_state"]["logs"].values()
     assert init["choice"] == "estimated"
-    assert rep["rudder_input"][0]["rudder_input"] == "measured"
-    # within 2% of the truth; NOT within 3 se here: the noisy measured rudder,
-    # prescribed as the input, biases N_v by ~1% (errors in variables, see Limits)
+    # the logger logs the measured rudder only: "auto" rebuilds it as the steering machine's response to
+    # inferred command steps (the measured rudder prescribed as it is biased N_v by 4.6 se: errors in variables)
+    assert rep["rudder_input"][0]["rudder_input"] == "rebuilt"
+    assert rep["switch_times"] and all(r["se_s"] < 0.05 for rows in rep["switch_times"].values() for r in rows)
     for c in rep["coefficients"].values():
-        assert abs(c["error_rel"]) < 0.02
+        assert abs(c["error_rel"]) < 0.02 and abs(c["estimate"] - c["true"]) < 3 * c["se"]
     assert rep["prediction"]["validation"][0]["rms_psi_deg"] < 0.5

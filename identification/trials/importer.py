@@ -312,7 +312,8 @@ def import_log(raw_path, map_path=None, mapping=None):
                             "[constant_inputs] (n_c = rpm)")
     inputs = {"delta_c", "n_c"} | ({"delta"} if "delta_c" not in cols else set()) | \
         ({"n"} if "n_c" not in cols else set())
-    sigmas = {k: estimate_sigma(v) for k, v in cols.items() if k not in inputs and k not in const}
+    # the measured rudder too: a prescribed input, but a compared channel when it is rebuilt (inputs.py)
+    sigmas = {k: estimate_sigma(v) for k, v in cols.items() if (k not in inputs or k == "delta") and k not in const}
     step = np.diff(t)
     median = float(np.median(step)) if step.size else float("nan")
     meta.setdefault("name", raw_path.stem)

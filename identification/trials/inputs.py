@@ -18,11 +18,17 @@ bypassing the steering machine), or both. The choice, per log:
                 parameter of the fit (started from the retimed instant,
                 bounded to its sample interval; identification.trials.switches),
                 and the measured rudder stays a compared channel
+    "rebuilt"   for a log with the measured rudder only: the command levels and
+                switch windows inferred from its plateaus and moves
+                (switches.infer_plan), then as "estimated" (it assumes the
+                ship's steering machine drives the rudder: rebuild_check)
     "auto"      the sidecar's "rudder_input" when it declares one; else
                 "command", unless the log has both and the measured rudder
                 moves before the logged command does (a command that
                 switched between samples, which a sample-and-hold replay
-                simulates up to one sample late): then "estimated"
+                simulates up to one sample late): then "estimated". A log with
+                the measured rudder only: "rebuilt" when the rebuilt rudder
+                explains the measured one (rebuild_check), else "measured"
                 (auto_switched picks "retimed" instead, e.g. for multiple
                 shooting, which has no switch-time parameters)
 
@@ -46,8 +52,8 @@ import numpy as np
 
 from identification.trials.log import TrialLog
 
-CHOICES = ("auto", "command", "measured", "retimed", "estimated")
-DECLARABLE = ("command", "measured", "retimed", "estimated")
+CHOICES = ("auto", "command", "measured", "retimed", "estimated", "rebuilt")
+DECLARABLE = ("command", "measured", "retimed", "estimated", "rebuilt")
 FINE_STEP = 0.01        # s: the grid of a retimed rudder
 MIN_EXCESS = math.radians(0.05)
 
@@ -129,6 +135,37 @@ def retimed_rudder(log: TrialLog, ship, check=None, step=FINE_STEP):
     return tf, replay_steering(tf, cmd, ship, d0, substeps=2)
 
 
+REBUILT_MAX_RMS = 1.5   # rebuilt rudder RMS / sigma_delta above which "auto" keeps the measured rudder
+
+
+def rebuild_check(log, ship) -> dict:
+    """The measured rudder rebuilt as the steering machine's response to a
+    piecewise-constant command (switches.infer_plan, instants fitted to the
+    rudder alone): {"ok", "plan", "fine" (t, delta on a FINE_STEP grid),
+    "changes", "rms_over_sigma", "why"}. ok when it has at least one change
+    and explains the measured rudder to within REBUILT_MAX_RMS sigma (a
+    rudder moved by hand or by an autopilot does not)."""
+    from identification.trials.switches import infer_plan, refine_from_rudder, rudder_numpy
+
+    t = np.asarray(log.t, dtype=float)
+    plan = infer_plan(log, ship)
+    out = {"ok": False, "plan": plan, "fine": None, "changes": len(plan["index"]), "rms_over_sigma": float("nan")}
+    if not plan["index"]:
+        out["why"] = "no steering-machine moves found in the measured rudder"
+        return out
+    plan = refine_from_rudder(log, plan, ship)
+    steps = max(1, int(math.ceil((t[-1] - t[0]) / FINE_STEP - 1e-9)))
+    tf, df = rudder_numpy(plan, float(t[0]), FINE_STEP, steps, plan["start"], ship)
+    dm = np.asarray(log.columns["delta"], dtype=float)
+    ok = np.isfinite(dm)
+    sigma = float((log.meta.get("sigmas") or {}).get("delta", 0.0)) or math.radians(0.1)
+    rms = float(np.sqrt(np.mean((np.interp(t[ok], tf, df) - dm[ok]) ** 2)) / sigma)
+    out.update(plan=plan, fine=(tf, df), rms_over_sigma=rms, ok=rms < REBUILT_MAX_RMS)
+    out["why"] = (f"the rudder rebuilt from {out['changes']} inferred command changes misses the measured one by "
+                  f"{rms:.2f} sigma: not a steering machine's response to steps" if not out["ok"] else "")
+    return out
+
+
 def choose_rudder(log: TrialLog, choice="auto", ship=None, auto_switched="estimated"):
     """(log with meta["rudder_input"] set, note dict) for one log; see the module
     docstring. auto_switched: what "auto" picks for a log whose commands
@@ -151,21 +188,32 @@ def choose_rudder(log: TrialLog, choice="auto", ship=None, auto_switched="estima
                    f"{max(check['lead_s']):.2f} s): switch instants "
                    + ("fitted as nuisance parameters, started from the measured rudder's timing"
                       if chosen == "estimated" else "estimated from the measured rudder"))
+        elif not has_c and has_m and ship is not None:
+            rebuilt = rebuild_check(log, ship)
+            if rebuilt["ok"]:
+                chosen, why = "rebuilt", (f"the measured rudder is the steering machine's response to "
+                                          f"{rebuilt['changes']} command changes (rebuilt rudder RMS "
+                                          f"{rebuilt['rms_over_sigma']:.2f} sigma): rebuilt, keeping its "
+                                          "noise out of the input")
+            else:
+                chosen, why = "measured", "default (" + rebuilt["why"] + ")"
         else:
             chosen, why = ("command" if has_c else "measured"), "default"
     else:
         chosen, why = choice, "chosen (--rudder-input)"
-    if chosen in ("measured", "retimed", "estimated") and not has_m:
+    if chosen in ("measured", "retimed", "estimated", "rebuilt") and not has_m:
         raise ValueError(f"{name}: rudder input {chosen!r} needs a measured rudder column 'delta'")
     if chosen in ("retimed", "estimated") and (not has_c or ship is None):
         raise ValueError(f"{name}: rudder input {chosen!r} needs the commanded rudder 'delta_c' and the ship")
+    if chosen == "rebuilt" and ship is None:
+        raise ValueError(f"{name}: rudder input 'rebuilt' needs the ship (its steering machine)")
     if chosen == "command" and not has_c:
         raise ValueError(f"{name}: rudder input 'command' needs a commanded rudder column 'delta_c'")
     meta = dict(log.meta)
     meta["rudder_input"] = chosen
     cols = dict(log.columns)
     fine = dict(getattr(log, "fine_inputs", {}))
-    if chosen == "measured":
+    if chosen in ("measured", "rebuilt"):
         cols.pop("delta_c", None)   # the prescribed rudder is the input; delta is no longer compared
         fine.pop("delta", None)
     if chosen in ("retimed", "estimated"):
@@ -175,6 +223,13 @@ def choose_rudder(log: TrialLog, choice="auto", ship=None, auto_switched="estima
         from identification.trials.switches import refine_from_rudder, switch_plan
         # read by losses.OutputError; started from the instants that fit the measured rudder alone
         meta["switch_plan"] = refine_from_rudder(log, switch_plan(log, check), ship)
+    if chosen == "rebuilt":
+        rebuilt = rebuilt if (choice == "auto" and declared is None) else rebuild_check(log, ship)
+        meta["switch_plan"] = rebuilt["plan"]
+        fine["delta"] = rebuilt["fine"]
+        if choice != "auto":
+            why += (f"; {rebuilt['changes']} command changes inferred from the measured rudder's plateaus "
+                    f"(rebuilt rudder RMS {rebuilt['rms_over_sigma']:.2f} sigma)")
     note = {"log": log.name, "rudder_input": chosen, "why": why,
             "early_switches": None if check is None else {k: v for k, v in check.items()
                                                           if k not in ("index", "lead_all_s")}}

@@ -137,7 +137,7 @@ def read_trial(path) -> TrialLog:
 
 
 CONSTANT_INPUTS = ("delta_c", "n_c", "delta", "n")
-RUDDER_INPUTS = ("command", "measured", "retimed", "estimated")
+RUDDER_INPUTS = ("command", "measured", "retimed", "estimated", "rebuilt")
 
 
 def read_sidecar(side) -> dict:

@@ -62,7 +62,7 @@ class TrialLog:
         """'delta_c' (commanded, through the steering machine) or 'delta' (prescribed).
         The sidecar's "rudder_input": "measured" picks the logged delta even when
         delta_c is logged too (identification.trials.inputs)."""
-        if self.meta.get("rudder_input") in ("measured", "retimed", "estimated") and "delta" in self.columns:
+        if self.meta.get("rudder_input") in ("measured", "retimed", "estimated", "rebuilt") and "delta" in self.columns:
             return "delta"
         return "delta_c" if "delta_c" in self.columns else "delta"
 
@@ -74,7 +74,7 @@ class TrialLog:
     def channels(self) -> list[str]:
         """Measured state channels that a fit compares (inputs excluded)."""
         used = {self.rudder_input, self.shaft_input} - set(INPUT_COMMANDS)
-        if self.meta.get("rudder_input") == "estimated":
+        if self.meta.get("rudder_input") in ("estimated", "rebuilt"):
             used.discard("delta")   # rebuilt from the command and its fitted switch instants: compared
         return [f for f in STATE_FIELDS if f in self.columns and f not in used]
 

@@ -203,3 +203,44 @@ def refine_from_rudder(log, plan, ship, grid_step=0.05, iterations=20):
         if not improved:
             break
     return dict(plan, start=ts, start_retimed=np.asarray(plan["start"]))
+
+
+def infer_plan(log, ship, min_plateau=4):
+    """A switch plan for a log that has the measured rudder only (no command):
+    the rudder's moves and plateaus as the steering machine's response to a
+    piecewise-constant command. A move starts where the rudder first steps by
+    more than max(5 sigma_delta, 0.2 deg) between samples; the switch lies in
+    the sample interval before that step or the one before it; the command
+    level after a move is the median of the second half of the plateau that
+    follows (the exponential tail of the machine has decayed there). Levels
+    are taken as exact (each is a median of many samples); the instants are
+    then fitted like a logged command's ("estimated")."""
+    t = np.asarray(log.t, dtype=float)
+    d = np.asarray(log.columns["delta"], dtype=float)
+    sigma = float((log.meta.get("sigmas") or {}).get("delta", 0.0)) or math.radians(0.1)
+    threshold = max(5.0 * sigma, math.radians(0.2))
+    moving = np.abs(np.diff(d)) > threshold
+    runs, i = [], 0
+    while i < len(moving):
+        if moving[i]:
+            j = i
+            while j + 1 < len(moving) and (moving[j + 1] or (j + 2 < len(moving) and moving[j + 2])):
+                j += 1
+            runs.append((i, j + 1))        # samples i .. j+1 span the move
+            i = j + 1
+        else:
+            i += 1
+    ends = [r[0] for r in runs[1:]] + [len(d) - 1]
+    keep = [(a, b, e) for (a, b), e in zip(runs, ends) if e - b >= min_plateau and a >= 1]
+    first_end = keep[0][0] if keep else len(d)
+    levels = [float(np.median(d[: max(1, first_end)]))]
+    index, lo, hi = [], [], []
+    for a, b, e in keep:
+        settled = d[b + (e - b) // 2: e + 1]
+        levels.append(float(np.median(settled)))
+        index.append(a + 1)
+        lo.append(t[a - 1])
+        hi.append(t[a + 1] if a + 1 < len(t) else t[a])
+    lo, hi = np.asarray(lo), np.asarray(hi)
+    return {"index": index, "lo": lo, "hi": hi, "start": 0.5 * (lo + hi), "levels": np.asarray(levels),
+            "d0": levels[0]}

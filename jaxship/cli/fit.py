@@ -88,16 +88,20 @@ def add_parser(sub):
     p.add_argument("--threshold", type=float, default=0.1,
                    help="relative standard error above which a coefficient counts as poorly identified (0.1)")
     p.add_argument("--duration", type=float, default=None, help="use only the first DURATION s of each log")
-    p.add_argument("--rudder-input", choices=("auto", "command", "measured", "retimed", "estimated"),
+    p.add_argument("--rudder-input", choices=("auto", "command", "measured", "retimed", "estimated", "rebuilt"),
                    default="auto",
                    help="rudder input of every log: 'command' = delta_c through the steering machine, held "
                         "between samples; 'measured' = the logged delta, prescribed (bypasses the steering "
                         "machine); 'retimed' = delta_c with its switch instants estimated from the measured "
                         "rudder, through the steering machine on a fine grid; 'estimated' = the same, with every "
                         "switch instant a fitted nuisance parameter bounded to its sample interval (the measured "
-                        "rudder is then compared); 'auto' (default) = the sidecar's rudder_input, else "
+                        "rudder is then compared); 'rebuilt' = for a log with the measured rudder only, the "
+                        "command levels and switch windows inferred from its plateaus, then as 'estimated'; "
+                        "'auto' (default) = the sidecar's rudder_input, else "
                         "'estimated' ('retimed' with --loss multiple-shooting) when the measured rudder moves "
-                        "before the logged command (commands switched between samples), else 'command'")
+                        "before the logged command (commands switched between samples), else 'command'; "
+                        "with the measured rudder only: 'rebuilt' when it is a steering machine's response to "
+                        "steps, else 'measured'")
     p.add_argument("--initial-state", choices=("auto", "estimate", "given"), default="auto",
                    help="initial state of each log's simulation: 'auto' (default) = the sidecar's initial_state, "
                         "estimated (nuisance parameters of output error) where the sidecar gives none; "
