@@ -188,6 +188,8 @@ def choose_rudder(log: TrialLog, choice="auto", ship=None, auto_switched="estima
                    f"{max(check['lead_s']):.2f} s): switch instants "
                    + ("fitted as nuisance parameters, started from the measured rudder's timing"
                       if chosen == "estimated" else "estimated from the measured rudder"))
+        elif not has_c and has_m and ship is not None and "delta" not in (log.meta.get("sigmas") or {}):
+            chosen, why = "measured", "default (no sigma for the measured rudder: it cannot be rebuilt and compared)"
         elif not has_c and has_m and ship is not None:
             rebuilt = rebuild_check(log, ship)
             if rebuilt["ok"]:
