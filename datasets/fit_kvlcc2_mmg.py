@@ -33,11 +33,11 @@ other coefficient is not identified (relative se > 10%).
 Free: the model's default free set (hull; wake and thrust deduction; rudder
 inflow epsilon, kappa, l'_R, gamma_R; roll lever arms and damping) less FIXED
 (plus delta_0 with --asymmetry); the exact products stay fixed.
-Two stages: the output-error fit (identification.workflow, LM) prescribes the
-logged rudder (the input the model saw); then fit_closed_loop refines the
-heading-response coefficients on the same logs simulated as the zigzags were
-run (closed loop, validation.zigzag_replay), the simulation the closed-loop
-predictions use (--no-closed-loop skips it; chosen by leave-one-out). Every
+The output-error fit (identification.workflow, LM) prescribes the logged
+rudder (the input the model saw). With --closed-loop, fit_closed_loop then
+refines the heading-response coefficients on the same logs simulated as the
+zigzags were run (closed loop, validation.zigzag_replay), the simulation the
+closed-loop predictions use; not the default (leave-one-out, docs). Every
 prediction is reported twice (identification.validation): with the logged
 rudder prescribed, and as the zigzag manoeuvre closed loop (rudder="zigzag":
 reversals triggered by the simulated heading through the steering machine,
@@ -223,11 +223,11 @@ def comments(res, train, test, info):
     ]
 
 
-# The closed-loop stage (fit_closed_loop): the coefficients that shape the heading response, refined on the
-# zigzags simulated as they were run (validation.zigzag_replay), the same simulation as the closed-loop
-# predictions; roll (z_H, z_R, zeta_roll) stays at the output-error fit (the closed-loop residuals are
-# psi, r, u). Chosen by leave-one-out (docs/kvlcc2.md): it improved every held-out log's closed-loop
-# prediction there.
+# The closed-loop stage (fit_closed_loop, --closed-loop): the coefficients that shape the heading response,
+# refined on the zigzags simulated as they were run (validation.zigzag_replay), the same simulation as the
+# closed-loop predictions; roll (z_H, z_R, zeta_roll) stays at the output-error fit (the closed-loop
+# residuals are psi, r, u). Not the default: in the leave-one-out it improved two held-out logs and worsened
+# two (docs/kvlcc2.md).
 CLOSED_LOOP_FREE = ("R_0", "Y_v", "Y_r", "N_v", "N_r", "epsilon", "kappa", "l_R", "gamma_neg", "gamma_pos")
 CLOSED_LOOP_CHANNELS = {"psi": 0.5 * DEG, "r": 0.01 * DEG, "u": 0.05}     # the output-error fit's weights (SI)
 
@@ -244,10 +244,14 @@ def fit_closed_loop(ship, prior_ship, logs, prior_sd=PRIOR_SD, names=CLOSED_LOOP
         raise ValueError(f"fit_closed_loop: {[n for n, s in zip(names, sd) if s == 0]} have a captive value of 0 "
                          "(a relative prior needs a non-zero centre)")
 
+    x0 = np.array([float(ship.params[n]) for n in names])
+    scale = np.where(x0 != 0, np.abs(x0), sd)     # z = (x - x0) / scale: scipy's steps are absolute below |z| = 1
+
     def with_values(x):
         return ship.replace(**{n: np.float64(v) for n, v in zip(names, x)})
 
-    def residuals(x):
+    def residuals(z):
+        x = x0 + scale * np.asarray(z)
         s, out = with_values(x), []
         for lg in logs:
             sim = validation.zigzag_replay(s, lg, dt)
@@ -257,25 +261,26 @@ def fit_closed_loop(ship, prior_ship, logs, prior_sd=PRIOR_SD, names=CLOSED_LOOP
                 out.append((np.asarray(getattr(sim.state, name)) - y) / sigma)
         return np.concatenate(out + [(x - centre) / sd])
 
-    x0 = np.array([float(ship.params[n]) for n in names])
-    r0 = residuals(x0)
-    sol = least_squares(residuals, x0, diff_step=0.01, x_scale=np.abs(x0), max_nfev=max_nfev)
+    z0 = np.zeros(len(names))
+    r0 = residuals(z0)
+    sol = least_squares(residuals, z0, diff_step=0.01, max_nfev=max_nfev)
+    x = x0 + scale * sol.x
     info = {"names": list(names), "status": int(sol.status), "evaluations": int(sol.nfev),
             "cost_start": float(0.5 * r0 @ r0), "cost_end": float(0.5 * sol.fun @ sol.fun),
-            "before": dict(zip(names, map(float, x0))), "after": dict(zip(names, map(float, sol.x)))}
-    return with_values(sol.x), info
+            "before": dict(zip(names, map(float, x0))), "after": dict(zip(names, map(float, x)))}
+    return with_values(x), info
 
 
 def closed_loop_lines(cl):
     if not cl:
-        return ["No closed-loop stage (--no-closed-loop): the output-error fit as it is."]
+        return []
     return ["Then refined closed loop (fit_closed_loop: the zigzags simulated as run, heading-triggered reversals",
             f"through the steering machine; same priors): {', '.join(cl['names'])}; cost {cl['cost_start']:.4g} -> "
             f"{cl['cost_end']:.4g} in {cl['evaluations']} evaluations."]
 
 
 def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, prior_sd=PRIOR_SD, priors="relative",
-        calibration="rpm", closed_loop=True):
+        calibration="rpm", closed_loop=False):
     train_logs, test_logs = read_logs(d, train), read_logs(d, test)
     pub, start, info = start_ship(d, train_logs, calibration)
     info["prior_sd"] = prior_sd
@@ -323,8 +328,9 @@ def main(argv=None):
                          "(R'_0 with MARIN's propeller)")
     ap.add_argument("--asymmetry", action="store_true",
                     help="also fit delta_0 (a static rudder inflow-angle offset), started at 0 (in effect no prior)")
-    ap.add_argument("--no-closed-loop", action="store_true",
-                    help="skip the closed-loop stage (fit_closed_loop): the output-error fit alone")
+    ap.add_argument("--closed-loop", action="store_true",
+                    help="add the closed-loop stage (fit_closed_loop) after the output-error fit; with --loo the "
+                         "JSON is kvlcc2_mmg_loo_closed_loop.json (not the default: docs/kvlcc2.md)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     global EXTRA_FREE
@@ -354,7 +360,7 @@ def main(argv=None):
             res, info, _, test_logs = fit(d, train, [held], out=None, max_iter=args.max_iter,
                                           progress=not args.no_progress, priors=args.priors,
                                            prior_sd=args.prior_sd, calibration=args.calibration,
-                                           closed_loop=not args.no_closed_loop)
+                                           closed_loop=args.closed_loop)
             v = validation.validate(res.ship, test_logs)
             vc = validation.validate(res.ship, test_logs, rudder="zigzag")
             rows.append({"held_out": held, "train": train, "fit_s": info["fit_s"], "status": res.status,
@@ -362,14 +368,15 @@ def main(argv=None):
             print(f"held out {held}: {res.status}, {info['fit_s']:.0f} s; " + validation.text(v, "logged rudder")
                   + "\n" + validation.text(vc, "zigzag closed loop"), flush=True)
         results["leave_one_out"] = rows
-        validation.write_json(results, img / "kvlcc2_mmg_loo.json")
+        validation.write_json(results, img / ("kvlcc2_mmg_loo_closed_loop.json" if args.closed_loop
+                                               else "kvlcc2_mmg_loo.json"))
         return 0
     train = [s.strip() for s in args.train.split(",")]
     test = [k for k in ZIGZAGS if k not in train]
     res, info, train_logs, test_logs = fit(d, train, test, out=args.out, max_iter=args.max_iter,
                                            progress=not args.no_progress, priors=args.priors,
                                            prior_sd=args.prior_sd, calibration=args.calibration,
-                                           closed_loop=not args.no_closed_loop)
+                                           closed_loop=args.closed_loop)
     results.update({"approach": info, "free": res.free, "priors": list(res.priors), "status": res.status,
                     "iterations": res.result.iterations, "poorly_identified": list(res.ident.poorly),
                     "weighted_rms_start": res.rms_start, "weighted_rms_end": res.rms_end,
