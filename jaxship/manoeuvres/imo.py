@@ -43,16 +43,23 @@ __all__ = ["ADVANCE_LIMIT_L", "TACTICAL_LIMIT_L", "INITIAL_TURNING_LIMIT_L", "ST
            "report", "as_json", "format_text"]
 
 
+def _xp(value):
+    """jnp for a traced value (the limits stay differentiable), NumPy for a concrete one (no eager compiles)."""
+    return jnp if isinstance(value, jax.core.Tracer) else np
+
+
 def first_overshoot_limit_10(L_over_V):
     """10/10 zigzag first-overshoot limit, deg, as a function of L/V (s)."""
-    lv = jnp.asarray(L_over_V, dtype=float)
-    return jnp.where(lv < 10.0, 10.0, jnp.where(lv >= 30.0, 20.0, 5.0 + 0.5 * lv))
+    xp = _xp(L_over_V)
+    lv = xp.asarray(L_over_V, dtype=float)
+    return xp.where(lv < 10.0, 10.0, xp.where(lv >= 30.0, 20.0, 5.0 + 0.5 * lv))
 
 
 def second_overshoot_limit_10(L_over_V):
     """10/10 zigzag second-overshoot limit, deg, as a function of L/V (s)."""
-    lv = jnp.asarray(L_over_V, dtype=float)
-    return jnp.where(lv < 10.0, 25.0, jnp.where(lv >= 30.0, 40.0, 17.5 + 0.75 * lv))
+    xp = _xp(L_over_V)
+    lv = xp.asarray(L_over_V, dtype=float)
+    return xp.where(lv < 10.0, 25.0, xp.where(lv >= 30.0, 40.0, 17.5 + 0.75 * lv))
 
 
 def _row(criterion, trial, measured, limit, unit, note=""):
@@ -95,12 +102,13 @@ def report(ship, x0=None, n=None, u0=None, dt=runners.DEFAULT_DT, method="rk4",
     firsts = jnp.array([1.0, -1.0] * 4)
     runs = runners.zigzag(ship, rudders, switches, x0=_tile(x0, 8), n=n_c, dt=dt, duration=duration,
                              first_side=firsts, method=method)
-    turn, it = _take(runs, slice(0, 2)), _take(runs, slice(6, 8))
-    zz = _take(runs, slice(2, 6))
-    tm = metrics.turning_metrics(turn, ship)
-    z = metrics.zigzag_metrics(zz, jnp.array([10.0, 10.0, 20.0, 20.0]), ship=ship)   # one trace for both
-    z10, z20 = (jax.tree.map(lambda a, part=part: a[part], z) for part in (slice(0, 2), slice(2, 4)))
-    im = metrics.initial_turning_metrics(it, 10.0, ship=ship)
+    # Every metric in one compiled call, traced while the runs still compute, then on the host:
+    # NumPy slices and indices compile nothing, where each eager jnp one is a compilation (or a
+    # cache read) of its own (~25 of them in this report).
+    tm, z, im = _host(_judge(runs, ship))
+    z10, z20 = (_take(z, part) for part in (slice(0, 2), slice(2, 4)))
+    runs = _host(runs)
+    turn, zz, it = (_take(runs, part) for part in (TURNING, ZIGZAGS, INITIAL))
 
     rows = []
     capped = turning_rudder_deg > dmax + 1e-9
@@ -169,8 +177,23 @@ def _tile(x0, k):
     return type(x0)(*(jnp.broadcast_to(jnp.asarray(f), (k,)) for f in x0))
 
 
+TURNING, ZIGZAGS, INITIAL = slice(0, 2), slice(2, 6), slice(6, 8)   # of the eight runs, in report's order
+
+
+@jax.jit
+def _judge(runs, ship):
+    """(turning, zigzag 10/10 + 20/20, initial turning) metrics of report's eight runs."""
+    return (metrics.turning_metrics(_take(runs, TURNING), ship),
+            metrics.zigzag_metrics(_take(runs, ZIGZAGS), np.array([10.0, 10.0, 20.0, 20.0]), ship=ship),
+            metrics.initial_turning_metrics(_take(runs, INITIAL), 10.0, ship=ship))
+
+
 def _take(traj, sl):
     return jax.tree.map(lambda a: a[sl], traj)
+
+
+def _host(tree):
+    return jax.tree.map(np.asarray, tree)
 
 
 def _per_side(items, sides):

@@ -126,11 +126,13 @@ def _batched(fn):
 
     def wrapper(traj, dyn, *static):
         static = tuple(_hashable(a) for a in static)
-        dyn = {k: jnp.asarray(v) for k, v in dyn.items() if v is not None}
-        t = jnp.asarray(traj.t)
-        if t.ndim <= 1:
+        dyn = {k: v for k, v in dyn.items() if v is not None}
+        t = traj.t
+        if np.ndim(t) <= 1:
             return run(traj, dyn, static, False)
-        batch = t.shape[:-1]
+        batch = np.shape(t)[:-1]
+        if len(batch) == 1:   # already flat: no reshape (eager ones would each compile)
+            return run(traj, {k: _broadcast(v, batch) for k, v in dyn.items()}, static, True)
         size = int(np.prod(batch))
         flat = jax.tree.map(lambda a: jnp.reshape(a, (size,) + a.shape[len(batch):]), traj)
         dflat = {k: jnp.reshape(jnp.broadcast_to(v, batch), (size,)) for k, v in dyn.items()}
@@ -140,6 +142,13 @@ def _batched(fn):
     wrapper.__doc__ = fn.__doc__
     wrapper.__name__ = fn.__name__
     return wrapper
+
+
+def _broadcast(v, batch):
+    """v broadcast to the batch shape: NumPy for concrete values (no compilation), jnp for traced ones."""
+    if isinstance(v, jax.core.Tracer):
+        return jnp.broadcast_to(v, batch)
+    return np.broadcast_to(np.asarray(v), batch)
 
 
 def _rudder_info(traj, delta_max, mask):
@@ -289,7 +298,8 @@ def zigzag_metrics(traj, switch_deg, first_side=None, execute_time=0.0, max_over
 
     switch_deg may be an array with the trajectory's batch shape (e.g. 10/10 and 20/20
     trials evaluated in one call)."""
-    switch = jnp.deg2rad(jnp.abs(jnp.asarray(switch_deg, dtype=float)))
+    xp = jnp if isinstance(switch_deg, jax.core.Tracer) else np   # concrete: no eager compilations
+    switch = xp.deg2rad(xp.abs(xp.asarray(switch_deg, dtype=float)))
     return _zigzag(traj, {"delta_max": _ship_dmax(ship, delta_max), "switch": switch},
                    None if first_side is None else float(first_side), float(execute_time), int(max_overshoots))
 
