@@ -39,7 +39,9 @@ def add_parser(sub):
 
 
 def run(args):
+    import jax
     import jax.numpy as jnp
+    import numpy as np
 
     import importlib
 
@@ -59,21 +61,24 @@ def run(args):
             f"to hold and write); the limit is {MAX_STEPS:,} steps: give a larger --dt or a shorter --duration")
     checks.check_rpm(ship, args.rpm, "--rpm")
     checks.check_rudder(ship, math.radians(args.rudder), "--rudder")
-    t = jnp.arange(steps) * args.dt
-    delta_c = jnp.where(t >= args.execute, math.radians(args.rudder), 0.0)
-    controls = jaxship.Control(delta_c, jnp.full_like(t, args.rpm))
+    # NumPy for the inputs and the summary: each eager jnp operation would be a compilation
+    # (or a cache read) of its own, a tenth of a second of start-up per handful
+    t = np.arange(steps) * args.dt
+    delta_c = np.where(t >= args.execute, math.radians(args.rudder), 0.0)
+    controls = jaxship.Control(delta_c, np.full_like(t, args.rpm))
     x0 = ship.initial_state(u=args.u0, n=args.rpm)
     traj = jaxship.simulate(ship, x0, controls, dt=args.dt, steps=steps, method=args.method)
+    traj = jax.tree.map(np.asarray, traj)
     to_stdout = args.out == "-"
     say = (lambda line: print(line, file=sys.stderr)) if to_stdout else print   # keep a piped CSV clean
     if to_stdout:
         sys.stdout.write(csvio.trajectory_text(traj))
     elif args.out:
         csvio.write_trajectory(args.out, traj)
-    U = float(traj.speed[-1])
+    U = float(np.hypot(traj.u[-1], traj.v[-1]))
     say(f"{ship.name}: {args.duration:g} s, rudder {args.rudder:g} deg, {args.rpm:g} rpm, {args.method} dt={args.dt:g} s")
     say(f"  final speed {U:.3f} m/s (Fn {ship.froude(U):.3f}), yaw rate {math.degrees(float(traj.r[-1])):.4f} deg/s, "
-        f"heel {math.degrees(float(traj.phi[-1])):.3f} deg, max rudder {math.degrees(float(jnp.max(jnp.abs(traj.delta)))):.2f} deg")
+        f"heel {math.degrees(float(traj.phi[-1])):.3f} deg, max rudder {math.degrees(float(np.max(np.abs(traj.delta)))):.2f} deg")
     if args.out and not to_stdout:
         say(f"  wrote {args.out}")
     elif not args.out:
