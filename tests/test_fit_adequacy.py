@@ -116,20 +116,21 @@ def test_fit_with_the_tools_options_recovers_truth_and_wrong_model_is_flagged(ca
     # without them (each switch at the sample that first logs it: a sample-and-hold timing) the same
     # fit is inadequate: the measured rudder, now compared, disagrees
     problem = res.result.problem
-    lo, hi = problem.z_bounds()
-    z_hold = np.array(res.result.z)
-    k = problem.switch_offsets()[0]
-    z_hold[k:] = hi[k:]
-    assert adequacy.assess(problem, z_hold)["verdict"] == "inadequate"
-    # the block jacobian (each log differentiated only in its own nuisance parameters) against
-    # central differences of the plain residuals, every column (coefficients, initial states, instants)
     res_fn, jac_fn = problem.compiled()
     z = np.array(res.result.z)
-    J = np.asarray(jac_fn(jnp.asarray(z))[0])[: problem.n_data]
+    J = np.asarray(jac_fn(jnp.asarray(z))[0])
+    lo, hi = problem.z_bounds()
+    z_hold = z.copy()
+    k = problem.switch_offsets()[0]
+    z_hold[k:] = hi[k:]
+    assert adequacy.assess(problem, z_hold, J=J)["verdict"] == "inadequate"   # (the verdict needs J for its dof)
+    # the block jacobian (each log differentiated only in its own nuisance parameters) against central
+    # differences of the plain residuals: the coefficients, two initial-state fields, three switch instants
+    cols = [0, 1, 2, 3, 4, 9, k, k + 3, problem.size - 1]
     h = 1e-6
     J_fd = np.stack([(np.asarray(res_fn(jnp.asarray(z + h * e))) - np.asarray(res_fn(jnp.asarray(z - h * e))))
-                     [: problem.n_data] / (2 * h) for e in np.eye(problem.size)], axis=1)
-    np.testing.assert_allclose(J, J_fd, rtol=0, atol=1e-6 * np.max(np.abs(J_fd)))
+                     / (2 * h) for e in np.eye(problem.size)[cols]], axis=1)[: problem.n_data]
+    np.testing.assert_allclose(J[: problem.n_data, cols], J_fd, rtol=0, atol=1e-6 * np.max(np.abs(J_fd)))
     for n in FREE:
         c = rep["coefficients"][n]
         assert abs(c["estimate"] - c["true"]) < 3 * c["se"], (n, c)

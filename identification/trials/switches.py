@@ -154,6 +154,20 @@ def rudder_numpy(plan, t0, dt, steps, t_switch, ship):
     return t0 + dt * np.arange(steps + 1), np.asarray(d)
 
 
+def _prefit_raw(ts, dt, grid, idx, lev, d0, steering, i, w, y, sigma):
+    """(rebuilt rudder at the samples - measured) / sigma, for refine_from_rudder."""
+    ts_full = jnp.concatenate([ts, jnp.array([jnp.inf])])
+    rates = replay_rates(grid, idx, lev, ts_full, d0, dt,
+                         {"delta_max": steering[0], "delta_dot_max": steering[1], "T_rudder": steering[2]})
+    d = d0 + jnp.concatenate([jnp.zeros(1), jnp.cumsum(rates * dt)])
+    return (d[i] + w * (d[i + 1] - d[i]) - y) / sigma
+
+
+# module level, so that a log of the same shape (log check, then fit) reuses the compiled code
+_prefit_residuals = jax.jit(_prefit_raw, static_argnums=(1,))
+_prefit_jacobian = jax.jit(jax.jacfwd(_prefit_raw), static_argnums=(1,))
+
+
 def refine_from_rudder(log, plan, ship, grid_step=0.05, iterations=20):
     """The plan with its starts refined by fitting the switch instants to the
     measured rudder alone (the rebuilt rudder on a `grid_step` grid against
@@ -168,20 +182,19 @@ def refine_from_rudder(log, plan, ship, grid_step=0.05, iterations=20):
     ok = np.isfinite(dm)
     sigma = float((log.meta.get("sigmas") or {}).get("delta", 0.0)) or math.radians(0.1)
     t0, steps = float(t[0]), max(1, int(math.ceil((t[-1] - t[0]) / grid_step - 1e-9)))
-    layout = step_layout(plan, t0, grid_step, steps)
-    P = {k: float(np.asarray(ship.params[k])) for k in ("delta_max", "delta_dot_max", "T_rudder")}
+    grid, idx, lev = step_layout(plan, t0, grid_step, steps)
+    idx = np.where(idx < 0, len(plan["index"]), idx)
+    steering = np.array([float(np.asarray(ship.params[k])) for k in ("delta_max", "delta_dot_max", "T_rudder")])
     pos = (t[ok] - t0) / grid_step
     i = np.clip(np.floor(pos + 1e-9).astype(int), 0, steps - 1)
     w = np.clip(pos - i, 0.0, 1.0)
-    y = dm[ok]
+    args = (grid_step, grid, idx, lev, float(plan["d0"]), steering, i, w, dm[ok], sigma)
 
-    def residuals(ts):
-        d = rudder_on_grid(t0, grid_step, steps, plan["d0"], plan["levels"], ts, P["delta_max"],
-                           P["delta_dot_max"], P["T_rudder"], layout=layout)
-        return (d[i] + w * (d[i + 1] - d[i]) - y) / sigma
+    def res(ts):
+        return _prefit_residuals(ts, *args)
 
-    jac = jax.jit(jax.jacfwd(residuals))
-    res = jax.jit(residuals)
+    def jac(ts):
+        return _prefit_jacobian(ts, *args)
     ts = np.asarray(plan["start"], dtype=float).copy()
     lo, hi = np.asarray(plan["lo"]), np.asarray(plan["hi"])
     r = np.asarray(res(ts))
