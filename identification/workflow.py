@@ -376,7 +376,8 @@ def check_options(opts):
 def switch_report(problem, z, ident):
     """Per log whose switch instants were fitted: each instant (s) with its
     standard error (from the full covariance, identification.uncertainty),
-    its sample interval, the retimed start and whether it ended on a bound.
+    its sample interval, the retimed instant, the start (the instant that fits
+    the measured rudder alone) and whether it ended on a bound.
     None when no instant was fitted."""
     from identification.trials.switches import SWITCH_SCALE
 
@@ -391,8 +392,9 @@ def switch_report(problem, z, ident):
         for j, t_s in enumerate(ts):
             se = None if sd is None else float(sd[k + j - problem.params.size] * SWITCH_SCALE)
             lo, hi = float(pl["lo"][j]), float(pl["hi"][j])
-            rows.append({"sample": int(pl["index"][j]), "interval_s": [lo, hi], "retimed_s": float(pl["start"][j]),
-                         "estimate_s": float(t_s), "se_s": se,
+            retimed = pl.get("start_retimed", pl["start"])
+            rows.append({"sample": int(pl["index"][j]), "interval_s": [lo, hi], "retimed_s": float(retimed[j]),
+                         "rudder_only_s": float(pl["start"][j]), "estimate_s": float(t_s), "se_s": se,
                          "at_bound": bool(min(t_s - lo, hi - t_s) < 1e-6)})
         out[lg.name] = rows
     return out
@@ -423,10 +425,11 @@ def switch_text(rows_by_log) -> list:
     lines = []
     for name, rows in (rows_by_log or {}).items():
         ses = [r["se_s"] for r in rows if r["se_s"] is not None]
-        moved = max((abs(r["estimate_s"] - r["retimed_s"]) for r in rows), default=0.0)
+        moved = max((abs(r["estimate_s"] - r["rudder_only_s"]) for r in rows), default=0.0)
         lines.append(f"  {name}: {len(rows)} switch instants fitted (nuisance parameters, each bounded to its sample "
                      f"interval): se {min(ses, default=float('nan')):.3g}-{max(ses, default=float('nan')):.3g} s, "
-                     f"at most {moved:.3g} s from the retimed start, {sum(r['at_bound'] for r in rows)} on a bound")
+                     f"at most {moved:.3g} s from the start (fitted to the rudder alone), "
+                     f"{sum(r['at_bound'] for r in rows)} on a bound")
         lines.append("    " + ", ".join(f"{r['estimate_s']:.3f}" + (f"+-{r['se_s']:.3f}" if r["se_s"] is not None
                                                                        else "") for r in rows))
     return lines
