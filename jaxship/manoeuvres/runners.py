@@ -175,6 +175,12 @@ def _x0(ship, x0, u0, n):
     return straight_state(u0, n)
 
 
+def _xp(*values):
+    """NumPy when every value is concrete (an eager jnp operation is a compilation, or a cache
+    read, of its own: start-up time of every CLI command), jnp when one is traced."""
+    return jnp if any(isinstance(v, jax.core.Tracer) for v in values) else np
+
+
 def _n_of(x0, n):
     return x0.n if n is None else n
 
@@ -219,8 +225,9 @@ def turning(ship, rudder_deg=35.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.
     A negative rudder_deg with side=+1 turns to port (the sign of side*rudder counts).
     """
     x0 = _x0(ship, x0, u0, n)
-    rudder = jnp.deg2rad(jnp.asarray(rudder_deg, dtype=float)) * jnp.sign(jnp.asarray(side, dtype=float))
-    args = (rudder, jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(execute_time, dtype=float))
+    xp = _xp(rudder_deg, side, _n_of(x0, n), execute_time)
+    rudder = xp.deg2rad(xp.asarray(rudder_deg, dtype=float)) * xp.sign(xp.asarray(side, dtype=float))
+    args = (rudder, xp.asarray(_n_of(x0, n), dtype=float), xp.asarray(execute_time, dtype=float))
     return run_manoeuvre("turning", ship, x0, args, dt, duration, method, env=env)
 
 
@@ -230,9 +237,10 @@ def zigzag(ship, rudder_deg=10.0, switch_deg=10.0, u0=8.0, n=80.0, dt=DEFAULT_DT
     env: a jaxship.Environment (e.g. a wind)."""
     _check_zigzag(rudder_deg, switch_deg)
     x0 = _x0(ship, x0, u0, n)
-    args = (jnp.deg2rad(jnp.asarray(rudder_deg, dtype=float)), jnp.deg2rad(jnp.asarray(switch_deg, dtype=float)),
-            jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(first_side, dtype=float),
-            jnp.asarray(execute_time, dtype=float))
+    xp = _xp(rudder_deg, switch_deg, _n_of(x0, n), first_side, execute_time)
+    args = (xp.deg2rad(xp.asarray(rudder_deg, dtype=float)), xp.deg2rad(xp.asarray(switch_deg, dtype=float)),
+            xp.asarray(_n_of(x0, n), dtype=float), xp.asarray(first_side, dtype=float),
+            xp.asarray(execute_time, dtype=float))
     return run_manoeuvre("zigzag", ship, x0, args, dt, duration, method, env=env)
 
 
