@@ -50,7 +50,7 @@ import numpy as np
 from identification import workflow
 from identification.trials.prepare import PreparedLog
 from jaxship import atomic
-from jaxship.metrics import turning_metrics, zigzag_metrics
+from jaxship.metrics import turning_metrics
 from jaxship.state import Control, Trajectory
 
 DEG = math.pi / 180.0
@@ -140,22 +140,8 @@ def zigzag_replay(ship, log, dt=0.5):
 
 def _predict_closed_loop(ship, log, dt):
     """workflow.predict's row, with the zigzag simulated closed loop (zigzag_replay)."""
-    sim = zigzag_replay(ship, log, dt)
-    t = np.asarray(sim.t)
-    row = {"log": Path(log.path).name if log.path else log.name, "duration_s": float(log.duration),
-           "rudder": "zigzag", "set_up": zigzag_set_up(log)}
-    for name, key, unit in workflow.PREDICTED:
-        if name not in log.columns:
-            continue
-        col = np.asarray(log.columns[name], dtype=float)
-        ok = np.isfinite(col)
-        y = np.interp(t, log.t[ok], col[ok])
-        row[key] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
-    kw = dict(switch_deg=workflow.switch_deg(log), first_side=workflow.first_side(log),
-              execute_time=workflow.execute_time(log))
-    ms, mm = zigzag_metrics(sim, **kw), zigzag_metrics(workflow.log_trajectory(log), **kw)
-    for k in workflow.ZIGZAG_METRICS:
-        row[k] = {"measured": float(mm[k]), "simulated": float(ms[k]), "error": float(ms[k] - mm[k])}
+    row, sim = workflow.predict(ship, log, dt, sim=zigzag_replay(ship, log, dt))
+    row.update(rudder="zigzag", set_up=zigzag_set_up(log))
     return row, sim
 
 

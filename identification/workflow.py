@@ -544,12 +544,14 @@ def log_trajectory(log):
     return Trajectory(np.asarray(log.t), st, Control(st.delta, st.n))
 
 
-def predict(ship, log, dt=0.5):
+def predict(ship, log, dt=0.5, sim=None):
     """(row, simulated Trajectory): RMS errors of the simulated heading, yaw
     rate, roll (deg, deg/s) and surge speed (m/s) against the measured ones,
     and for a zigzag its overshoots, time to the first reversal and period,
-    measured and simulated."""
-    sim = simulate_log(ship, log, dt)
+    measured and simulated. sim: a simulation of the log made otherwise (e.g.
+    closed loop, identification.validation.zigzag_replay); default: the log's
+    inputs replayed (simulate_log)."""
+    sim = simulate_log(ship, log, dt) if sim is None else sim
     t = np.asarray(sim.t)
     row = {"log": Path(log.path).name if log.path else log.name, "duration_s": float(log.duration)}
     for name, key, unit in PREDICTED:
