@@ -43,9 +43,9 @@ __all__ = ["ADVANCE_LIMIT_L", "TACTICAL_LIMIT_L", "INITIAL_TURNING_LIMIT_L", "ST
            "report", "as_json", "format_text"]
 
 
-def _xp(value):
-    """jnp for a traced value (the limits stay differentiable), NumPy for a concrete one (no eager compiles)."""
-    return jnp if isinstance(value, jax.core.Tracer) else np
+def _xp(*values):
+    """jnp if a value is traced (the limits stay differentiable), NumPy for concrete ones (no eager compiles)."""
+    return jnp if any(isinstance(v, jax.core.Tracer) for v in values) else np
 
 
 def first_overshoot_limit_10(L_over_V):
@@ -91,15 +91,15 @@ def report(ship, x0=None, n=None, u0=None, dt=runners.DEFAULT_DT, method="rk4",
     V = float(np.hypot(np.asarray(x0.u), np.asarray(x0.v)))
     LV = L / V
     dmax = math.degrees(float(ship.params["delta_max"]))
-    sides = jnp.array([1.0, -1.0])
 
     # All eight trials in one batched, compiled scan: a turning circle is a zigzag
     # whose switch heading is never reached. Order: turning stbd/port, zigzag
     # 10/10 stbd/port, 20/20 stbd/port, initial turning (10 deg) stbd/port.
     big = 1e6
-    rudders = jnp.array([turning_rudder_deg] * 2 + [10.0, 10.0, 20.0, 20.0, 10.0, 10.0])
-    switches = jnp.array([big, big, 10.0, 10.0, 20.0, 20.0, big, big])
-    firsts = jnp.array([1.0, -1.0] * 4)
+    xp = _xp(turning_rudder_deg)
+    rudders = xp.array([turning_rudder_deg] * 2 + [10.0, 10.0, 20.0, 20.0, 10.0, 10.0])
+    switches = np.array([big, big, 10.0, 10.0, 20.0, 20.0, big, big])
+    firsts = np.array([1.0, -1.0] * 4)
     runs = runners.zigzag(ship, rudders, switches, x0=_tile(x0, 8), n=n_c, dt=dt, duration=duration,
                              first_side=firsts, method=method)
     # Every metric in one compiled call, traced while the runs still compute, then on the host:
@@ -174,7 +174,8 @@ def _f(v):
 
 
 def _tile(x0, k):
-    return type(x0)(*(jnp.broadcast_to(jnp.asarray(f), (k,)) for f in x0))
+    xp = _xp(*x0)
+    return type(x0)(*(xp.broadcast_to(xp.asarray(f), (k,)) for f in x0))
 
 
 TURNING, ZIGZAGS, INITIAL = slice(0, 2), slice(2, 6), slice(6, 8)   # of the eight runs, in report's order
