@@ -150,6 +150,18 @@ def test_thousand_zigzags_batched_equal_single_runs(sr108_mss):
         np.testing.assert_array_equal(np.asarray(batch.delta_c)[i], np.asarray(one.delta_c))
 
 
+def test_batch_of_turns_of_one_ship_runs_natively_and_equals_single_runs(sr108_mss):
+    """One ship, a batch of rudder angles: the runner's native batch (no vmap) gives the single runs."""
+    rudders = np.array([10.0, -20.0])
+    tr = M.turning(sr108_mss, rudders, **TURN)
+    assert tr.t.shape == tr.psi.shape == (2, 801)
+    for i, rudder in enumerate(rudders):
+        one = M.turning(sr108_mss, rudder, **TURN)
+        np.testing.assert_allclose(np.asarray(tr.state.to_vector())[i], np.asarray(one.state.to_vector()),
+                                   rtol=1e-11, atol=1e-12)
+        np.testing.assert_array_equal(np.asarray(tr.t)[i], np.asarray(one.t))
+
+
 def test_batch_over_ship_params(sr108_mss):
     scales = np.array([0.9, 1.1])
     ships = sr108_mss.replace(N_r=sr108_mss.params["N_r"] * scales)

@@ -56,8 +56,10 @@ def zigzag_controller(rudder, switch_heading, n_c, first_side=+1, execute_time=0
     side0 = jnp.sign(jnp.asarray(first_side, dtype=float))
     fixed_ref = psi0 is not None
     psi0 = jnp.asarray(0.0 if psi0 is None else psi0, dtype=float)
-    cs0 = ZigzagState(side=side0 + 0.0 * amp, psi_ref=psi0 + 0.0 * amp,
-                      executed=jnp.asarray(False), reversals=jnp.asarray(0, dtype=jnp.int32))
+    # the state carries the arguments' batch shape, so a natively batched rollout (no vmap) works too
+    shape = jnp.broadcast_shapes(*(jnp.shape(a) for a in (amp, switch, side0, psi0, execute_time)))
+    cs0 = ZigzagState(side=jnp.broadcast_to(side0 + 0.0 * amp, shape), psi_ref=jnp.broadcast_to(psi0 + 0.0 * amp, shape),
+                      executed=jnp.zeros(shape, dtype=bool), reversals=jnp.zeros(shape, dtype=jnp.int32))
 
     def controller(t, x, cs):
         executed = cs.executed | (t >= execute_time - _T_EPS)

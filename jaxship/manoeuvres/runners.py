@@ -104,6 +104,9 @@ def _run_jit(kind, ship, x0, args, fixed, dt, steps, method, batched, env=None):
         return simulate(ship, x0, ctrl, dt=dt, steps=steps, method=method,
                         controller_state=own if cs0 is None else cs0, check=False, env=env)
 
+    if batched == "native":   # one rollout over the batch axis: no vmap to trace (CLI start-up)
+        traj = one(ship, x0, args)
+        return type(traj)(jnp.broadcast_to(traj.t, traj.state.u.shape), traj.state, traj.control)
     if not batched:
         return one(ship, x0, args)
     # The controller's initial state comes out of its own vmap, so every leaf is batched from
@@ -129,15 +132,33 @@ def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, 
     batch = _batch_shape(tree)
     if batch:
         size = int(np.prod(batch))
-        flat = jax.tree.map(lambda a: jnp.reshape(jnp.broadcast_to(jnp.asarray(a), batch), (size,)), tree)
-        traj = _run_jit(kind, *flat, fixed, dt=float(dt), steps=steps, method=method, batched=True, env=env)
-        traj = jax.tree.map(lambda a: jnp.reshape(a, batch + a.shape[1:]), traj)
+
+        def flat(a):   # NumPy for concrete values: eager jnp reshapes would each compile
+            xp = _xp(a)
+            return xp.reshape(xp.broadcast_to(xp.asarray(a), batch), (size,))
+
+        native = kind in _NATIVE and env is None and _unbatched_ship(ship)
+        ship_in = ship if native else jax.tree.map(flat, ship)
+        x0_in, args_in = jax.tree.map(flat, (x0, args))
+        traj = _run_jit(kind, ship_in, x0_in, args_in, fixed, dt=float(dt), steps=steps, method=method,
+                        batched="native" if native else True, env=env)
+        if len(batch) > 1:
+            traj = jax.tree.map(lambda a: jnp.reshape(a, batch + a.shape[1:]), traj)
     else:
         traj = _run_jit(kind, ship, x0, args, fixed, dt=float(dt), steps=steps, method=method, batched=False,
                         env=env)
     if check:
         check_finite(traj, dt)
     return traj
+
+
+# Controllers whose state carries the batch shape: with one ship (unbatched parameters) their
+# batches run natively through simulate, which traces about a third faster than a vmap.
+_NATIVE = ("turning", "zigzag")
+
+
+def _unbatched_ship(ship):
+    return all(np.ndim(a) == 0 for a in jax.tree.leaves(ship))
 
 
 def _concrete(value):
