@@ -102,15 +102,25 @@ def rudder_on_grid(t0, dt, steps, d0, levels, t_switch, delta_max, delta_dot_max
         layout = step_layout(plan, t0, dt, steps)
     s, idx, lev = layout
     ts = jnp.concatenate([jnp.asarray(t_switch, dtype=jnp.float64), jnp.array([jnp.inf])])
-    # split points of each step: its start, the switches in it (clipped to it), its end
-    cuts = jnp.clip(ts[jnp.asarray(np.where(idx < 0, len(ts) - 1, idx))] - s[:, None], 0.0, dt)
+    slots = jnp.asarray(np.where(idx < 0, len(ts) - 1, idx))
+    return replay(s, slots, lev, ts, d0, dt, {"delta_max": delta_max, "delta_dot_max": delta_dot_max,
+                                              "T_rudder": T_rudder})
+
+
+def replay(grid, idx, lev, ts, d0, dt, steering):
+    """The rudder on the grid, steps + 1 samples, from (possibly traced, for vmap) layout
+    arrays: grid (steps,) step starts, idx (steps, P) indices into ts (ts[-1] = inf marks an
+    empty slot), lev (steps, P + 1) command levels. Each step is split at the switches in it
+    (clipped to it) and the machine's flows under the successive commands are chained."""
+    cuts = jnp.clip(ts[idx] - grid[:, None], 0.0, dt)
+    steps = grid.shape[0]
     taus = jnp.diff(jnp.concatenate([jnp.zeros((steps, 1)), cuts, jnp.full((steps, 1), dt)], axis=1), axis=1)
-    lev = jnp.clip(jnp.asarray(lev), -delta_max, delta_max)
+    lev = jnp.clip(jnp.asarray(lev), -steering["delta_max"], steering["delta_max"])
 
     def body(d, x):
         tau, c = x
         for j in range(tau.shape[0]):
-            d = flow(d, c[j], tau[j], delta_dot_max, T_rudder)
+            d = flow(d, c[j], tau[j], steering["delta_dot_max"], steering["T_rudder"])
         return d, d
 
     d0 = jnp.asarray(d0, dtype=jnp.float64)
@@ -119,23 +129,9 @@ def rudder_on_grid(t0, dt, steps, d0, levels, t_switch, delta_max, delta_dot_max
 
 
 def replay_rates(grid, idx, lev, ts, d0, dt, steering):
-    """rudder_on_grid's per-step rates from traced layout arrays (for vmap):
-    grid (steps,) step starts, idx (steps, P) indices into ts (ts[-1] = inf
-    marks an empty slot), lev (steps, P + 1) command levels."""
-    cuts = jnp.clip(ts[idx] - grid[:, None], 0.0, dt)
-    steps = grid.shape[0]
-    taus = jnp.diff(jnp.concatenate([jnp.zeros((steps, 1)), cuts, jnp.full((steps, 1), dt)], axis=1), axis=1)
-    lev = jnp.clip(lev, -steering["delta_max"], steering["delta_max"])
-
-    def body(d, x):
-        tau, c = x
-        d_new = d
-        for j in range(tau.shape[0]):
-            d_new = flow(d_new, c[j], tau[j], steering["delta_dot_max"], steering["T_rudder"])
-        return d_new, (d_new - d) / dt
-
-    _, rates = jax.lax.scan(body, jnp.asarray(d0, dtype=jnp.float64), (taus, lev))
-    return rates
+    """replay's per-step rates, (d[k + 1] - d[k]) / dt: the piecewise-linear rudder's slope."""
+    d = replay(grid, idx, lev, ts, d0, dt, steering)
+    return (d[1:] - d[:-1]) / dt
 
 
 def step_rates(plan, t0, dt, steps, t_switch, ship_params, layout=None):
@@ -157,9 +153,8 @@ def rudder_numpy(plan, t0, dt, steps, t_switch, ship):
 def _prefit_raw(ts, dt, grid, idx, lev, d0, steering, i, w, y, sigma):
     """(rebuilt rudder at the samples - measured) / sigma, for refine_from_rudder."""
     ts_full = jnp.concatenate([ts, jnp.array([jnp.inf])])
-    rates = replay_rates(grid, idx, lev, ts_full, d0, dt,
-                         {"delta_max": steering[0], "delta_dot_max": steering[1], "T_rudder": steering[2]})
-    d = d0 + jnp.concatenate([jnp.zeros(1), jnp.cumsum(rates * dt)])
+    d = replay(grid, idx, lev, ts_full, d0, dt,
+               {"delta_max": steering[0], "delta_dot_max": steering[1], "T_rudder": steering[2]})
     return (d[i] + w * (d[i + 1] - d[i]) - y) / sigma
 
 
