@@ -150,10 +150,23 @@ def test_thousand_zigzags_batched_equal_single_runs(sr108_mss):
         np.testing.assert_array_equal(np.asarray(batch.delta_c)[i], np.asarray(one.delta_c))
 
 
-def test_batch_of_turns_of_one_ship_runs_natively_and_equals_single_runs(sr108_mss):
+def test_batch_of_turns_of_one_ship_runs_natively_and_equals_single_runs(sr108_mss, monkeypatch):
     """One ship, a batch of rudder angles: the runner's native batch (no vmap) gives the single runs."""
+    from jaxship.manoeuvres import runners
+
+    modes, run_jit = [], runners._run_jit
+
+    def spy(*args, **kw):
+        modes.append(kw["batched"])
+        return run_jit(*args, **kw)
+
+    monkeypatch.setattr(runners, "_run_jit", spy)
     rudders = np.array([10.0, -20.0])
     tr = M.turning(sr108_mss, rudders, **TURN)
+    assert modes == ["native"]          # the batch took the native path
+    ships = sr108_mss.replace(N_r=sr108_mss.params["N_r"] * np.array([1.0, 1.0]))
+    M.turning(ships, rudders, **TURN)
+    assert modes[-1] is True             # batched parameters: the vmap path
     assert tr.t.shape == tr.psi.shape == (2, 801)
     for i, rudder in enumerate(rudders):
         one = M.turning(sr108_mss, rudder, **TURN)
