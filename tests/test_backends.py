@@ -88,7 +88,7 @@ def test_a_batch_equals_single_runs(ship_name, backend):
         one = jaxship.simulate(ship, jax.tree.map(lambda a: a[b], x0), jaxship.Control(delta_c[b], n_c[b]),
                                DT, steps, backend="readable")
         assert _max_rel(one, jax.tree.map(lambda a: a[b], got.state)) < 1e-12, b
-        np.testing.assert_array_equal(np.asarray(one.delta_c), np.asarray(got.delta_c[b]))
+        np.testing.assert_allclose(np.asarray(one.delta_c), np.asarray(got.delta_c[b]), rtol=0, atol=1e-12)
 
 
 @pytest.mark.slow

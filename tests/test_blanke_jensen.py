@@ -234,7 +234,7 @@ def test_runs_manoeuvres_batched_and_differentiates(symmetric_ship):
                             duration=300.0)
     np.testing.assert_allclose(np.asarray(zz.state.to_vector())[1], np.asarray(one.state.to_vector()),
                                rtol=1e-10, atol=1e-10)
-    np.testing.assert_array_equal(np.asarray(zz.delta_c)[1], np.asarray(one.delta_c))
+    np.testing.assert_allclose(np.asarray(zz.delta_c)[1], np.asarray(one.delta_c), rtol=0, atol=1e-12)   # not bitwise: XLA differs across CPUs
     assert np.ptp(np.asarray(one.delta_c)) == pytest.approx(math.radians(40.0))   # it did zigzag
 
     def heading(N_delta):

@@ -1,6 +1,8 @@
-"""The shipped synthetic SR108 logs: readable, small, reproducible bit for bit,
+"""The shipped synthetic SR108 logs: readable, small, reproducible (within a stated tolerance:
+XLA differs in the last bits between CPUs), formatted byte for byte,
 and their noise is what the metadata declares."""
 
+import json
 import sys
 from pathlib import Path
 
@@ -12,7 +14,7 @@ DATA = ROOT / "datasets" / "sr108"
 sys.path.insert(0, str(ROOT))
 
 from datasets import generate  # noqa: E402
-from identification.trials import read_trial  # noqa: E402
+from identification.trials import read_trial, write_trial  # noqa: E402
 
 
 def test_shipped_logs_read_and_are_small():
@@ -26,11 +28,59 @@ def test_shipped_logs_read_and_are_small():
         assert set(log.channels) == set(generate.CHANNELS)
 
 
-def test_regenerating_reproduces_bytes(tmp_path):
+# XLA's floating point differs in the last bits between CPUs (vector width, FMA):
+# on an AMD EPYC host 1658 of 5213 cells of this log differed in the last digit,
+# at most 1.8e-12 relative. So the regenerated values are held to the shipped ones
+# within a stated tolerance, and the byte check is kept only for the formatting of
+# values already given (the writer applied to the shipped log itself).
+REGEN_RTOL = 1e-9         # 500x the largest cross-CPU difference seen; a changed generator moves values by >1e-6
+
+
+def _assert_close_tree(new, old, where):
+    if isinstance(old, dict):
+        assert isinstance(new, dict) and set(new) == set(old), (where, sorted(set(new) ^ set(old)))
+        for k in old:
+            _assert_close_tree(new[k], old[k], f"{where}.{k}")
+    elif isinstance(old, float) or isinstance(new, float):
+        np.testing.assert_allclose(new, old, rtol=REGEN_RTOL, atol=1e-15, err_msg=where)
+    else:
+        assert new == old, (where, new, old)
+
+
+def test_regenerating_reproduces_the_shipped_log_within_tolerance(tmp_path):
     name = "turning_35_stbd"
     generate.generate(tmp_path, only=[name])
-    for ext in (".csv", ".json"):
-        assert (tmp_path / f"{name}{ext}").read_bytes() == (DATA / f"{name}{ext}").read_bytes()
+    new, old = read_trial(tmp_path / f"{name}.csv"), read_trial(DATA / f"{name}.csv")
+    assert list(new.columns) == list(old.columns)
+    np.testing.assert_allclose(new.t, old.t, rtol=0, atol=1e-12)
+    for ch in old.columns:
+        col_old = np.asarray(old.columns[ch], dtype=float)
+        scale = max(float(np.max(np.abs(col_old))), 1e-300)
+        np.testing.assert_allclose(new.columns[ch], col_old, rtol=REGEN_RTOL, atol=REGEN_RTOL * scale, err_msg=ch)
+    meta_new = json.loads((tmp_path / f"{name}.json").read_text())
+    meta_old = json.loads((DATA / f"{name}.json").read_text())
+    _assert_close_tree(meta_new, meta_old, name)
+
+
+def test_writer_reproduces_the_shipped_files_byte_for_byte(tmp_path):
+    """Formatting only: the values are the shipped ones, so no host arithmetic is compared."""
+    for f in sorted(DATA.glob("*.csv")):
+        out = write_trial(read_trial(f), tmp_path / f.name)
+        assert out.read_bytes() == f.read_bytes(), f.name
+        assert out.with_suffix(".json").read_bytes() == f.with_suffix(".json").read_bytes(), f.name
+
+
+def test_tolerance_check_catches_a_changed_generator(tmp_path, monkeypatch):
+    """The tolerance is tight enough to see a real change (a 1e-6 change of one sigma)."""
+    name = "turning_35_stbd"
+    sig = dict(generate.SIGMAS)
+    sig["u"] *= 1 + 1e-6
+    monkeypatch.setattr(generate, "SIGMAS", sig)
+    generate.generate(tmp_path, only=[name])
+    new, old = read_trial(tmp_path / f"{name}.csv"), read_trial(DATA / f"{name}.csv")
+    with pytest.raises(AssertionError):
+        np.testing.assert_allclose(new.columns["u"], old.columns["u"], rtol=REGEN_RTOL,
+                                   atol=REGEN_RTOL * float(np.max(np.abs(old.columns["u"]))))
 
 
 def test_noise_matches_declared_sigmas(sr108):

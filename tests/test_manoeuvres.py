@@ -147,7 +147,7 @@ def test_thousand_zigzags_batched_equal_single_runs(sr108_mss):
                        first_side=side[i])
         np.testing.assert_allclose(np.asarray(batch.state.to_vector())[i], np.asarray(one.state.to_vector()),
                                    rtol=1e-10, atol=1e-10)
-        np.testing.assert_array_equal(np.asarray(batch.delta_c)[i], np.asarray(one.delta_c))
+        np.testing.assert_allclose(np.asarray(batch.delta_c)[i], np.asarray(one.delta_c), rtol=0, atol=1e-12)
 
 
 def test_batch_of_turns_of_one_ship_runs_natively_and_equals_single_runs(sr108_mss, monkeypatch):
@@ -172,7 +172,7 @@ def test_batch_of_turns_of_one_ship_runs_natively_and_equals_single_runs(sr108_m
         one = M.turning(sr108_mss, rudder, **TURN)
         np.testing.assert_allclose(np.asarray(tr.state.to_vector())[i], np.asarray(one.state.to_vector()),
                                    rtol=1e-11, atol=1e-12)
-        np.testing.assert_array_equal(np.asarray(tr.t)[i], np.asarray(one.t))
+        np.testing.assert_allclose(np.asarray(tr.t)[i], np.asarray(one.t), rtol=1e-14, atol=0)
 
 
 def test_batch_over_ship_params(sr108_mss):
