@@ -55,7 +55,7 @@ import io
 import math
 import re
 import tomllib
-from datetime import datetime
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -113,26 +113,84 @@ def _spec(value, where):
     return m.group(1), (m.group(2) or None)
 
 
+# What a map file may hold: every other key is refused (a typo such as `delimter` would otherwise be ignored).
+MAP_KEYS = ("delimiter", "decimal", "time", "time_unit", "columns", "position", "velocity", "constant_inputs",
+            "meta")
+MAP_SECTION_KEYS = {"position": ("lat", "lon", "easting", "northing"), "velocity": ("sog", "cog")}
+# A raw export larger than this is refused before it is read (a logger export of days at 100 Hz is far smaller).
+MAX_RAW_BYTES = 1 << 30
+_BLOCK = 1 << 20
+MIN_ROWS = 5          # the noise sigmas come from second differences: at least 5 samples
+RUDDER_GAP_S = 2.0    # a rudder gap longer than this (and 5 median intervals) is interpolated: warned
+
+
 def read_map(path) -> dict:
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8-sig"))
+        m = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except FileNotFoundError:
         raise TrialLogError(f"{path}: map file not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise TrialLogError(f"{path}: not valid TOML: {exc}") from None
+    check_map(m, path)
+    return m
+
+
+def check_map(m, where="map"):
+    """Refuse a key the map format does not know, naming it and the known keys."""
+    for key in m:
+        if key not in MAP_KEYS:
+            raise TrialLogError(f"{where}: unknown key {key!r}; the known keys are {list(MAP_KEYS)}")
+    for section, known in MAP_SECTION_KEYS.items():
+        value = m.get(section)
+        if value is None:
+            continue
+        if not isinstance(value, dict):
+            raise TrialLogError(f"{where}: [{section}] must be a table")
+        for key in value:
+            if key not in known:
+                raise TrialLogError(f"{where}: [{section}] unknown key {key!r}; the known keys are {list(known)}")
+    for section in ("columns", "constant_inputs", "meta"):
+        if m.get(section) is not None and not isinstance(m[section], dict):
+            raise TrialLogError(f"{where}: [{section}] must be a table")
+
+
+def _read_capped(path, limit=None):
+    """The bytes of a raw export, read in blocks: refused past `limit` bytes
+    (default MAX_RAW_BYTES) or at the first NUL byte (a binary file or a
+    device such as /dev/zero), before it fills the memory."""
+    limit = MAX_RAW_BYTES if limit is None else limit
+    blocks, size = [], 0
+    try:
+        with open(path, "rb") as fh:
+            while True:
+                block = fh.read(_BLOCK)
+                if not block:
+                    break
+                nul = block.find(b"\0")
+                if nul >= 0:
+                    raise TrialLogError(f"{path}: byte {size + nul} is a NUL byte: a binary file, not a text export")
+                size += len(block)
+                if size > limit:
+                    raise TrialLogError(f"{path}: larger than {limit / 2**20:.0f} MiB: not read (split the export)")
+                blocks.append(block)
+    except FileNotFoundError:
+        raise TrialLogError(f"{path}: raw log not found") from None
+    except IsADirectoryError:
+        raise TrialLogError(f"{path}: a folder, not a raw log") from None
+    return b"".join(blocks)
 
 
 def read_raw(path, delimiter=None, decimal=None):
     """(header, rows of strings, delimiter, decimal) of a raw export: UTF-8 with
     or without BOM, blank lines skipped, the delimiter sniffed when not given."""
     path = Path(path)
+    data = _read_capped(path)
     try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise TrialLogError(f"{path}: raw log not found") from None
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
-        text = path.read_bytes().decode("latin-1")
+        text = data.decode("latin-1")
+    del data
     lines = [ln for ln in text.splitlines() if ln.strip()]
     if not lines:
         raise TrialLogError(f"{path}: empty file")
@@ -151,7 +209,9 @@ def read_raw(path, delimiter=None, decimal=None):
     return header, body, delimiter, decimal
 
 
-def _numbers(path, header, body, name, decimal):
+def _numbers(path, header, body, name, decimal, nonfinite=None):
+    """The column as floats (an empty cell is NaN). A literal nan/inf cell is
+    read as a missing sample and recorded in `nonfinite` {column: [count, first row]}."""
     if name not in header:
         raise TrialLogError(f"{path}: column {name!r} not in the header {header}")
     j = header.index(name)
@@ -166,9 +226,15 @@ def _numbers(path, header, body, name, decimal):
             out[i - 1] = np.nan
             continue
         try:
-            out[i - 1] = float(cell)
+            value = float(cell)
         except ValueError:
             raise TrialLogError(f"{path}: column {name!r}, row {i}: {row[j]!r} is not a number") from None
+        if not math.isfinite(value):
+            if nonfinite is not None:
+                seen = nonfinite.setdefault(name, [0, i])
+                seen[0] += 1
+            value = np.nan
+        out[i - 1] = value
     return out
 
 
@@ -185,6 +251,7 @@ def _times(path, header, body, name, decimal, unit):
     if numeric:
         return _numbers(path, header, body, name, decimal) * unit_factor(unit or "s", "time", f"{path}: time")
     out = np.empty(len(body))
+    aware0 = None
     for i, row in enumerate(body, start=1):
         cell = row[j].strip()
         try:
@@ -192,7 +259,16 @@ def _times(path, header, body, name, decimal, unit):
         except ValueError:
             raise TrialLogError(f"{path}: column {name!r}, row {i}: {cell!r} is neither seconds nor an ISO 8601 "
                                 "timestamp") from None
-        out[i - 1] = stamp.timestamp()
+        aware = stamp.utcoffset() is not None
+        if aware0 is None:
+            aware0 = aware
+        elif aware != aware0:
+            raise TrialLogError(f"{path}: column {name!r}, row {i}: {cell!r} "
+                                + ("has a time zone where row 1 has none" if aware else
+                                   "has no time zone where row 1 has one")
+                                + "; the stamps cannot be ordered (give every stamp a zone, or none)")
+        # a naive stamp is read as UTC (never the local zone of the importing machine)
+        out[i - 1] = (stamp if aware else stamp.replace(tzinfo=timezone.utc)).timestamp()
     return out - out[0]
 
 
@@ -222,9 +298,15 @@ def import_log(raw_path, map_path=None, mapping=None):
     raw_path = Path(raw_path)
     where = str(map_path) if map_path else "map"
     m = read_map(map_path) if map_path is not None else dict(mapping or {})
+    if map_path is None:
+        check_map(m, where)
     header, body, delim, decimal = read_raw(raw_path, m.get("delimiter"), m.get("decimal"))
     if not body:
         raise TrialLogError(f"{raw_path}: a header but no data rows")
+    if len(body) < MIN_ROWS:
+        raise TrialLogError(f"{raw_path}: {len(body)} data row{'s' if len(body) != 1 else ''}; a trial log needs at "
+                            f"least {MIN_ROWS} (two to be a time series, five to estimate the noise sigmas)")
+    nonfinite = {}
     time_col = m.get("time") or next((h for h in header if h.lower() in ("t", "time", "time_s", "timestamp")), None)
     if time_col is None:
         raise TrialLogError(f"{where}: give time = \"column\" (no column named t/time/time_s/timestamp)")
@@ -238,15 +320,15 @@ def import_log(raw_path, map_path=None, mapping=None):
         col, unit = _spec(value, f"{where}: [columns] {field}")
         unit = unit or SI_NAME[FIELD_DIM[field]]
         f = unit_factor(unit, FIELD_DIM[field], f"{where}: [columns] {field} ({col!r})")
-        cols[field] = _numbers(raw_path, header, body, col, decimal) * f
+        cols[field] = _numbers(raw_path, header, body, col, decimal, nonfinite) * f
         units_in[field] = f"{col} [{unit}]"
         used.add(col)
     pos = m.get("position") or {}
     if "lat" in pos or "lon" in pos:
         lat_c, _ = _spec(pos.get("lat"), f"{where}: [position] lat")
         lon_c, _ = _spec(pos.get("lon"), f"{where}: [position] lon")
-        lat = _numbers(raw_path, header, body, lat_c, decimal)
-        lon = _numbers(raw_path, header, body, lon_c, decimal)
+        lat = _numbers(raw_path, header, body, lat_c, decimal, nonfinite)
+        lon = _numbers(raw_path, header, body, lon_c, decimal, nonfinite)
         ok = np.flatnonzero(np.isfinite(lat) & np.isfinite(lon))
         if not ok.size:
             raise TrialLogError(f"{raw_path}: no finite lat/lon fix")
@@ -261,8 +343,8 @@ def import_log(raw_path, map_path=None, mapping=None):
     elif "easting" in pos or "northing" in pos:
         e_c, e_u = _spec(pos.get("easting"), f"{where}: [position] easting")
         n_c, n_u = _spec(pos.get("northing"), f"{where}: [position] northing")
-        E = _numbers(raw_path, header, body, e_c, decimal) * unit_factor(e_u or "m", "length", f"{where}: easting")
-        N = _numbers(raw_path, header, body, n_c, decimal) * unit_factor(n_u or "m", "length", f"{where}: northing")
+        E = _numbers(raw_path, header, body, e_c, decimal, nonfinite) * unit_factor(e_u or "m", "length", f"{where}: easting")
+        N = _numbers(raw_path, header, body, n_c, decimal, nonfinite) * unit_factor(n_u or "m", "length", f"{where}: northing")
         ok = np.flatnonzero(np.isfinite(E) & np.isfinite(N))
         cols["x"], cols["y"] = N - N[ok[0]], E - E[ok[0]]
         units_in["x"], units_in["y"] = f"{n_c} [northing]", f"{e_c} [easting]"
@@ -273,8 +355,8 @@ def import_log(raw_path, map_path=None, mapping=None):
             raise TrialLogError(f"{where}: [velocity] needs the heading psi in [columns] to turn SOG/COG into u, v")
         s_c, s_u = _spec(vel.get("sog"), f"{where}: [velocity] sog")
         c_c, c_u = _spec(vel.get("cog"), f"{where}: [velocity] cog")
-        sog = _numbers(raw_path, header, body, s_c, decimal) * unit_factor(s_u or "kn", "speed", f"{where}: sog")
-        cog = _numbers(raw_path, header, body, c_c, decimal) * unit_factor(c_u or "deg", "angle", f"{where}: cog")
+        sog = _numbers(raw_path, header, body, s_c, decimal, nonfinite) * unit_factor(s_u or "kn", "speed", f"{where}: sog")
+        cog = _numbers(raw_path, header, body, c_c, decimal, nonfinite) * unit_factor(c_u or "deg", "angle", f"{where}: cog")
         beta = cog - cols["psi"]
         cols["u"], cols["v"] = sog * np.cos(beta), sog * np.sin(beta)
         units_in["u"] = units_in["v"] = f"{s_c}, {c_c} (SOG/COG rotated by the heading)"
@@ -314,6 +396,15 @@ def import_log(raw_path, map_path=None, mapping=None):
         ({"n"} if "n_c" not in cols else set())
     # the measured rudder too: a prescribed input, but a compared channel when it is rebuilt (inputs.py)
     sigmas = {k: estimate_sigma(v) for k, v in cols.items() if (k not in inputs or k == "delta") and k not in const}
+    warnings = []
+    for k in [k for k, v in sigmas.items() if not math.isfinite(v)]:
+        del sigmas[k]      # never a NaN in the sidecar: the check and the fit then ask for it by name
+        warnings.append(f"channel {k!r} has fewer than {MIN_ROWS} finite samples: no noise sigma estimated "
+                        f"(give sigmas[{k!r}] in the sidecar)")
+    for col, (count, row) in nonfinite.items():
+        warnings.append(f"raw column {col!r}: {count} cell{'s' if count > 1 else ''} nan or inf (first at row "
+                        f"{row}), imported as missing samples")
+    warnings.extend(_rudder_gaps(t, cols))
     step = np.diff(t)
     median = float(np.median(step)) if step.size else float("nan")
     meta.setdefault("name", raw_path.stem)
@@ -327,8 +418,33 @@ def import_log(raw_path, map_path=None, mapping=None):
     cols.update(extra)
     log = TrialLog(t, cols, meta, str(raw_path))
     report = {"rows": int(len(t)), "delimiter": delim, "decimal": decimal, "mapped": units_in,
-              "unmapped": unmapped, "sigmas": sigmas, "constant_inputs": const}
+              "unmapped": unmapped, "sigmas": sigmas, "constant_inputs": const, "warnings": warnings}
     return log, report
+
+
+def _rudder_gaps(t, cols):
+    """Warnings for stretches without a rudder sample longer than RUDDER_GAP_S
+    and 5 median intervals: a prescribed rudder is interpolated across them."""
+    out = []
+    finite_t = t[np.isfinite(t)]
+    if finite_t.size < 2:
+        return out
+    median = float(np.median(np.diff(finite_t)))
+    limit = max(RUDDER_GAP_S, 5.0 * median) if math.isfinite(median) else RUDDER_GAP_S
+    for name in ("delta", "delta_c"):
+        if name not in cols:
+            continue
+        ok = np.isfinite(cols[name]) & np.isfinite(t)
+        tt = t[ok]
+        if tt.size < 2:
+            continue
+        gaps = np.diff(tt)
+        worst = int(np.argmax(gaps))
+        if gaps[worst] > limit:
+            out.append(f"column {name!r}: no rudder sample for {gaps[worst]:.3g} s (from t = {tt[worst]:.6g} s to "
+                       f"{tt[worst + 1]:.6g} s; {int(np.sum(gaps > limit))} gap(s) over {limit:.3g} s): the rudder "
+                       "is interpolated across it, check the logger")
+    return out
 
 
 def check(log, ship=None) -> dict:

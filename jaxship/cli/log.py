@@ -59,19 +59,29 @@ def _ship(name):
 def run_import(args):
     from pathlib import Path
 
-    from identification.trials import read_trial, write_trial
+    from identification.trials import read_trial, validate, write_trial
     from identification.trials.importer import check, check_text, import_log
+    from jaxship import atomic
 
     out = Path(args.out)
     if out.suffix.lower() in (".csv", ".json"):
         out = out.with_suffix("")
     csv_path, side = out.with_name(out.name + ".csv"), out.with_name(out.name + ".json")
     for p in (csv_path, side):
+        if p.is_dir():
+            raise ValueError(f"{p} is a folder; --out names the stem NAME of NAME.csv and NAME.json")
         if p.exists() and not args.force:
             raise ValueError(f"{p} exists; choose another --out or give --force")
+    # everything is checked before anything is written: in memory, then the written pair read back
+    # from its temporary files; only a pair that reads back replaces NAME.csv and NAME.json, together
     log, rep = import_log(args.raw, args.map)
-    write_trial(log, csv_path)
-    back = read_trial(csv_path)          # the written log must read back and validate
+    validate(log)
+    with atomic.FileSet() as files:
+        tmp_csv = files.stage(csv_path)
+        files.adopt(side, tmp_csv.with_suffix(".json"))   # write_trial puts the sidecar there
+        write_trial(log, tmp_csv)
+        back = read_trial(tmp_csv)              # the written log must read back and validate
+    back.path = str(csv_path)
     print(f"wrote {csv_path} and {side}: {rep['rows']} rows (delimiter {rep['delimiter']!r}, "
           f"decimal {rep['decimal']!r})")
     for k, v in rep["mapped"].items():
@@ -79,6 +89,8 @@ def run_import(args):
     for u in rep["unmapped"]:
         print(f"  unmapped raw column {u['column']!r}: "
               + (f"kept as {u['kept_as']!r} (not fitted)" if u["kept_as"] else f"dropped ({u.get('why')})"))
+    for w in rep.get("warnings", []):
+        print(f"jaxship log import: warning: {w}", file=sys.stderr)
     ship_name = args.ship or back.meta.get("ship")
     print(check_text(check(back, _ship(ship_name))))
     return 0

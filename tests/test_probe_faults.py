@@ -1,0 +1,145 @@
+"""Regression tests of the faults a probe of bad inputs found (issue 25):
+data loss and wrong results first, then tracebacks, unchecked options,
+leftover temporary files and silently accepted bad data. Each test says what
+it catches; all run in-process on tiny inputs."""
+
+import json
+import math
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import identification  # noqa: F401  (float64)
+from jaxship.cli import main
+
+# --- 1. log import: validate in memory, write NAME.csv + NAME.json as one set ----------------------------
+
+MAP = 'time = "t"\n[columns]\npsi = "hdg [deg]"\ndelta = "rud [deg]"\nr = "rot [deg/s]"\n' \
+      '[constant_inputs]\nn_c = 80.0\n'
+
+
+def _rows(n=40, dt=0.5, t=None, rud=None, hdg=None):
+    t = [i * dt for i in range(n)] if t is None else t
+    rud = [5.0] * len(t) if rud is None else rud
+    hdg = [0.1 * i for i in range(len(t))] if hdg is None else hdg
+    return "t,hdg,rud,rot\n" + "".join(f"{a},{h},{r},0.2\n" for a, h, r in zip(t, hdg, rud))
+
+
+def _stamps(zones):
+    return "t,hdg,rud,rot\n" + "".join(f"2024-05-01T12:00:{i:02d}{z},{0.1 * i},5,0.2\n" for i, z in enumerate(zones))
+
+
+BAD_RAW = {   # name -> raw text; every one must be refused, leaving no file behind
+    "non_monotonic": _rows(t=[0, 1, 2, 1.5, 4, 5, 6, 7]),
+    "duplicated_stamp": _rows(t=[0, 1, 2, 2, 4, 5, 6, 7]),
+    "time_zone_mixed": _stamps(["Z", "Z", "", "Z", "Z", "Z", "Z"]),
+    "nan_time_row": _rows(t=[0, 1, 2, "", 4, 5, 6, 7]),
+    "nan_time_literal": _rows(t=[0, 1, 2, "nan", 4, 5, 6, 7]),
+    "inf_time": _rows(t=[0, 1, 2, "inf", 4, 5, 6, 7]),
+    "nan_rudder_input": _rows(n=8, rud=[5, 5, "", 5, 5, 5, 5, 5]),
+    "one_row": _rows(n=1),
+    "two_rows": _rows(n=2),
+    "four_rows": _rows(n=4),
+    "header_only": "t,hdg,rud,rot\n",
+    "empty": "",
+    "not_a_number": _rows(n=8, rud=[5, 5, "x", 5, 5, 5, 5, 5]),
+    "ragged_row": _rows(n=8) + "9,1\n",
+    "nul_bytes": "t,hdg,rud,rot\n\0\0\0\0",
+}
+BAD_MAP = {   # raw degrees declared rad; a mapped column that is missing; a map key typo
+    "rudder_deg_as_rad": MAP.replace('rud [deg]', 'rud [rad]').replace("delta = ", "delta = ") ,
+    "heading_deg_as_rad": MAP.replace('hdg [deg]', 'hdg [rad]'),
+    "missing_column": MAP.replace('rot [deg/s]', 'rate [deg/s]'),
+    "typo_key": 'delimter = ","\n' + MAP,
+    "unknown_position_key": MAP + '[position]\nlatt = "lat"\n',
+}
+
+
+def _leftovers(folder):
+    return sorted(p.name for p in Path(folder).iterdir() if p.name.startswith("."))
+
+
+@pytest.fixture()
+def good_pair(tmp_path):
+    (tmp_path / "map.toml").write_text(MAP)
+    (tmp_path / "good.csv").write_text(_rows(rud=[5.0] * 20 + [20.0] * 20))
+    assert main(["log", "import", str(tmp_path / "good.csv"), "--map", str(tmp_path / "map.toml"),
+                 "--out", str(tmp_path / "keep")]) == 0
+    return tmp_path, (tmp_path / "keep.csv").read_bytes(), (tmp_path / "keep.json").read_bytes()
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_RAW) + sorted(BAD_MAP))
+def test_bad_raw_file_never_replaces_a_good_pair_nor_leaves_files(good_pair, kind, capsys):
+    # catches: the CLI wrote NAME.csv/.json first and validated after, so --force replaced a good pair
+    # with an invalid log (and without --force 10 of 21 bad files left an invalid pair behind)
+    folder, csv_bytes, json_bytes = good_pair
+    raw, mp = folder / f"{kind}.csv", folder / "map.toml"
+    raw.write_text(BAD_RAW.get(kind, _rows(rud=[30.0] * 40)))
+    if kind in BAD_MAP:
+        mp = folder / f"{kind}.toml"
+        mp.write_text(BAD_MAP[kind])
+    assert main(["log", "import", str(raw), "--map", str(mp), "--out", str(folder / "keep"), "--force"]) == 2
+    assert (folder / "keep.csv").read_bytes() == csv_bytes and (folder / "keep.json").read_bytes() == json_bytes
+    assert main(["log", "import", str(raw), "--map", str(mp), "--out", str(folder / "fresh")]) == 2
+    assert not (folder / "fresh.csv").exists() and not (folder / "fresh.json").exists()
+    assert _leftovers(folder) == []
+    err = capsys.readouterr().err
+    assert str(raw.name) in err or str(mp.name) in err, err      # the error names the file
+
+
+def test_one_row_file_is_refused_clearly(tmp_path, capsys):
+    # catches: a 1-row file gave a sidecar full of NaN sigmas
+    (tmp_path / "map.toml").write_text(MAP)
+    (tmp_path / "one.csv").write_text(_rows(n=1))
+    assert main(["log", "import", str(tmp_path / "one.csv"), "--map", str(tmp_path / "map.toml"),
+                 "--out", str(tmp_path / "one_log")]) == 2
+    assert "1 data row;" in capsys.readouterr().err
+
+
+def test_map_typo_names_the_key_and_the_known_keys(tmp_path, capsys):
+    # catches: `delimter = ";"` was silently ignored
+    (tmp_path / "map.toml").write_text('delimter = ";"\n' + MAP)
+    (tmp_path / "raw.csv").write_text(_rows())
+    assert main(["log", "import", str(tmp_path / "raw.csv"), "--map", str(tmp_path / "map.toml"),
+                 "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "'delimter'" in err and "'delimiter'" in err
+
+
+def test_nonfinite_cells_and_rudder_gaps_are_warned(tmp_path, capsys):
+    # catches: raw nan/inf cells silently became missing samples; a 20 s rudder gap was interpolated unsaid
+    (tmp_path / "map.toml").write_text(MAP)
+    hdg = [0.1 * i for i in range(100)]
+    hdg[7], hdg[9] = "nan", "inf"
+    text = _rows(n=100, hdg=hdg).splitlines()
+    del text[21:61]               # rows t = 10 .. 29.5 s missing: no rudder from 9.5 to 30 s
+    (tmp_path / "raw.csv").write_text("\n".join(text) + "\n")
+    assert main(["log", "import", str(tmp_path / "raw.csv"), "--map", str(tmp_path / "map.toml"),
+                 "--out", str(tmp_path / "x")]) == 0
+    err = capsys.readouterr().err
+    assert "raw column 'hdg': 2 cells nan or inf (first at row 8)" in err
+    assert "column 'delta': no rudder sample for 20.5 s" in err
+
+
+def test_log_import_of_dev_zero_is_refused_without_reading_it_all(tmp_path, capsys):
+    # catches: `log import /dev/zero` read 24 GB, then ran out of memory
+    if not os.path.exists("/dev/zero"):
+        pytest.skip("no /dev/zero")
+    (tmp_path / "map.toml").write_text(MAP)
+    assert main(["log", "import", "/dev/zero", "--map", str(tmp_path / "map.toml"), "--out", str(tmp_path / "z")]) == 2
+    assert "NUL byte" in capsys.readouterr().err
+
+
+def test_raw_size_is_capped(tmp_path, monkeypatch):
+    # catches: the whole file was read before anything was checked (no cap on its size)
+    from identification.trials import importer
+    from jaxship.errors import TrialLogError
+
+    monkeypatch.setattr(importer, "MAX_RAW_BYTES", 1000)
+    monkeypatch.setattr(importer, "_BLOCK", 256)
+    (tmp_path / "big.csv").write_text(_rows(n=200))
+    with pytest.raises(TrialLogError, match="larger than"):
+        importer.read_raw(tmp_path / "big.csv")
