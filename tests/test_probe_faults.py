@@ -143,3 +143,80 @@ def test_raw_size_is_capped(tmp_path, monkeypatch):
     (tmp_path / "big.csv").write_text(_rows(n=200))
     with pytest.raises(TrialLogError, match="larger than"):
         importer.read_raw(tmp_path / "big.csv")
+
+
+# --- 2. montecarlo --from-fit: a report of another ship or model, or a tampered one, is refused -----------
+
+def _report(ship, names=("N_r", "N_v"), cov=None, **change):
+    cov = np.diag([1e-6, 4e-6]) if cov is None else np.asarray(cov)
+    rep = {"ship": ship.name, "model": ship.model.NAME, "names": list(names), "covariance": cov.tolist(),
+           "coefficients": {n: {"estimate": float(ship.params[n]), "se": float(math.sqrt(cov[i, i]))}
+                            for i, n in enumerate(names)}}
+    rep.update(change)
+    return rep
+
+
+def test_from_fit_refuses_another_ship_or_model_naming_both(sr108, tmp_path, capsys):
+    # catches: `montecarlo kvlcc2-bj --from-fit r.json` (a fit of sr108) put Son & Nomoto values into B&J
+    from jaxship import montecarlo as mc
+    (tmp_path / "r.json").write_text(json.dumps(_report(sr108)))
+    assert main(["montecarlo", "kvlcc2-bj", "--from-fit", str(tmp_path / "r.json"), "--n", "2",
+                 "--out", str(tmp_path / "mc.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "'sr108'" in err and "'kvlcc2-bj'" in err and repr(sr108.model.NAME) in err, err
+    rep = _report(sr108)
+    rep["ship"] = "my-sr108"          # same model, another ship
+    with pytest.raises(ValueError, match="'my-sr108'.*'sr108'"):
+        mc.FitSampler(sr108, sr108.initial_state(u=8.0, n=80.0), rep)
+
+
+@pytest.mark.parametrize("tamper, needle", [
+    ("asymmetric", "not symmetric"), ("indefinite", "not positive semi-definite"),
+    ("duplicate_names", "more than once"), ("nan_estimate", "not a finite number"),
+    ("duplicate_key", "appears twice"), ("old_corr_indefinite", "not positive semi-definite")])
+def test_from_fit_refuses_tampered_reports(sr108, tmp_path, tamper, needle):
+    # catches: a tampered report was sampled (a NaN estimate ran and exited 4; an indefinite or asymmetric
+    # covariance was silently clipped)
+    from jaxship import montecarlo as mc
+    rep = _report(sr108)
+    if tamper == "asymmetric":
+        rep["covariance"] = [[1e-6, 1e-6], [0.0, 4e-6]]
+    elif tamper == "indefinite":       # unit diagonal, entries within +-1, smallest eigenvalue -0.8
+        C = np.array([[1, 0.9, 0.9], [0.9, 1, -0.9], [0.9, -0.9, 1]])
+        rep = _report(sr108, names=("N_r", "N_v", "Y_v"), cov=C * 1e-6)
+    elif tamper == "duplicate_names":
+        rep["names"] = ["N_r", "N_r"]
+    elif tamper == "nan_estimate":
+        rep["coefficients"]["N_r"]["estimate"] = float("nan")
+    elif tamper == "old_corr_indefinite":
+        del rep["covariance"]
+        rep = _report(sr108, names=("N_r", "N_v", "Y_v"), cov=np.eye(3) * 1e-6)
+        del rep["covariance"]
+        rep["identifiability"] = {"correlation": {"names": ["N_r", "N_v", "Y_v"], "matrix": [
+            [1, 0.9, 0.9], [0.9, 1, -0.9], [0.9, -0.9, 1]]}}
+    text = json.dumps(rep)
+    if tamper == "duplicate_key":
+        text = text.replace('"coefficients": {', '"coefficients": {"N_v": {"estimate": 1.0, "se": 0.1}, ', 1)
+    (tmp_path / "r.json").write_text(text)
+    with pytest.raises(ValueError, match=needle):
+        mc.FitSampler(sr108, sr108.initial_state(u=8.0, n=80.0), tmp_path / "r.json")
+
+
+# --- 3. Monte-Carlo chunks carry their index and sample range ---------------------------------------------
+
+def test_chunk_copied_to_another_index_is_recomputed_naming_the_file(sr108, tmp_path):
+    # catches: chunk_000000.npz copied as chunk_000002.npz was reused as samples 10-14
+    import shutil
+
+    from jaxship import montecarlo as mc
+
+    def fn(ship, x0):
+        return ship.params["N_r"] * 2.0
+
+    sampler = mc.Sampler(sr108, sr108.initial_state(u=8.0, n=80.0), params={"N_r": mc.Gaussian(0.1)}, seed=3)
+    first = mc.run(fn, sampler, n=20, chunk_size=5, out_dir=tmp_path / "mc")
+    shutil.copy(tmp_path / "mc" / "chunk_000000.npz", tmp_path / "mc" / "chunk_000002.npz")
+    with pytest.warns(UserWarning, match=r"chunk_000002\.npz: is chunk 0 \(samples from 0\), not chunk 2"):
+        again = mc.run(fn, sampler, n=20, chunk_size=5, out_dir=tmp_path / "mc")
+    assert again.recomputed == [2]
+    np.testing.assert_array_equal(again.outputs, first.outputs)

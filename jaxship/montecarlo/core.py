@@ -35,9 +35,12 @@ steps, method and backend; any other function is known by its module,
 qualified name and `label` only), the output structure, the float dtype and
 the jaxship and jax versions. A rerun with the same key loads the finished
 chunks and computes only the rest; a different key raises a ValueError naming
-the first setting that differs. Each chunk file carries the key and its row
-count: a chunk that is truncated, unreadable, short or from another run is
-recomputed (with a warning naming the file and why). Files are read with
+the first setting that differs. Each chunk file carries the key, its row
+count, its chunk index and its first sample: a chunk that is truncated,
+unreadable, short, from another run or copied to another index (chunk 0 saved
+as chunk_000005.npz) is recomputed (with a warning naming the file and why).
+Temporary files that a killed run on this host left in out_dir are removed
+when a run starts there (jaxship.atomic.sweep). Files are read with
 allow_pickle=False.
 
 More than one process (jax.distributed, see montecarlo.distributed): process
@@ -301,14 +304,16 @@ def _check_manifest(path, want):
 
 
 def write_json_atomic(path, obj):
-    """Write obj as JSON to path through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as fh:
-        fh.write(json.dumps(obj, indent=1, default=str) + "\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    """Write obj as JSON to path through a temporary file in the same folder and a rename
+    (jaxship.atomic: removed on failure, an error names path)."""
+    from jaxship import atomic
+
+    text = json.dumps(obj, indent=1, default=str) + "\n"
+    with atomic.target(path) as tmp:
+        with open(tmp, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
 
 
 def _positive_int(value, name):
@@ -373,7 +378,12 @@ def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=
     folder, key = None, ""
     if out_dir is not None:
         folder = Path(out_dir)
+        if folder.exists() and not folder.is_dir():
+            raise NotADirectoryError(20, "Not a directory (out_dir must be a folder)", str(folder))
         folder.mkdir(parents=True, exist_ok=True)
+        from jaxship import atomic
+
+        atomic.sweep(folder)    # temporary files of this host's killed runs
         want = _manifest(sampler, fn, n, chunk_size, out_struct, label)
         key = want["key"]
         mpath = folder / "manifest.json"
@@ -399,7 +409,8 @@ def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=
         count = min(chunk_size, n - c * chunk_size)
         if path is not None and path.exists():
             try:
-                chunks[c] = _load_chunk(path, sampler.names, leaves_struct, count, key)
+                chunks[c] = _load_chunk(path, sampler.names, leaves_struct, count, key, index=c,
+                                        start=c * chunk_size)
                 continue
             except BadChunk as e:
                 warnings.warn(f"{path}: {e}; computing that chunk again", stacklevel=2)
@@ -413,7 +424,7 @@ def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=
         drawn = {k: np.asarray(v)[:count] for k, v in drawn.items()}
         leaves = [np.asarray(a)[:count] for a in jax.tree.leaves(out)]
         if path is not None:
-            _save_chunk(path, drawn, leaves, key, count)
+            _save_chunk(path, drawn, leaves, key, count, index=c, start=c * chunk_size)
         chunks[c] = (drawn, leaves)
         computed.append(c)
         if on_chunk is not None:
@@ -428,7 +439,8 @@ def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=
                 if path.exists():
                     try:
                         chunks[c] = _load_chunk(path, sampler.names, leaves_struct,
-                                                min(chunk_size, n - c * chunk_size), key)
+                                                min(chunk_size, n - c * chunk_size), key, index=c,
+                                                start=c * chunk_size)
                         others.remove(c)
                     except BadChunk:   # being replaced by its process: look again
                         pass
@@ -479,22 +491,30 @@ class BadChunk(ValueError):
     """A chunk file that is truncated, unreadable, short or from another run."""
 
 
-def _save_chunk(path, drawn, leaves, key="", count=None):
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
+def _save_chunk(path, drawn, leaves, key="", count=None, index=None, start=None):
+    """Write a chunk file atomically (jaxship.atomic; the folder's stale temporary files are
+    swept once per run, not per chunk). It records the run's key, its row count, its
+    chunk index and its first sample, so a file copied or renamed to another index is caught."""
+    from jaxship import atomic
+
     arrays = {f"sample:{k}": v for k, v in drawn.items()}
     arrays.update({f"out:{i}": a for i, a in enumerate(leaves)})
     arrays["meta:key"] = np.array(key)
     arrays["meta:count"] = np.array(len(leaves[0]) if count is None and leaves else (count or 0))
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    if index is not None:
+        arrays["meta:index"] = np.array(int(index))
+        arrays["meta:start"] = np.array(int(start if start is not None else 0))
+    with atomic.target(path, sweep_stale=False) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
 
 
-def _load_chunk(path, names, leaves_struct, count=None, key=None):
+def _load_chunk(path, names, leaves_struct, count=None, key=None, index=None, start=None):
     """(drawn, leaves) of a chunk file; BadChunk (naming what is wrong) unless it
-    is complete, has `count` rows, the expected shapes and this run's `key`."""
+    is complete, has `count` rows, the expected shapes, this run's `key` and
+    (when given) chunk `index` starting at sample `start`."""
     try:
         with np.load(path, allow_pickle=False) as data:
             files = set(data.files)
@@ -502,6 +522,13 @@ def _load_chunk(path, names, leaves_struct, count=None, key=None):
                 raise BadChunk("written by a run with other settings (its key differs)")
             if key is not None and "meta:key" not in files:
                 raise BadChunk("has no settings key (an older or foreign file)")
+            if index is not None:
+                if "meta:index" not in files or "meta:start" not in files:
+                    raise BadChunk("records no chunk index (an older or foreign file)")
+                have_i, have_s = int(data["meta:index"]), int(data["meta:start"])
+                if have_i != index or (start is not None and have_s != start):
+                    raise BadChunk(f"is chunk {have_i} (samples from {have_s}), not chunk {index} (samples from "
+                                   f"{start}): copied or renamed from another index")
             missing = [f"sample:{k}" for k in names if f"sample:{k}" not in files] + \
                       [f"out:{i}" for i in range(len(leaves_struct)) if f"out:{i}" not in files]
             if missing:

@@ -54,7 +54,7 @@ def read_fit_report(path_or_dict) -> dict:
     else:
         where = str(path_or_dict)
         try:
-            rep = json.loads(Path(path_or_dict).read_text())
+            rep = json.loads(Path(path_or_dict).read_text(), object_pairs_hook=_unique_keys(where))
         except OSError as e:
             raise ValueError(f"{where}: cannot read the fit report ({e.strerror or e})") from None
         except ValueError as e:
@@ -66,6 +66,12 @@ def read_fit_report(path_or_dict) -> dict:
             if not isinstance(row, dict) or not isinstance(row.get(field), (int, float)) \
                     or isinstance(row.get(field), bool):
                 raise ValueError(f"{where}: coefficients.{name}.{field} must be a number")
+        if not math.isfinite(row["estimate"]):
+            raise ValueError(f"{where}: coefficients.{name}.estimate is {row['estimate']!r}, not a finite number "
+                             "(a damaged or edited report)")
+    for key in ("names",):
+        if isinstance(rep.get(key), list):
+            _no_duplicates(rep[key], f"{where}: {key}")
     if isinstance(rep.get("covariance"), list) and isinstance(rep.get("names"), list):
         return _with_where(rep, where)
     corr = rep.get("identifiability", {}).get("correlation") if isinstance(rep.get("identifiability"), dict) \
@@ -73,6 +79,7 @@ def read_fit_report(path_or_dict) -> dict:
     if not isinstance(corr, dict) or "names" not in corr or "matrix" not in corr:
         raise ValueError(f"{where}: no identifiability.correlation {{names, matrix}}; the covariance cannot be built")
     k = len(corr["names"])
+    _no_duplicates(corr["names"], f"{where}: identifiability.correlation.names")
     try:
         matrix = np.asarray(corr["matrix"], dtype=float)
     except (TypeError, ValueError):
@@ -83,6 +90,55 @@ def read_fit_report(path_or_dict) -> dict:
     if missing:
         raise ValueError(f"{where}: correlation names {missing} have no row in coefficients")
     return _with_where(rep, where)
+
+
+def _unique_keys(where):
+    """json object_pairs_hook: a key given twice is refused (json.loads would keep the last silently)."""
+    def hook(pairs):
+        seen = set()
+        for k, _ in pairs:
+            if k in seen:
+                raise ValueError(f"{where}: the key {k!r} appears twice in one object (a damaged or edited report)")
+            seen.add(k)
+        return dict(pairs)
+    return hook
+
+
+def _no_duplicates(names, where):
+    seen, dup = set(), []
+    for n in names:
+        if n in seen and n not in dup:
+            dup.append(n)
+        seen.add(n)
+    if dup:
+        raise ValueError(f"{where} lists {dup} more than once (a damaged or edited report)")
+
+
+# A correlation matrix rounded to 6 decimals (older reports) is symmetric to 1e-6 and may be indefinite by
+# a few 1e-6; anything beyond these is not a fit's covariance.
+SYMMETRY_TOL = 1e-6
+DEFINITENESS_TOL = 1e-5
+
+
+def check_correlation(C, where):
+    """Refuse a correlation that no fit gives: asymmetric, a diagonal not 1,
+    entries beyond +-1, or not positive semi-definite (its smallest eigenvalue)."""
+    C = np.asarray(C, dtype=float)
+    if not np.all(np.isfinite(C)):
+        raise ValueError(f"{where} has non-finite entries")
+    asym = float(np.max(np.abs(C - C.T))) if C.size else 0.0
+    if asym > SYMMETRY_TOL:
+        i, j = np.unravel_index(int(np.argmax(np.abs(C - C.T))), C.shape)
+        raise ValueError(f"{where} is not symmetric: entries ({i}, {j}) and ({j}, {i}) differ by {asym:.3g} "
+                         "(a damaged or edited report)")
+    diag = np.diag(C)
+    if C.size and (np.max(np.abs(diag - 1.0)) > SYMMETRY_TOL or np.max(np.abs(C)) > 1.0 + SYMMETRY_TOL):
+        raise ValueError(f"{where}: a correlation needs a unit diagonal and entries within +-1 "
+                         "(a damaged or edited report)")
+    low = float(np.linalg.eigvalsh(0.5 * (C + C.T)).min()) if C.size else 0.0
+    if low < -DEFINITENESS_TOL:
+        raise ValueError(f"{where} is not positive semi-definite (smallest eigenvalue {low:.3g} of the "
+                         "correlation): not a covariance a fit gives (a damaged or edited report)")
 
 
 def _with_where(rep, where):
@@ -114,18 +170,41 @@ def _covariance_source(rep, robust):
         if bad:
             raise ValueError(f"{where}: {key} has no finite variance for {bad} (not identified); freeze them "
                              "(--freeze) or refit with a prior")
+        scale = float(np.max(var)) if var.size else 0.0
+        if var.size and float(np.max(np.abs(cov - cov.T))) > SYMMETRY_TOL * max(scale, np.finfo(float).tiny):
+            raise ValueError(f"{where}: {key} is not symmetric (a damaged or edited report)")
         se = np.sqrt(var)
         d = np.where(se > 0, se, 1.0)
+        corr = cov / np.outer(d, d)
+        zero = se == 0
+        corr[zero, :] = corr[:, zero] = 0.0
+        corr[zero, zero] = 1.0
+        check_correlation(corr, f"{where}: {key}")
         return names, se, cov / np.outer(d, d)
     corr = rep["identifiability"]["correlation"]
     names = list(corr["names"])
     se = np.array([float(rep["coefficients"][n]["se"]) for n in names])
-    return names, se, np.asarray(corr["matrix"], dtype=float)
+    matrix = np.asarray(corr["matrix"], dtype=float)
+    check_correlation(matrix, f"{where}: identifiability.correlation.matrix")
+    return names, se, matrix
 
 
 def _sqrt_psd(c):
     w, v = np.linalg.eigh(0.5 * (c + c.T))
     return (v * np.sqrt(np.clip(w, 0.0, None))) @ v.T
+
+
+def check_same_ship(rep, ship):
+    """Refuse a fit report of another model or another ship than `ship`, naming both
+    (its coefficients would be put into a ship they do not describe)."""
+    where = rep.get("_where", "fit report")
+    model, name = rep.get("model"), rep.get("ship")
+    if model is not None and model != ship.model.NAME:
+        raise ValueError(f"{where}: the fit is of ship {name!r} with model {model!r}, but the ship given is "
+                         f"{ship.name!r} with model {ship.model.NAME!r}; give the ship the fit started from")
+    if name is not None and name != ship.name:
+        raise ValueError(f"{where}: the fit is of ship {name!r}, but the ship given is {ship.name!r} (same model "
+                         f"{ship.model.NAME!r}); give the ship the fit started from")
 
 
 class FitSampler(Sampler):
@@ -142,6 +221,7 @@ class FitSampler(Sampler):
         rep = read_fit_report(report)
         where = rep["_where"]
         coeffs = rep["coefficients"]
+        check_same_ship(rep, ship)
         missing = [n for n in coeffs if n not in ship.params]
         if missing:
             raise KeyError(f"{where}: fitted coefficients {missing} are not parameters of ship {ship.name!r}; "
@@ -168,6 +248,9 @@ class FitSampler(Sampler):
             if rows.ndim != 2 or rows.shape[1] != len(boot.get("names", [])) or rows.shape[0] < 2:
                 raise ValueError(f"{where}: bootstrap.estimates must be a (B >= 2, {len(boot.get('names', []))}) "
                                  "matrix, one row per refit")
+            _no_duplicates(boot.get("names", []), f"{where}: bootstrap.names")
+            if not np.all(np.isfinite(rows)):
+                raise ValueError(f"{where}: bootstrap.estimates has non-finite entries (a damaged or edited report)")
             keep = [boot["names"].index(n) for n in names]
             self.fit_names = names
             self.rows = rows[:, keep]
@@ -227,4 +310,4 @@ class FitSampler(Sampler):
         return C * np.outer(self.se, self.se)
 
 
-__all__ = ["FitSampler", "read_fit_report", "STATE_FIELDS"]
+__all__ = ["FitSampler", "read_fit_report", "check_same_ship", "check_correlation", "STATE_FIELDS"]
