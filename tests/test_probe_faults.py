@@ -220,3 +220,29 @@ def test_chunk_copied_to_another_index_is_recomputed_naming_the_file(sr108, tmp_
         again = mc.run(fn, sampler, n=20, chunk_size=5, out_dir=tmp_path / "mc")
     assert again.recomputed == [2]
     np.testing.assert_array_equal(again.outputs, first.outputs)
+
+
+# --- 4. linearize --turn: out-of-range turns and non-equilibria are refused ------------------------------
+
+@pytest.mark.parametrize("turn", ["360", "1e9", "-36"])
+def test_linearize_refuses_out_of_range_turns_naming_the_option_and_range(turn, capsys):
+    # catches: --turn 360 was linearised as straight running; --turn 1e9 gave a port turn with residual 5.9e-2
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)      # and no overflow warning leaks out
+        assert main(["linearize", "sr108", "--turn", turn]) == 2
+    err = capsys.readouterr().err
+    assert "--turn" in err and "-35 .. 35 deg" in err
+
+
+def test_linearize_refuses_a_point_that_is_not_an_equilibrium(monkeypatch, capsys):
+    # catches: the residual was printed but never checked (a non-converged turn was linearised, exit 0)
+    from jaxship import linear
+
+    def not_converged(ship, rudder, n, **kw):          # straight running with the rudder over: no equilibrium
+        op = linear.straight_running(ship, n=n)
+        return linear.OperatingPoint(op.state, op.control._replace(delta_c=rudder + 0.0 * op.control.delta_c))
+
+    monkeypatch.setattr(linear, "steady_turn", not_converged)
+    monkeypatch.setattr(linear, "residual", lambda ship, op: 3e-3)
+    assert main(["linearize", "sr108", "--turn", "20"]) == 2
+    assert "above the tolerance" in capsys.readouterr().err

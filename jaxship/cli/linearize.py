@@ -35,6 +35,19 @@ def add_parser(sub):
     p.set_defaults(func=run)
 
 
+# Without a [steering] delta_max a steady turn still needs a rudder angle a rudder can have.
+TURN_LIMIT_DEG = 90.0
+
+
+def turn_limit_deg(ship) -> float:
+    """The largest |--turn| (deg): the ship's delta_max, else 90."""
+    if "delta_max" in ship.params:
+        import numpy as np
+
+        return float(np.degrees(float(np.min(np.asarray(ship.params["delta_max"])))))
+    return TURN_LIMIT_DEG
+
+
 def run(args):
     import numpy as np
 
@@ -51,10 +64,25 @@ def run(args):
     where = "straight running"
     checks.check_rpm(ship, float(op.state.n), "the straight-running shaft speed")
     if args.turn is not None:
-        checks.check_rudder(ship, math.radians(args.turn), "--turn")
+        limit = turn_limit_deg(ship)
+        if not abs(args.turn) <= limit:
+            raise ValueError(f"--turn {args.turn:g}: out of range; the steady-turn rudder angle must be within "
+                             f"-{limit:g} .. {limit:g} deg ({ship.name}'s delta_max, [steering])"
+                             if "delta_max" in ship.params else
+                             f"--turn {args.turn:g}: out of range; give a rudder angle within -{limit:g} .. {limit:g} deg")
         op = linear.steady_turn(ship, math.radians(args.turn), float(op.state.n))
         where = f"steady turn, rudder {args.turn:g} deg"
     res = float(linear.residual(ship, op))
+    if args.turn is None and not res <= linear.RESIDUAL_TOL:
+        # a model with constant lateral offsets (kvlcc2-bj's Y_0, N_0) needs a small rudder and drift
+        op = linear.straight_trim(ship, op)
+        res = float(linear.residual(ship, op))
+        where = (f"straight running, trimmed (rudder {math.degrees(float(op.state.delta)):.4g} deg, "
+                 f"drift v {float(op.state.v):.4g} m/s: the model has constant lateral offsets)")
+    if not res <= linear.RESIDUAL_TOL:
+        raise ValueError(f"{where}: the equilibrium residual |[u_dot v_dot p_dot r_dot]| = {res:.3g} is above the "
+                         f"tolerance {linear.RESIDUAL_TOL:g} (SI): not an equilibrium, so no linear model is "
+                         "given; try another operating point")
     lin = linear.linearize(ship, op, method=args.method)
     s = op.state
     U = math.hypot(float(s.u), float(s.v))

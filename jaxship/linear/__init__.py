@@ -20,8 +20,8 @@ submodule of that name; import the module as `jaxship.linear.linearize` via
 sys.modules or `from jaxship.linear.linearize import ...`).
 """
 
-from jaxship.linear.trim import (OperatingPoint, equilibrium, operating_point, residual, rpm_at_speed,
-                                 speed_at_rpm, steady_turn, straight_running, straight_state)
+from jaxship.linear.trim import (RESIDUAL_TOL, OperatingPoint, equilibrium, operating_point, residual, rpm_at_speed,
+                                 speed_at_rpm, steady_turn, straight_running, straight_state, straight_trim)
 from jaxship.linear.linearize import (INPUT, METHODS, STATE_UNITS, STATES, Linearization, _reduced,
                                       analytic_prime, linearize, prime_to_si)
 from jaxship.linear.analysis import (Nomoto, RollMode, TransferFunction, eigenvalues, frequency_response,
@@ -31,7 +31,7 @@ from jaxship.models.son_nomoto import rudder_derivatives as son_nomoto_rudder_de
 
 __all__ = [
     "OperatingPoint", "operating_point", "straight_state", "straight_running", "speed_at_rpm", "rpm_at_speed",
-    "equilibrium", "residual", "steady_turn",
+    "equilibrium", "residual", "steady_turn", "straight_trim", "RESIDUAL_TOL",
     "STATES", "STATE_UNITS", "INPUT", "METHODS", "Linearization", "linearize", "analytic_prime", "prime_to_si",
     "eigenvalues", "RollMode", "roll_mode", "TransferFunction", "transfer_function", "frequency_response",
     "step_response", "Nomoto", "nomoto", "linear_ship", "son_nomoto_rudder_derivatives",

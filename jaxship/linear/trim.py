@@ -166,3 +166,40 @@ def steady_turn(ship, rudder, n, settle_time=1500.0, dt=0.5, u0=None):
     last = jax.tree.map(lambda a: a[-1], traj.state)
     guess = last._replace(p=0.0 * last.p, x=0.0 * last.x, y=0.0 * last.y, psi=0.0 * last.psi)
     return equilibrium(ship, guess, c)
+
+
+# Above this |[u_dot v_dot p_dot r_dot]| (SI: m/s^2, rad/s^2) a point is not an equilibrium: Newton reaches
+# 1e-16 on every built-in ship, so 1e-8 leaves room for ill-conditioned ship files and none for a wrong point.
+RESIDUAL_TOL = 1e-8
+
+_STRAIGHT_TRIM_FIELDS = ("u", "v", "phi", "delta")
+
+
+def straight_trim(ship, op: OperatingPoint, iterations=30) -> OperatingPoint:
+    """Straight running (r = p = 0) of a model with constant lateral offsets
+    (Y_0, N_0, K_0 in kvlcc2-bj): Newton on u_dot = v_dot = p_dot = r_dot = 0
+    over u, v, phi and the rudder delta (= delta_c, held) at op's shaft speed.
+    For a symmetric model it returns op's point (v = phi = delta = 0)."""
+    s0 = as_state(op.state)
+    state = _straight_trim(ship, s0, int(iterations))
+    return OperatingPoint(state, Control(state.delta, state.n))
+
+
+@partial(jax.jit, static_argnums=2)
+def _straight_trim(ship, s0, iterations):
+    names = _STRAIGHT_TRIM_FIELDS
+
+    def point(z):
+        return s0._replace(**{k: z[i] for i, k in enumerate(names)})
+
+    def accel(z):
+        s = point(z)
+        d = ship.derivatives(s, Control(s.delta, s.n))
+        return jnp.stack([d.u, d.v, d.p, d.r])
+
+    z0 = jnp.stack([jnp.asarray(getattr(s0, k), dtype=float) for k in names])
+
+    def step(_, z):
+        return z - jnp.linalg.lstsq(jax.jacfwd(accel)(z), accel(z))[0]
+
+    return point(jax.lax.fori_loop(0, iterations, step, z0))
