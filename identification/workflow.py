@@ -265,15 +265,65 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
         fitted.meta.update(opts.meta)
     out = WorkflowResult(ship, truth, free, notes, priors, raw, result, ident, rep, text, fitted, rms_start,
                          math.sqrt(2 * result.cost / view.n_data))
-    if opts.out:
-        comments = opts.out_comments
-        comments = comments(out) if callable(comments) else comments
-        if comments is None:
-            comments = default_comments(out, logs, opts.command)
-        write_ship(fitted, opts.out, comments, keep=opts.out_keep)
-        out.ship = jaxship.load_ship(opts.out)   # it must load back; predictions use the ship as written
-        out.files.append(str(opts.out))
-        _say(opts, f"wrote {opts.out}")
+    _write_outputs(out, result, rep, fitted, logs, validation, ship, opts)
+    if result.status != "converged":
+        _say(opts, f"jaxship fit: NOT converged ({result.status}: {result.message})", file=sys.stderr)
+    return out
+
+
+def _write_outputs(out, result, rep, fitted, logs, validation, ship, opts):
+    """Predict the logs with the fitted ship as written, then move the ship file, the reports and the
+    plots into place together."""
+    # The outputs (ship file, reports, plots) are one set: each is staged beside its target and all are
+    # moved into place only when every one is whole (atomic.FileSet), so a full disk or an error leaves
+    # the previous run's files, never a mix of two runs.
+    files = atomic.FileSet()
+    plot_dir = None
+    try:
+        if opts.out:
+            comments = opts.out_comments
+            comments = comments(out) if callable(comments) else comments
+            if comments is None:
+                comments = default_comments(out, logs, opts.command)
+            staged = files.stage(opts.out)
+            write_ship(fitted, staged, comments, keep=opts.out_keep)
+            out.ship = _load_staged(staged, fitted)   # it must load back; predictions use the ship as written
+        _predict_all(out, logs, validation, ship, opts, rep)
+        if opts.report:
+            if opts.plot and out.validation_report is not None:
+                pp = Path(opts.plot)
+                out.validation_report["plots"] = [str(pp.with_name(pp.stem + "_validation" + pp.suffix))]
+            json_path, text_path = report_paths(opts.report)
+            report_mod.write_report(rep, files.stage(json_path))
+            files.write_text(text_path, out.text + "\n")
+        if opts.plot:
+            plot_dir, plotted = _staged_plots(result, rep, out, opts.plot, opts.validate_rudder)
+            for dest, tmp in plotted:
+                files.adopt(dest, tmp)
+        written = files.commit()
+    except BaseException:
+        files.discard()
+        raise
+    finally:
+        if plot_dir is not None:
+            import shutil
+
+            shutil.rmtree(plot_dir, ignore_errors=True)
+    out.files += [str(p) for p in written]
+    for p in written:
+        _say(opts, f"wrote {p}")
+
+
+def _load_staged(staged, fitted):
+    """The fitted ship read back from its staged file (named as the fitted ship, not the temporary file)."""
+    loaded = jaxship.load_ship(staged)
+    if loaded.name != fitted.name:
+        loaded.meta["name"] = fitted.name
+    return loaded
+
+
+def _predict_all(out, logs, validation, ship, opts, rep):
+    """The fitted and validation logs predicted by the fitted ship (out.ship), into out and rep."""
     for key, group in (("fitted", logs if opts.predict_fitted else []), ("validation", list(validation))):
         pairs = []
         for lg in group:
@@ -296,23 +346,7 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
         lines = validation_mod.text(out.validation_report, heading).splitlines()
     for line in lines:
         _say(opts, line)
-    out.text = "\n".join([text, *lines])
-    if opts.report:
-        if opts.plot and out.validation_report is not None:
-            pp = Path(opts.plot)
-            out.validation_report["plots"] = [str(pp.with_name(pp.stem + "_validation" + pp.suffix))]
-        json_path, text_path = report_paths(opts.report)
-        report_mod.write_report(rep, json_path)
-        atomic.write_text(text_path, out.text + "\n")
-        out.files += [str(json_path), str(text_path)]
-        _say(opts, f"wrote {json_path} and {text_path}")
-    if opts.plot:
-        for p in _atomic_plots(result, rep, out, opts.plot):
-            out.files.append(str(p))
-            _say(opts, f"wrote {p}")
-    if result.status != "converged":
-        _say(opts, f"jaxship fit: NOT converged ({result.status}: {result.message})", file=sys.stderr)
-    return out
+    out.text = "\n".join([out.text, *lines])
 
 
 def report_paths(report):
@@ -329,10 +363,9 @@ def report_paths(report):
     return p, p.with_name(p.name + ".txt")
 
 
-def _atomic_plots(result, rep, out, plot_path):
-    """Draw the plots into a temporary folder beside PLOT, then move each file
-    into place with os.replace (atomic: a kill leaves the old plot whole)."""
-    import shutil
+def _staged_plots(result, rep, out, plot_path, validate_rudder="logged"):
+    """Draw the plots into a temporary folder beside PLOT: (that folder, [(target, drawn file)]),
+    for the caller's FileSet to move into place with the other outputs (and to remove the folder)."""
     import tempfile
 
     from identification import plots
@@ -340,20 +373,18 @@ def _atomic_plots(result, rep, out, plot_path):
     target = Path(plot_path)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmpdir = Path(tempfile.mkdtemp(dir=target.parent, prefix=".plots."))
+    tmp_path = tmpdir / target.name
     try:
-        tmp_path = tmpdir / target.name
         written = list(plots.all_plots(result.problem, result, rep, tmp_path))
         if out.validation:
             written += _validation_plot(out, tmp_path, opts_dt=result.problem.dt if hasattr(result.problem, "dt")
-                                        else 0.5, rudder=opts.validate_rudder)
-        final = []
-        for w in written:
-            dest = target.parent / Path(w).name
-            os.replace(w, dest)
-            final.append(dest)
-        return final
-    finally:
+                                        else 0.5, rudder=validate_rudder)
+    except BaseException:
+        import shutil
+
         shutil.rmtree(tmpdir, ignore_errors=True)
+        raise
+    return tmpdir, [(target.parent / Path(w).name, Path(w)) for w in written]
 
 
 def check_options(opts):

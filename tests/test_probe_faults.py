@@ -246,3 +246,65 @@ def test_linearize_refuses_a_point_that_is_not_an_equilibrium(monkeypatch, capsy
     monkeypatch.setattr(linear, "residual", lambda ship, op: 3e-3)
     assert main(["linearize", "sr108", "--turn", "20"]) == 2
     assert "above the tolerance" in capsys.readouterr().err
+
+
+# --- 5. a fit's outputs are written as one set -----------------------------------------------------------
+
+def _outputs(sr108, tmp_path):
+    from types import SimpleNamespace
+
+    from identification import workflow
+    opts = workflow.Options(out=str(tmp_path / "fitted.toml"), report=str(tmp_path / "report.json"),
+                            plot=str(tmp_path / "fit.png"), out_comments=["new run"], echo=lambda *a, **k: None)
+    out = SimpleNamespace(ship=sr108, fitted=[], validation=[], simulations={}, start_validation=[],
+                          validation_report=None, text="new report", files=[])
+    return workflow, opts, out
+
+
+@pytest.mark.parametrize("failing", ["plots", "report"])
+def test_fit_outputs_are_all_old_after_a_full_disk(sr108, tmp_path, monkeypatch, failing):
+    # catches: on a nearly full disk fitted.toml came from the new run while report.json/.txt were the old
+    # run's (each file was written, in turn, straight into place)
+    import errno
+    from types import SimpleNamespace
+
+    from identification import plots, report as report_mod
+
+    workflow, opts, out = _outputs(sr108, tmp_path)
+    old = {name: f"old {name}\n" for name in ("fitted.toml", "report.json", "report.txt", "fit.png")}
+    for name, text in old.items():
+        (tmp_path / name).write_text(text)
+
+    def disk_full(*a, **k):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(plots, "all_plots", disk_full if failing == "plots" else lambda *a: [])
+    if failing == "report":
+        monkeypatch.setattr(report_mod, "write_report", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        workflow._write_outputs(out, SimpleNamespace(problem=None), {}, sr108, [], [], sr108, opts)
+    assert {name: (tmp_path / name).read_text() for name in old} == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(old)       # no temporary file left
+
+
+def test_fit_outputs_are_all_new_when_every_write_succeeds(sr108, tmp_path, monkeypatch):
+    # the other half of the set: every file of the run replaced, the ship file loading back as written
+    from types import SimpleNamespace
+
+    from identification import plots
+
+    workflow, opts, out = _outputs(sr108, tmp_path)
+    for name in ("fitted.toml", "report.json", "report.txt"):
+        (tmp_path / name).write_text("old\n")
+
+    def one_plot(problem, result, rep, path):
+        Path(path).write_bytes(b"new png")
+        return [str(path)]
+
+    monkeypatch.setattr(plots, "all_plots", one_plot)
+    workflow._write_outputs(out, SimpleNamespace(problem=None), {"k": 1}, sr108, [], [], sr108, opts)
+    assert (tmp_path / "report.txt").read_text() == "new report\n"
+    assert json.loads((tmp_path / "report.json").read_text())["k"] == 1
+    assert "# new run" in (tmp_path / "fitted.toml").read_text() and out.ship.name == "sr108"
+    assert (tmp_path / "fit.png").read_bytes() == b"new png"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fit.png", "fitted.toml", "report.json", "report.txt"]
