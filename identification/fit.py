@@ -187,9 +187,11 @@ class _Checkpoint:
             return
         arrays = {k: np.asarray(v) for k, v in state.items() if isinstance(v, (np.ndarray, jnp.ndarray))}
         scalars = {k: v for k, v in state.items() if k not in arrays}
-        tmp = self.path.with_name(self.path.name + ".tmp.npz")
-        np.savez(tmp, __meta__=json.dumps({"key": self.key, "state": scalars}), **arrays)
-        os.replace(tmp, self.path)
+        from jaxship import atomic
+
+        with atomic.target(self.path) as tmp:     # hidden, removed on failure, swept when stale
+            with open(tmp, "wb") as fh:
+                np.savez(fh, __meta__=json.dumps({"key": self.key, "state": scalars}), **arrays)
 
     def load(self):
         if self.path is None or not self.path.is_file():

@@ -308,3 +308,117 @@ def test_fit_outputs_are_all_new_when_every_write_succeeds(sr108, tmp_path, monk
     assert "# new run" in (tmp_path / "fitted.toml").read_text() and out.ship.name == "sr108"
     assert (tmp_path / "fit.png").read_bytes() == b"new png"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fit.png", "fitted.toml", "report.json", "report.txt"]
+
+
+# --- the coordinator: loopback by default, the port checked first ---------------------------------------
+
+def test_coordinator_binds_the_given_address_not_every_interface(monkeypatch):
+    # catches: --coordinator localhost:PORT listened on every interface (JAX's default [::]:PORT)
+    import jax
+
+    from jaxship.montecarlo import distributed
+    seen = {}
+    monkeypatch.setattr(jax.distributed, "initialize", lambda **kw: seen.update(kw))
+    monkeypatch.setattr(distributed, "check_port_free", lambda address: None)
+    distributed.initialize("localhost:12355", 2, 0)
+    assert seen["coordinator_bind_address"] == "127.0.0.1:12355"
+    assert distributed.bind_address("10.1.2.3:99") == "10.1.2.3:99"
+    assert distributed.bind_address("node1:99", bind="0.0.0.0:99") == "0.0.0.0:99"
+
+
+def test_coordinator_port_in_use_is_a_clear_error(monkeypatch):
+    # catches: a coordinator port already taken segfaulted process 0 (and hung process 1)
+    import socket
+
+    import jax
+
+    from jaxship.montecarlo import distributed
+    monkeypatch.setattr(jax.distributed, "initialize", lambda **kw: pytest.fail("JAX must not be started"))
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        with pytest.raises(ValueError, match=f"coordinator port {port} is already in use"):
+            distributed.initialize(f"127.0.0.1:{port}", 2, 0)
+
+
+# --- tracebacks and unchecked options ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv, needle", [
+    (["montecarlo", "sr108", "--seed", "99999999999999999999999"], "argument --seed: must be a whole number in 0 .."),
+    (["manoeuvre", "sr108", "turning", "--seed", "-1"], "argument --seed: must be a whole number in 0 .."),
+    (["fit", "sr108", "--seed", "99999999999999999999999"], "argument --seed: must be a whole number in 0 .."),
+    (["montecarlo", "sr108", "--manoeuvre", "turning", "--execute", "-5"], "argument --execute: must be >= 0"),
+])
+def test_bad_option_values_are_refused_by_the_parser(argv, needle, capsys):
+    # catches: --seed 99999999999999999999999 ended in an OverflowError traceback; --execute -5 was accepted
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2 and needle in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["simulate", "sr108", "--dt", "1e-320"], "--dt 9.99989e-321 s is too many steps"),
+    (["montecarlo", "sr108", "--duration", "1e9", "--n", "2"], "is 10,000,000,000 steps; the limit is 10,000,000"),
+    (["manoeuvre", "sr108", "turning", "--current", "nan/90"], "--current 'nan/90': every value must be a finite"),
+    (["manoeuvre", "sr108", "zigzag", "--wind", "nan/90"], "--wind 'nan/90': every value must be a finite"),
+    (["manoeuvre", "sr108", "turning", "--wind=-3/90"], "the speed (first value) must be >= 0"),
+    (["manoeuvre", "sr108", "turning", "--u0", "steady", "--rpm", "0"], "--rpm 0: a steady approach"),
+    (["montecarlo", "sr108", "--manoeuvre", "turning", "--steady", "--rpm", "0"], "--rpm 0: --steady"),
+    (["fit", "sr108", "--prior-rel", "0"], "--prior-rel 0: a prior's relative sd must be > 0"),
+])
+def test_bad_values_are_errors_naming_the_option(argv, needle, capsys, tmp_path):
+    # catches: --dt 1e-320 was a traceback; --current/--wind nan/90 and --u0 steady --rpm 0 blamed dt or
+    # delta_c; --prior-rel 0 silently fitted without priors (`args.prior_rel or ...`); montecarlo --duration
+    # 1e9 had no step limit
+    assert main(argv + (["--out", str(tmp_path / "x.csv")] if argv[0] == "montecarlo" else [])) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_montecarlo_warns_above_n_max_and_delta_max(monkeypatch, capsys, tmp_path):
+    # catches: montecarlo had no n_max or delta_max warnings (simulate and manoeuvre have)
+    from jaxship import montecarlo as mc
+
+    monkeypatch.setattr(mc, "run", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt()))   # no run
+    assert main(["montecarlo", "sr108", "--rpm", "500", "--rudder", "50", "--n", "2",
+                 "--out", str(tmp_path / "x.csv")]) == 130
+    err = capsys.readouterr().err
+    assert "warning: --rpm 500 rpm is above" in err and "warning: --rudder 50 deg is beyond" in err
+
+
+def test_nonfinite_indices_say_when_the_list_is_cut_short():
+    # catches: --json's nonfinite.indices listed 10 of 13 samples with no sign that the list was cut short
+    from jaxship.montecarlo.summary import format_nonfinite, nonfinite_report
+    mask = np.zeros(40, bool)
+    mask[:13] = True
+    rep = nonfinite_report(mask, {"param:N_r": np.arange(40.0)})
+    assert len(rep["indices"]) == 10 and rep["indices_complete"] is False and rep["indices_left_out"] == 3
+    assert "... (3 more)" in format_nonfinite(rep)
+    assert nonfinite_report(mask[:20] & (np.arange(20) < 2), {})["indices_complete"] is True
+
+
+def test_fit_takes_logs_after_options_and_warns_about_other_ships(tmp_path, monkeypatch, capsys):
+    # catches: `fit sr108 --no-progress ... LOG.csv` was "unrecognized arguments"; a log whose sidecar names
+    # another ship, and --truth of another ship, were fitted without a word
+    from identification import workflow
+    from identification.trials import read_trial, write_trial
+    from jaxship.cli.fit import default_logs
+
+    log = read_trial([p for p in default_logs() if "turning" in Path(p).name][0])
+    log.meta["ship"] = "kvlcc2-bj"
+    write_trial(log, tmp_path / "other.csv")
+    seen = {}
+
+    def stub(ship, logs, validation, opts):
+        seen["logs"] = [lg.name for lg in logs]
+        raise KeyboardInterrupt()       # stop before any fitting
+
+    monkeypatch.setattr(workflow, "run", stub)
+    rc = main(["fit", "sr108", "--no-progress", str(tmp_path / "other.csv"), "--truth", "sr108-bj", "--max-iter",
+               "1", str(tmp_path / "other.csv")])
+    assert rc == 130 and len(seen["logs"]) == 2
+    err = capsys.readouterr().err
+    assert "its sidecar names ship 'kvlcc2-bj', the fit is of 'sr108'" in err
+    assert "--truth is ship 'sr108-bj'" in err
+    with pytest.raises(SystemExit):
+        main(["fit", "sr108", "--no-progress", "--bogus", str(tmp_path / "other.csv")])

@@ -126,7 +126,14 @@ def _warnings_as_lines(command):
 
 def _main(argv):
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, rest = parser.parse_known_args(argv)
+    if rest:
+        # `fit SHIP --no-progress A.csv B.csv`: logs after options are logs (intermixed, as
+        # argparse's parse_intermixed_args would take them; it cannot be used with subcommands)
+        if args.command == "fit" and not any(r.startswith("-") for r in rest):
+            args.logs = list(args.logs) + rest
+        else:
+            parser.error(f"unrecognized arguments: {' '.join(rest)}")
     import warnings
 
     plain_show = _warnings_as_lines(args.command)
@@ -161,6 +168,8 @@ def _message(exc) -> str:
         return str(exc.args[0])
     if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
         return f"{exc.filename}: {exc.strerror}"
+    if isinstance(exc, OSError) and exc.strerror:    # never a bare "[Errno 28]"
+        return exc.strerror
     return str(exc)
 
 

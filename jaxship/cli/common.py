@@ -60,6 +60,41 @@ def positive_int(text):
     return v
 
 
+SEED_MAX = 2**32 - 1
+# A CSV of 10^7 rows is about 1.5 GB; beyond that a CLI run is a mistake (the API has no such limit).
+MAX_STEPS = 10_000_000
+
+
+def seed(text):
+    """argparse type: a random seed, a whole number 0 .. 2**32 - 1 (JAX's PRNGKey and NumPy take these)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 <= v <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"must be a whole number in 0 .. {SEED_MAX}, got {text!r}")
+    return v
+
+
+def step_count(duration, dt, duration_option="--duration", dt_option="--dt", limit=MAX_STEPS, detail=None) -> int:
+    """round(duration / dt), refused (ValueError naming both options) when it is
+    below 1, not finite (--dt 1e-320) or above `limit` steps. detail(steps):
+    text put after the step count (what that many steps would need)."""
+    try:
+        ratio = duration / dt
+    except (ZeroDivisionError, OverflowError):
+        ratio = math.inf
+    if not math.isfinite(ratio) or ratio > limit + 0.5:
+        shown = f"{int(round(ratio)):,}" if math.isfinite(ratio) else "too many"
+        extra = f" ({detail(int(round(ratio)))})" if detail is not None and math.isfinite(ratio) else ""
+        raise ValueError(f"{duration_option} {duration:g} s at {dt_option} {dt:g} s is {shown} steps{extra}; the limit is "
+                         f"{limit:,} steps: give a larger {dt_option} or a shorter {duration_option}")
+    steps = int(round(ratio))
+    if steps < 1:
+        raise ValueError(f"{duration_option} ({duration:g} s) must be at least one {dt_option} ({dt:g} s)")
+    return steps
+
+
 def add_open_loop_options(p, duration):
     """The start and the constant commands of an open-loop run (simulate, montecarlo)."""
     p.add_argument("--u0", type=positive_float, default=8.0, help="initial surge speed, m/s (default 8)")

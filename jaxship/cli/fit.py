@@ -8,10 +8,13 @@ runs, because importing it switches JAX to float64.
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
 import sys
 from importlib import resources
 from pathlib import Path
+
+from jaxship.cli.common import seed
 
 # The shipped logs in the source tree (an editable install has no jaxship.shipped_logs package).
 SOURCE_LOGS = Path(__file__).resolve().parents[2] / "datasets" / "sr108"
@@ -82,7 +85,7 @@ def add_parser(sub):
     p.add_argument("--start-offset", type=float, default=0.0,
                    help="perturb the free starting coefficients by a seeded uniform factor in [1-a, 1+a] "
                         "(for synthetic logs made by SHIP's own values; default 0)")
-    p.add_argument("--seed", type=int, default=0, help="seed for --start-offset (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="seed for --start-offset, 0 .. 2**32-1 (default 0)")
     p.add_argument("--truth", help="ship file with the true coefficients to compare with (synthetic data); "
                                    "default: SHIP itself when --start-offset is given")
     p.add_argument("--prior-rel", type=float, default=None,
@@ -141,6 +144,12 @@ def default_logs() -> list:
     return paths
 
 
+def _same_hull(named, name):
+    """A sidecar's ship names this ship or a variant of its hull (the MARIN logs' 'kvlcc2' for kvlcc2-mmg)."""
+    named = Path(named).stem if named.endswith(".toml") else named
+    return named == name or name.startswith(named + "-") or named.startswith(name + "-")
+
+
 def run(args):
     import jaxship
     from identification import workflow
@@ -149,11 +158,22 @@ def run(args):
     paths = list(args.logs)
     if args.default or not paths:
         paths = default_logs()
-    prior_sd = args.prior_rel or args.prior_unidentified
-    priors = "relative" if args.prior_rel else ("minimal" if args.prior_unidentified else "none")
+    for option, value in (("--prior-rel", args.prior_rel), ("--prior-unidentified", args.prior_unidentified)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{option} {value:g}: a prior's relative sd must be > 0 (leave the option out for "
+                             "no prior)")
+    if args.prior_rel is not None and args.prior_unidentified is not None:
+        raise ValueError("give --prior-rel or --prior-unidentified, not both")
+    prior_sd = args.prior_rel if args.prior_rel is not None else args.prior_unidentified
+    priors = "relative" if args.prior_rel is not None else \
+        ("minimal" if args.prior_unidentified is not None else "none")
     command = "jaxship fit " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 2 else None
     ship = jaxship.load_ship(args.ship)
-    name = jaxship.load_ship(args.truth).name if args.truth else ship.name
+    truth = jaxship.load_ship(args.truth) if args.truth else None
+    name = truth.name if truth is not None else ship.name
+    if truth is not None and (truth.name != ship.name or truth.model.NAME != ship.model.NAME):
+        print(f"jaxship fit: warning: --truth is ship {truth.name!r} ({truth.model.NAME}), the fit starts from "
+              f"{ship.name!r} ({ship.model.NAME}): the 'true' column compares with another ship", file=sys.stderr)
     opts = workflow.Options(
         free=args.free, fix=args.fix, keep_redundant=args.keep_redundant, start_offset=args.start_offset,
         seed=args.seed, truth=args.truth, priors=priors, prior_sd=prior_sd or 0.3, threshold=args.threshold,
@@ -164,7 +184,13 @@ def run(args):
         rudder_input=args.rudder_input, initial_state=args.initial_state,
         validate_rudder=args.validate_rudder)
     workflow.check_options(opts)    # clear errors (--dt 0, --duration -5) before reading or compiling anything
-    res = workflow.run(ship, [read_any(p) for p in paths], [read_any(p) for p in args.validate], opts)
+    logs, validation = [read_any(p) for p in paths], [read_any(p) for p in args.validate]
+    for path, lg in zip(list(paths) + list(args.validate), logs + validation):
+        named = lg.meta.get("ship")
+        if isinstance(named, str) and named and not _same_hull(named, ship.name):
+            print(f"jaxship fit: warning: {path}: its sidecar names ship {named!r}, the fit is of {ship.name!r}",
+                  file=sys.stderr)
+    res = workflow.run(ship, logs, validation, opts)
     if res.report.get("verdict") == "inadequate":
         print("jaxship fit: the model is INADEQUATE for these logs (see the warning above); the covariance-based "
               "uncertainties are unreliable", file=sys.stderr)

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from jaxship import atomic
-from jaxship.cli.common import add_ship_argument, finite_float, nonnegative_float, positive_float
+from jaxship.cli.common import add_ship_argument, finite_float, nonnegative_float, positive_float, seed
 
 HELP = """\
 Run a standard manoeuvre and print its metrics (angles in degrees, lengths in m
@@ -60,7 +61,7 @@ def add_parser(sub):
     p.add_argument("--wind", metavar="SPEED/FROM", help="mean wind: m/s / compass deg it comes from")
     p.add_argument("--gusts", action="store_true", help="add NORSOK gusts (seeded by --seed) to --wind")
     p.add_argument("--sea", metavar="HS/TP/FROM", help="sea state: Hs m / Tp s / compass deg the waves come from")
-    p.add_argument("--seed", type=int, default=0, help="seed of the wave and gust realisations (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the wave and gust realisations, 0 .. 2**32-1 (default 0)")
     p.add_argument("--rrd", action="store_true", help="course-keeping: add rudder-roll damping to the autopilot")
     p.add_argument("--json", metavar="FILE.json", help="write the metrics (or the IMO report) as JSON")
     p.add_argument("--csv", metavar="FILE.csv", help="write the trajectory as CSV")
@@ -91,6 +92,8 @@ def _approach(ship, args, default_steady):
     if rpm is None:
         rpm = _rpm_for_fn(ship, 0.2) if default_steady and ship.meta.get("info", {}).get("rpm_Fn") else 80.0
     if steady:
+        if not rpm > 0:
+            raise ValueError(f"--rpm {rpm:g}: a steady approach (--u0 steady, --fn, imo) needs a shaft speed > 0")
         return M.approach_state(ship, rpm), rpm
     u0 = 8.0 if args.u0 is None else float(args.u0)
     ship.initial_state(u=u0, n=rpm)  # names a bad field
@@ -247,6 +250,11 @@ def _numbers(text, count, option):
         values = []
     if len(values) != count:
         raise ValueError(f"{option} {text!r}: give {count} numbers separated by '/'")
+    bad = [v for v in values if not math.isfinite(v)]
+    if bad:
+        raise ValueError(f"{option} {text!r}: every value must be a finite number")
+    if values[0] < 0:
+        raise ValueError(f"{option} {text!r}: the speed (first value) must be >= 0")
     return values
 
 

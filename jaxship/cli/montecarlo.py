@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from jaxship import csvio
-from jaxship.cli.common import add_open_loop_options, ship_help
+from jaxship.cli.common import add_open_loop_options, nonnegative_float, positive_float, seed, ship_help, step_count
 from jaxship.state import STATE_UNITS
 
 KINDS = ("turning", "zigzag", "pullout", "spiral", "reverse-spiral", "initial", "stopping", "imo")
@@ -82,11 +82,12 @@ def add_parser(sub):
     p.add_argument("--side", choices=("starboard", "port"), default="starboard", help="turning / first zigzag side")
     p.add_argument("--steady", action="store_true",
                    help="--manoeuvre: each sample starts from its own straight-running steady state at --rpm")
-    p.add_argument("--execute", type=float, default=0.0, help="--manoeuvre: time the rudder is ordered, s")
+    p.add_argument("--execute", type=nonnegative_float, default=0.0,
+                   help="--manoeuvre: time the rudder is ordered, s (>= 0)")
     p.add_argument("--hold", type=float, default=None, help="--manoeuvre spirals: hold time per step, s")
     p.add_argument("--method", choices=("rk4", "euler"), default="rk4", help="integrator (default rk4)")
     p.add_argument("--track-points", type=int, default=201, help="--manoeuvre: track samples kept per run (201)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed, 0 .. 2**32-1 (default 0)")
     p.add_argument("--chunk", type=int, default=None,
                    help="samples per chunk (default 10000; --manoeuvre 200, imo 25: each keeps its whole trajectory "
                         "in memory while it runs)")
@@ -102,6 +103,11 @@ def add_parser(sub):
     p.add_argument("--coordinator", metavar="HOST:PORT", help="jax.distributed coordinator (process 0's address)")
     p.add_argument("--num-processes", type=int, help="jax.distributed: number of processes")
     p.add_argument("--process-id", type=int, help="jax.distributed: this process's index, 0 .. N-1")
+    p.add_argument("--coordinator-bind", metavar="ADDRESS:PORT", default=None,
+                   help="where process 0's coordinator listens (default: the --coordinator address itself, "
+                        "127.0.0.1 for localhost; never every interface unless given, e.g. 0.0.0.0:PORT)")
+    p.add_argument("--coordinator-timeout", type=positive_float, default=300.0, metavar="S",
+                   help="seconds a process waits for all processes to join before it fails (default 300)")
     p.set_defaults(func=run)
 
 
@@ -137,6 +143,11 @@ def _check_args(args):
                 raise ValueError(f"--{opt} needs --manoeuvre")
     if args.from_fit is None and (args.freeze or args.fit_source != "auto"):
         raise ValueError("--freeze and --fit-source need --from-fit")
+    if args.duration is not None:      # simulate's limit, per sample (the manoeuvres' default dt is 0.1 s)
+        step_count(args.duration, args.dt if args.dt is not None else 0.1)
+    if args.steady and args.manoeuvre is not None and not args.rpm > 0:
+        raise ValueError(f"--rpm {args.rpm:g}: --steady starts from the straight-running steady state at --rpm, "
+                         "which needs a shaft speed > 0")
 
 
 def _start_processes(args):
@@ -146,7 +157,11 @@ def _start_processes(args):
     if args.distributed or any(v is not None for v in explicit):
         if not args.out_dir:
             raise ValueError("several processes need --out-dir, a folder all of them share")
-        return distributed.initialize(*explicit) if any(v is not None for v in explicit) else distributed.initialize()
+        if args.coordinator_bind is not None and args.coordinator is None:
+            raise ValueError("--coordinator-bind needs --coordinator HOST:PORT")
+        if any(v is not None for v in explicit):
+            return distributed.initialize(*explicit, timeout_s=args.coordinator_timeout, bind=args.coordinator_bind)
+        return distributed.initialize(timeout_s=args.coordinator_timeout)
     return 0, 1
 
 
@@ -181,6 +196,11 @@ def run(args):
         raise FileExistsError(f"{Path(out).resolve()} exists and --out was not given: name the CSV with "
                               f"--out (the same name replaces it) or give --out-dir")
     rpm = args.rpm
+    from jaxship import checks
+
+    checks.check_rpm(ship, rpm, "--rpm")
+    if args.rudder is not None:
+        checks.check_rudder(ship, math.radians(args.rudder), "--rudder")
     x0 = ship.initial_state(u=args.u0, n=rpm)
     state = {"u": mc.Gaussian(args.u0_sd, relative=False)} if args.u0_sd > 0 else {}
     params = dict(parse_perturb(t) for t in args.perturb)
@@ -212,9 +232,7 @@ def _open_loop(args, ship, sampler, out, source, pindex):
     rudder = 10.0 if args.rudder is None else args.rudder
     duration = 60.0 if args.duration is None else args.duration
     dt = 0.1 if args.dt is None else args.dt
-    steps = int(round(duration / dt))
-    if steps < 1:
-        raise ValueError("--duration must be at least one --dt")
+    steps = step_count(duration, dt)
     fn = mc.final_state_metric(jaxship.Control(math.radians(rudder), args.rpm), dt=dt, steps=steps,
                                method=args.method)
     res = mc.run(fn, sampler, n=args.n, chunk_size=args.chunk or 10_000, out_dir=args.out_dir, progress=True,

@@ -7,11 +7,8 @@ import math
 import sys
 
 from jaxship import csvio
-from jaxship.cli.common import add_open_loop_options, add_ship_argument, finite_float
+from jaxship.cli.common import MAX_STEPS, add_open_loop_options, add_ship_argument, finite_float, step_count
 from jaxship.errors import ParameterError
-
-# A CSV of 10^7 rows is about 1.5 GB; beyond that a CLI run is a mistake (the API has no such limit).
-MAX_STEPS = 10_000_000
 
 HELP = """\
 Simulate a ship from straight running with a constant commanded rudder angle
@@ -51,14 +48,14 @@ def run(args):
     simulate_module = importlib.import_module("jaxship.simulate")
 
     ship = jaxship.load_ship(args.ship)
-    steps = int(round(args.duration / args.dt))
-    if steps < 1:
-        raise ParameterError(f"--duration ({args.duration:g} s) must be at least one --dt ({args.dt:g} s)")
-    need = simulate_module.trajectory_bytes(steps, (), jnp.result_type(float)) * 3   # trajectory, controls, CSV rows
-    if steps > MAX_STEPS:
-        raise ParameterError(
-            f"--duration {args.duration:g} s at --dt {args.dt:g} s is {steps:,} steps (about {need / 1e9:.3g} GB "
-            f"to hold and write); the limit is {MAX_STEPS:,} steps: give a larger --dt or a shorter --duration")
+    def need(steps):   # trajectory, controls, CSV rows
+        return f"about {simulate_module.trajectory_bytes(steps, (), jnp.result_type(float)) * 3 / 1e9:.3g} GB " \
+               "to hold and write"
+
+    try:
+        steps = step_count(args.duration, args.dt, detail=need)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
     checks.check_rpm(ship, args.rpm, "--rpm")
     checks.check_rudder(ship, math.radians(args.rudder), "--rudder")
     # NumPy for the inputs and the summary: each eager jnp operation would be a compilation

@@ -104,7 +104,10 @@ def nonfinite_report(mask, samples, max_listed=10) -> dict:
     drawn quantity with the largest |shift| is named as the likely driver."""
     mask = np.asarray(mask, dtype=bool)
     n_bad = int(mask.sum())
-    rep = {"n": int(mask.size), "n_nonfinite": n_bad, "indices": np.flatnonzero(mask)[:max_listed].tolist(),
+    listed = np.flatnonzero(mask)[:max_listed].tolist()
+    # "indices" holds the first max_listed only: say so, and how many are left out
+    rep = {"n": int(mask.size), "n_nonfinite": n_bad, "indices": listed,
+           "indices_complete": len(listed) == n_bad, "indices_left_out": n_bad - len(listed),
            "drawn": {}, "driver": None}
     if not n_bad:
         return rep
@@ -127,7 +130,7 @@ def format_nonfinite(rep) -> str:
     if not rep["n_nonfinite"]:
         return ""
     idx = ", ".join(str(i) for i in rep["indices"])
-    more = ", ..." if rep["n_nonfinite"] > len(rep["indices"]) else ""
+    more = f", ... ({rep['n_nonfinite'] - len(rep['indices'])} more)" if rep["n_nonfinite"] > len(rep["indices"]) else ""
     lines = [f"{rep['n_nonfinite']} of {rep['n']} samples are not finite (the rollout diverged): samples {idx}{more}"]
     for name, d in rep["drawn"].items():
         lo, hi = d["nonfinite_range"]
