@@ -422,3 +422,60 @@ def test_fit_takes_logs_after_options_and_warns_about_other_ships(tmp_path, monk
     assert "--truth is ship 'sr108-bj'" in err
     with pytest.raises(SystemExit):
         main(["fit", "sr108", "--no-progress", "--bogus", str(tmp_path / "other.csv")])
+
+
+# --- leftover temporary files and error wording -----------------------------------------------------------
+
+def _dead_pid():
+    return 2**22 + 12345      # above Linux's pid_max (4194304): no such process
+
+
+def test_stale_temporary_files_of_killed_writers_are_swept(tmp_path):
+    # catches: a kill left .run.*.tmp.csv (60 MB), .chunk_*.tmp.npz, .manifest.json.N.tmp behind for good
+    from jaxship import atomic
+    host = atomic._host()
+    stale = tmp_path / f".run.{host}.{_dead_pid()}.abc123.tmp.csv"
+    alive = tmp_path / f".run.{host}.{os.getpid()}.def456.tmp.csv"       # a live writer's: kept
+    other_host = tmp_path / f".run.otherhost.{_dead_pid()}.x1.tmp.csv"   # another host's (shared folder): kept
+    chunk = tmp_path / f".chunk_000003.{host}.{_dead_pid()}.zz.tmp.npz"
+    for p in (stale, alive, other_host, chunk):
+        p.write_text("partial")
+    atomic.write_text(tmp_path / "run.csv", "t\n")
+    assert not stale.exists() and alive.exists() and other_host.exists() and chunk.exists()
+    assert atomic.sweep(tmp_path) == [chunk]
+
+
+def test_a_failed_write_leaves_nothing_and_names_the_target(tmp_path):
+    # catches: "[Errno 28]" named no path, or named the temporary file instead of the target
+    import errno
+
+    from jaxship import atomic
+    from jaxship.cli import _message
+    with pytest.raises(OSError) as e:
+        with atomic.target(tmp_path / "out.csv"):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    assert e.value.filename == str(tmp_path / "out.csv")
+    assert _message(e.value) == f"{tmp_path / 'out.csv'}: No space left on device"
+    (tmp_path / "folder.json").mkdir()
+    with pytest.raises(IsADirectoryError) as e:
+        atomic.write_json(tmp_path / "folder.json", {})
+    assert e.value.filename == str(tmp_path / "folder.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder.json"]
+
+
+def test_checkpoint_temporary_file_is_hidden_and_removed_on_failure(tmp_path, monkeypatch):
+    # catches: the fit checkpoint wrote dir.json.tmp.npz (not hidden, left behind by a failed write or a kill)
+    import importlib
+    fit_module = importlib.import_module("identification.fit")
+    ck = fit_module._Checkpoint.__new__(fit_module._Checkpoint)
+    ck.path, ck.key = tmp_path / "dir.json", {"k": 1}
+    ck.save(z=np.zeros(3), iteration=1)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dir.json"]
+
+    def disk_full(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        ck.save(z=np.ones(3), iteration=2)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dir.json"]
