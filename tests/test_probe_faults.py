@@ -213,6 +213,8 @@ def test_chunk_copied_to_another_index_is_recomputed_naming_the_file(sr108, tmp_
     def fn(ship, x0):
         return ship.params["N_r"] * 2.0
 
+    fn.mc_spec = {"function": "test: 2 N_r"}     # a full spec: the rerun reuses the compiled chunk function
+
     sampler = mc.Sampler(sr108, sr108.initial_state(u=8.0, n=80.0), params={"N_r": mc.Gaussian(0.1)}, seed=3)
     first = mc.run(fn, sampler, n=20, chunk_size=5, out_dir=tmp_path / "mc")
     shutil.copy(tmp_path / "mc" / "chunk_000000.npz", tmp_path / "mc" / "chunk_000002.npz")
@@ -238,10 +240,14 @@ def test_linearize_refuses_a_point_that_is_not_an_equilibrium(monkeypatch, capsy
     # catches: the residual was printed but never checked (a non-converged turn was linearised, exit 0)
     from jaxship import linear
 
+    def straight(ship, **kw):                          # a point, without solving (or compiling) anything
+        return linear.operating_point(linear.straight_state(8.0, 80.0))
+
     def not_converged(ship, rudder, n, **kw):          # straight running with the rudder over: no equilibrium
-        op = linear.straight_running(ship, n=n)
+        op = straight(ship)
         return linear.OperatingPoint(op.state, op.control._replace(delta_c=rudder + 0.0 * op.control.delta_c))
 
+    monkeypatch.setattr(linear, "straight_running", straight)
     monkeypatch.setattr(linear, "steady_turn", not_converged)
     monkeypatch.setattr(linear, "residual", lambda ship, op: 3e-3)
     assert main(["linearize", "sr108", "--turn", "20"]) == 2

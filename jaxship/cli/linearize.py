@@ -55,6 +55,13 @@ def run(args):
     from jaxship import checks, linear
 
     ship = jaxship.load_ship(args.ship)
+    if args.turn is not None:      # before anything is solved or compiled
+        limit = turn_limit_deg(ship)
+        if not abs(args.turn) <= limit:
+            raise ValueError(f"--turn {args.turn:g}: out of range; the steady-turn rudder angle must be within "
+                             f"-{limit:g} .. {limit:g} deg ({ship.name}'s delta_max, [steering])"
+                             if "delta_max" in ship.params else
+                             f"--turn {args.turn:g}: out of range; give a rudder angle within -{limit:g} .. {limit:g} deg")
     if args.speed is not None:
         op = linear.straight_running(ship, speed=args.speed)
     elif args.rpm is not None:
@@ -64,12 +71,6 @@ def run(args):
     where = "straight running"
     checks.check_rpm(ship, float(op.state.n), "the straight-running shaft speed")
     if args.turn is not None:
-        limit = turn_limit_deg(ship)
-        if not abs(args.turn) <= limit:
-            raise ValueError(f"--turn {args.turn:g}: out of range; the steady-turn rudder angle must be within "
-                             f"-{limit:g} .. {limit:g} deg ({ship.name}'s delta_max, [steering])"
-                             if "delta_max" in ship.params else
-                             f"--turn {args.turn:g}: out of range; give a rudder angle within -{limit:g} .. {limit:g} deg")
         op = linear.steady_turn(ship, math.radians(args.turn), float(op.state.n))
         where = f"steady turn, rudder {args.turn:g} deg"
     res = float(linear.residual(ship, op))
