@@ -485,3 +485,14 @@ def test_checkpoint_temporary_file_is_hidden_and_removed_on_failure(tmp_path, mo
     with pytest.raises(OSError, match="No space left"):
         ck.save(z=np.ones(3), iteration=2)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dir.json"]
+
+
+def test_log_import_never_replaces_its_own_raw_file(tmp_path, capsys):
+    # catches: --out NAME with NAME.csv the raw export itself would, with --force, replace the raw data
+    (tmp_path / "map.toml").write_text(MAP)
+    raw = tmp_path / "trial.csv"
+    raw.write_text(_rows())
+    before = raw.read_bytes()
+    assert main(["log", "import", str(raw), "--map", str(tmp_path / "map.toml"), "--out", str(tmp_path / "trial"),
+                 "--force"]) == 2
+    assert raw.read_bytes() == before and "the raw export" in capsys.readouterr().err

@@ -67,6 +67,9 @@ def run_import(args):
     if out.suffix.lower() in (".csv", ".json"):
         out = out.with_suffix("")
     csv_path, side = out.with_name(out.name + ".csv"), out.with_name(out.name + ".json")
+    if csv_path.resolve() == Path(args.raw).resolve():
+        raise ValueError(f"--out {args.out}: NAME.csv would replace the raw export {args.raw} itself; "
+                         "choose another --out")
     for p in (csv_path, side):
         if p.is_dir():
             raise ValueError(f"{p} is a folder; --out names the stem NAME of NAME.csv and NAME.json")
