@@ -40,6 +40,20 @@ knot knots km/h; rad deg degree degrees ° ; rad/s deg/s °/s deg/min °/min
 rad/min; rpm 1/min rps 1/s Hz. Unknown raw columns are reported, and numeric
 ones ride along in the CSV under a sanitised name (not fitted).
 
+What is refused or warned. A map key the format does not know (top level,
+[position], [velocity]) is refused, naming it and the known keys. The raw
+file is read in 1 MiB blocks: refused past MAX_RAW_BYTES (1 GiB) or at the
+first NUL byte (a binary file, /dev/zero). Fewer than MIN_ROWS (5) data rows
+are refused. ISO timestamps must all carry a time zone or none (stamps without
+one are read as UTC, never the importing machine's zone). A literal nan or
+inf cell is imported as a missing sample, with a warning naming the column,
+the count and the first row; a stretch without a rudder sample longer than
+max(2 s, 5 median intervals) is warned (the prescribed rudder is
+interpolated across it). `jaxship log import` then validates the log in
+memory (identification.trials.validate), writes NAME.csv + NAME.json to
+temporary files, reads them back, and only then moves both into place
+(jaxship.atomic.FileSet): a bad input never leaves or replaces a file.
+
 Noise sigmas in the sidecar template are estimated from each channel's
 high-pass residual: the robust (MAD) standard deviation of the second
 difference y[k+1] - 2 y[k] + y[k-1], divided by sqrt(6) (exact for white
