@@ -114,11 +114,12 @@ def test_bad_sample_counts_are_refused(sr108, tmp_path, capsys):
 
 
 def test_default_csv_never_replaces_a_file_the_user_did_not_name(tmp_path, monkeypatch, capsys):
+    # without --out or --out-dir no CSV is written at all (docs/montecarlo.md), so a file there is untouched
     monkeypatch.chdir(tmp_path)
     (tmp_path / "montecarlo.csv").write_text("someone's results\n")
     rc = cli.main(["montecarlo", "sr108", "--n", "2", "--chunk", "2", "--duration", "1", "--dt", "0.5"])
-    err = capsys.readouterr().err
-    assert rc == 2 and "montecarlo.csv exists and --out was not given" in err, err
+    out = capsys.readouterr().out
+    assert rc == 0 and "no CSV written" in out, out
     assert (tmp_path / "montecarlo.csv").read_text() == "someone's results\n"
 
 

@@ -369,6 +369,18 @@ def check(log, ship=None) -> dict:
     return out
 
 
+def format_sigma(name: str, sigma: float) -> str:
+    """A noise sigma to 3 significant digits with its SI unit, and in degrees for angles and rates:
+    format_sigma("r", 0.000174533) -> '0.000175 rad/s (0.01 deg/s)'."""
+    from jaxship.state import DISPLAY_UNITS, convert, si_unit
+
+    if name not in DIMENSION:
+        return f"{sigma:.3g}"
+    si, shown = si_unit(name), DISPLAY_UNITS.get(name, si_unit(name))
+    text = f"{sigma:.3g} {si}"
+    return text + (f" ({convert(sigma, si, shown):.3g} {shown})" if shown != si else "")
+
+
 def check_text(rep) -> str:
     L = [f"{rep['log']}: {rep['samples']} samples over {rep['duration_s']:.6g} s "
          f"(interval median {rep['sample_interval_s']['median']:.4g} s, "
@@ -379,9 +391,9 @@ def check_text(rep) -> str:
         e = ri["early_switches"]
         L.append(f"  command changes: {e['switches']}, anticipated by the measured rudder: {e['early']}")
     L.append(f"  shaft input: {rep['shaft_input']}")
-    L.append("  fitted channels (sigma, SI):")
+    L.append("  fitted channels (noise sigma):")
     for c, v in rep["channels"].items():
-        L.append(f"    {c:<6} sigma {v['sigma'] if v['sigma'] is not None else 'MISSING'}"
+        L.append(f"    {c:<6} sigma {format_sigma(c, v['sigma']) if v['sigma'] is not None else 'MISSING'}"
                  + ("  (estimated)" if v["estimated"] else "") + f", {v['samples']} samples")
     L.append(f"  initial state: {rep['initial_state']}")
     for w in rep["warnings"]:

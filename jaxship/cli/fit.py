@@ -67,8 +67,12 @@ def add_parser(sub):
                    help="comma list of groups (hull, rudder, propeller, roll, ...) and/or parameter names "
                         "(default: the model's hydrodynamic coefficients, e.g. hull,rudder for son_nomoto)")
     p.add_argument("--fix", default="", help="comma list of parameters to hold fixed (removed from --free)")
-    p.add_argument("--method", choices=("lm", "gn", "lbfgs", "adam", "optimistix-lm"), default="lm")
-    p.add_argument("--loss", choices=("output-error", "multiple-shooting"), default="output-error")
+    p.add_argument("--method", choices=("lm", "gn", "lbfgs", "adam", "optimistix-lm"), default="lm",
+                   help="optimiser: lm = Levenberg-Marquardt (default), gn = Gauss-Newton, lbfgs / adam (optax), "
+                        "optimistix-lm (a cross-check of lm)")
+    p.add_argument("--loss", choices=("output-error", "multiple-shooting"), default="output-error",
+                   help="output-error (default): each log simulated from its start; multiple-shooting: each log "
+                        "cut into --segments pieces whose start states are fitted too (for unstable or long logs)")
     p.add_argument("--segments", type=int, default=4, help="multiple shooting: segments per log (default 4)")
     p.add_argument("--initial-guess", action="store_true",
                    help="start from an equation-error regression (needs u v r p phi measured)")
@@ -78,7 +82,7 @@ def add_parser(sub):
     p.add_argument("--keep-redundant", action="store_true",
                    help="also free parameters that only enter as exact products with free ones "
                         "(the model's IDENTIFICATION hints, jaxship.models.redundant_terms; fixed by default)")
-    p.add_argument("--max-iter", type=int, default=100)
+    p.add_argument("--max-iter", type=int, default=100, help="iteration limit of the optimiser (default 100)")
     p.add_argument("--start-offset", type=float, default=0.0,
                    help="perturb the free starting coefficients by a seeded uniform factor in [1-a, 1+a] "
                         "(for synthetic logs made by SHIP's own values; default 0)")

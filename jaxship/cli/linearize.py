@@ -80,10 +80,10 @@ def run(args):
     else:
         print(f"roll mode: omega_n = {rm.natural_frequency:.5f} rad/s, damping ratio zeta = {rm.damping_ratio:.5f}, "
               f"damped period = {rm.period:.3f} s")
-    for out, unit in (("r", "1/s"), ("phi", "-")):
+    for out, unit in (("r", "(rad/s)/rad = 1/s"), ("phi", "rad/rad")):   # output unit per rad of rudder
         tf = linear.transfer_function(lin, out)
         zs = ", ".join(f"{z.real:+.5f}{z.imag:+.5f}j" if abs(z.imag) > 1e-12 else f"{z.real:+.5f}" for z in tf.zeros)
-        print(f"delta -> {out}: steady gain {tf.dc_gain:+.6f} {unit} per rad; zeros [{zs}]")
+        print(f"delta -> {out}: steady gain {tf.dc_gain:+.6g} {unit}; zeros [{zs}]")
         if out == "phi":
             rhp = [z.real for z in tf.zeros if z.real > 0 and abs(z.imag) < 1e-12]
             if rhp:

@@ -173,9 +173,9 @@ def run(args):
         head += f" {rudder:g} deg {args.side}"
         if fig_path:
             if args.kind == "turning":
-                plots.turning_plot(traj, m, ship, fig_path, title=head, execute_time=args.execute)
+                plots.turning_plot(traj, m, ship, fig_path, title=_titled(head, env), execute_time=args.execute)
             else:
-                plots.histories_plot(traj, fig_path, title=head)
+                plots.histories_plot(traj, fig_path, title=_titled(head, env))
     elif args.kind == "zigzag":
         spec = args.spec or "10/10"
         try:
@@ -187,7 +187,7 @@ def run(args):
         m = metrics.zigzag_metrics(traj, s, side, args.execute, ship=ship)
         head += f" {d:g}/{s:g} {args.side} first"
         if fig_path:
-            plots.zigzag_plot(traj, s, m, fig_path, title=head, execute_time=args.execute)
+            plots.zigzag_plot(traj, s, m, fig_path, title=_titled(head, env), execute_time=args.execute)
     elif args.kind == "pullout":
         rudder = args.rudder if args.rudder is not None else 20.0
         turn = 600.0
@@ -216,6 +216,10 @@ def run(args):
 
     m = metrics.to_python(m)
     print(f"{head}; start u = {U0:.4g} m/s, {rpm:g} rpm; {args.method} dt = {dt:g} s")
+    if env is not None:
+        print(f"  environment: {_environment_label(env)}; advance, transfer, tactical diameter and overshoots "
+              f"are over ground (the earth-fixed track and heading, drift included); speeds, speed loss and the "
+              f"steady diameter (2U/r) are through the water")
     if m.get("rudder_capped"):
         print(f"  WARNING: rudder capped: {m['rudder_commanded_max_deg']:g} deg commanded, the ship's limit is "
               f"{m.get('rudder_limit_deg', m['rudder_actual_max_deg']):g} deg (actual max "
@@ -238,6 +242,17 @@ def run(args):
         track_with_environment(traj, env, title=head, path=track_path)
         print(f"  wrote {track_path}")
     return 0
+
+
+def _environment_label(env):
+    from jaxship.plots.environment import environment_label
+
+    return environment_label(env)
+
+
+def _titled(head, env):
+    """A figure title that states the environment, if there is one."""
+    return head if env is None else f"{head}\n{_environment_label(env)}"
 
 
 def _numbers(text, count, option):
@@ -286,6 +301,7 @@ def _course_keeping(ship, args, env):
     if args.plot:
         from jaxship.plots.environment import heading_and_rudder
 
-        heading_and_rudder(traj, 0.0, title=head, path=args.plot, rudder_limit=float(ship.params["delta_max"]))
+        heading_and_rudder(traj, 0.0, title=head, path=args.plot, rudder_limit=float(ship.params["delta_max"]),
+                           env=env, roll=args.rrd)
         print(f"  wrote {args.plot}")
     return 0

@@ -91,8 +91,8 @@ def add_parser(sub):
                    help="samples per chunk (default 10000; --manoeuvre 200, imo 25: each keeps its whole trajectory "
                         "in memory while it runs)")
     p.add_argument("--out-dir", help="keep per-chunk results here and resume from them (shared by all processes)")
-    p.add_argument("--out", default=None, help="CSV to write (default montecarlo.csv, inside --out-dir if given; "
-                                               "without either, an existing ./montecarlo.csv is not replaced)")
+    p.add_argument("--out", default=None, help="CSV to write (default OUT_DIR/montecarlo.csv with --out-dir; "
+                                               "without either, no CSV is written)")
     p.add_argument("--json", metavar="FILE.json", help="--manoeuvre: write bands and IMO probabilities as JSON")
     p.add_argument("--plot", metavar="PREFIX", help="--manoeuvre: PREFIX_fan.png and PREFIX_metrics.png")
     p.add_argument("--allow-nonfinite", action="store_true",
@@ -175,11 +175,8 @@ def run(args):
     _check_args(args)
     pindex, pcount = _start_processes(args)
     ship = _ship(args)
-    out = args.out or (str(Path(args.out_dir) / "montecarlo.csv") if args.out_dir else "montecarlo.csv")
-    if not args.out and not args.out_dir and Path(out).exists():
-        # the default name is the user's only if they named it: never replace a file they did not
-        raise FileExistsError(f"{Path(out).resolve()} exists and --out was not given: name the CSV with "
-                              f"--out (the same name replaces it) or give --out-dir")
+    # a CSV only where the user named one (--out) or a folder (--out-dir): never a file they did not ask for
+    out = args.out or (str(Path(args.out_dir) / "montecarlo.csv") if args.out_dir else None)
     rpm = args.rpm
     x0 = ship.initial_state(u=args.u0, n=rpm)
     state = {"u": mc.Gaussian(args.u0_sd, relative=False)} if args.u0_sd > 0 else {}
@@ -224,7 +221,7 @@ def _open_loop(args, ship, sampler, out, source, pindex):
         cols, units = sample_columns(res.samples)
         for k, v in zip(jaxship.STATE_FIELDS, res.outputs):
             cols[f"final_{k}"], units[f"final_{k}"] = np.asarray(v), STATE_UNITS[k]
-        csvio.write_columns(out, cols, units)
+        _write_csv(out, cols, units)
     good = ~bad
     psi = np.degrees(np.asarray(res.outputs.psi)[good])
     phi = np.degrees(np.asarray(res.outputs.phi)[good])
@@ -234,9 +231,15 @@ def _open_loop(args, ship, sampler, out, source, pindex):
     if good.any():
         print(f"  final heading {psi.mean():.3f} +- {psi.std():.3f} deg, heel {phi.mean():.3f} +- {phi.std():.3f} deg"
               + (f" (over the {int(good.sum())} finite samples)" if bad.any() else ""))
-    if pindex == 0:
-        print(f"  wrote {out}")
     return _nonfinite_exit(bad, res.samples, args)
+
+
+def _write_csv(out, cols, units):
+    if out is None:
+        print("  no CSV written (--out FILE.csv keeps the drawn values and results)")
+        return
+    csvio.write_columns(out, cols, units)
+    print(f"  wrote {out}")
 
 
 def _report_recomputed(res):
@@ -305,8 +308,7 @@ def _manoeuvre(args, ship, sampler, out, source, pindex):
             a = np.asarray(v)
             if a.ndim == 1:
                 cols[k], units[k] = a.astype(float), _metric_unit(k)
-        csvio.write_columns(out, cols, units)
-        print(f"  wrote {out}")
+        _write_csv(out, cols, units)
         if args.json:
             from jaxship.montecarlo.core import write_json_atomic
 

@@ -18,8 +18,18 @@ def run(args):
     import jaxship
 
     if args.ship is None:
-        for name in jaxship.builtin_ships():
-            ship = jaxship.load_ship(name)
-            print(f"{name:12s} {ship.model.NAME:14s} {ship.meta.get('description', '')}")
+        print(ships_table(jaxship.builtin_ships()))
         return
     print(jaxship.load_ship(args.ship).to_toml(), end="")
+
+
+def ships_table(names) -> str:
+    """One line per ship, columns as wide as their longest entry (kvlcc2-mmg-fit is 14 characters)."""
+    import jaxship
+
+    rows = [("ship", "model", "description")]
+    for name in names:
+        ship = jaxship.load_ship(name)
+        rows.append((name, ship.model.NAME, ship.meta.get("description", "")))
+    w0, w1 = (max(len(r[i]) for r in rows) for i in (0, 1))
+    return "\n".join(f"{a:{w0}s}  {b:{w1}s}  {c}".rstrip() for a, b, c in rows)

@@ -11,7 +11,32 @@ import numpy as np
 from jaxship.plots import style
 from jaxship.plots.style import label
 
-__all__ = ["track_with_environment", "heading_and_rudder", "roll_reduction"]
+__all__ = ["environment_label", "track_with_environment", "heading_and_rudder", "roll_reduction"]
+
+
+def _compass(rad) -> str:
+    return f"{math.degrees(float(np.mean(rad))) % 360:03.0f} deg"
+
+
+def environment_label(env) -> str:
+    """The environment in words, for titles and printed output: 'current 1.5 m/s towards 090 deg, wind 20 m/s
+    from 090 deg with gusts, sea Hs 3 m Tp 10 s from 045 deg'; 'calm water' for None or an empty one."""
+    parts = []
+    if env is not None and env.current is not None:
+        parts.append(f"current {float(np.mean(env.current.speed)):.3g} m/s towards {_compass(env.current.towards)}")
+    if env is not None and env.wind is not None:
+        parts.append(f"wind {float(np.mean(env.wind.speed)):.3g} m/s from {_compass(env.wind.from_direction)}"
+                     + (" with gusts" if env.wind.gust is not None else ""))
+    if env is not None and env.waves is not None:
+        parts.append(f"sea Hs {float(np.mean(env.waves.Hs)):.3g} m Tp {float(np.mean(env.waves.Tp)):.3g} s "
+                     f"from {_compass(env.waves.from_direction)}")
+    return ", ".join(parts) or "calm water"
+
+
+def _with_environment(title, env):
+    """A title with the environment stated (added unless the title already gives it)."""
+    text = environment_label(env)
+    return text if not title else (title if text in title else f"{title}\n{text}")
 
 
 def _arrows(ax, env, x, y):
@@ -54,16 +79,16 @@ def track_with_environment(traj, env, title="", path=None, calm=None):
     ax.set_aspect("equal", adjustable="datalim")
     style.grid(ax)
     ax.legend(loc="best")
-    if title:
-        ax.set_title(title)
+    ax.set_title(_with_environment(title, env))
     return style.finish(fig, path)
 
 
 @style.styled
-def heading_and_rudder(traj, heading=0.0, title="", path=None, rudder_limit=None):
-    """Heading error and rudder (actual and commanded) against time."""
+def heading_and_rudder(traj, heading=0.0, title="", path=None, rudder_limit=None, env=None, roll=False):
+    """Heading error and rudder (actual and commanded) against time; with roll (rudder-roll damping on)
+    a third panel of the roll angle, with its RMS. Given env, the title states it."""
     fig = style.figure(style.SIZES["histories"], path)
-    axes = fig.subplots(2, 1, sharex=True)
+    axes = fig.subplots(3 if roll else 2, 1, sharex=True)
     t = np.asarray(traj.t)
     err = np.degrees(np.arctan2(np.sin(np.asarray(traj.psi) - heading), np.cos(np.asarray(traj.psi) - heading)))
     axes[0].plot(t, err.reshape(-1, t.size).T, lw=style.THIN)
@@ -75,12 +100,18 @@ def heading_and_rudder(traj, heading=0.0, title="", path=None, rudder_limit=None
         for s in (1, -1):
             axes[1].axhline(s * math.degrees(rudder_limit), color="k", lw=0.8, ls=":")
     axes[1].set_ylabel("rudder, deg")
-    axes[1].set_xlabel(label("t"))
     axes[1].legend(*[h[:2] for h in axes[1].get_legend_handles_labels()], loc="upper right")
+    if roll:
+        phi = np.degrees(np.asarray(traj.phi)).reshape(-1, t.size)
+        axes[2].plot(t, phi.T, lw=style.THIN, color="tab:purple")
+        axes[2].set_ylabel("roll, deg")
+        axes[2].set_title(f"roll (rudder-roll damping on): RMS {float(np.sqrt(np.mean(phi ** 2))):.2f} deg",
+                          fontsize=style.SMALL)
+    axes[-1].set_xlabel(label("t"))
     for a in axes:
         style.grid(a)
-    if title:
-        fig.suptitle(title)
+    if title or env is not None:
+        fig.suptitle(_with_environment(title, env) if env is not None else title)
     return style.finish(fig, path)
 
 
