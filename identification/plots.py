@@ -5,6 +5,7 @@ convergence history. Units come from jaxship.state.DISPLAY_UNITS."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -50,27 +51,73 @@ def time_histories(problem, z, path, z_start=None, dpi=90) -> list:
 
 @style.styled
 def coefficients(report, path, dpi=90):
-    """Estimate / reference with 95% interval, start and (if known) truth, per coefficient."""
+    """Per coefficient: the estimate's error from the truth in % (its change from the start, without a
+    truth) with its 95% interval, and the start. Both x-ranges come from the data: the left panel
+    holds every interval, the right one (when the intervals differ by much) is zoomed to those of
+    the identified coefficients, so tight and wide intervals both show; an interval or start beyond
+    a panel's edge is an arrow at that edge. A coefficient whose truth is 0 has no relative error:
+    its row gives the absolute error as text."""
     names = list(report["coefficients"])
     has_true = report["truth"] is not None
-    fig, ax = style.subplots(figsize=(8, 0.28 * len(names) + 1.5), path=path)
-    for k, n in enumerate(names):
-        c = report["coefficients"][n]
-        ref = c["true"] if has_true and c["true"] != 0 else (c["start"] if c["start"] != 0 else 1.0)
-        lo, hi = sorted((c["ci95"][0] / ref, c["ci95"][1] / ref))
-        est = c["estimate"] / ref
-        col = style.COLOURS["simulated"] if c["identified"] else style.COLOURS["residual"]
-        ax.plot([max(lo, -2), min(hi, 4)], [k, k], "-", color=col, lw=2)
-        ax.plot(est, k, "o", color=col, ms=4)
-        ax.plot(c["start"] / ref, k, "x", color=style.COLOURS["start"], ms=5)
-    ax.axvline(1.0, color="k", lw=0.8)
-    ax.set_yticks(range(len(names)), names, fontsize=style.MIN_FONT)
-    ax.set_xlim(-0.5, 2.5)
-    ax.set_xlabel("value / true value" if has_true else "value / start value")
-    ax.set_title("estimates (o) with 95% intervals, start (x); red: poorly identified", fontsize=style.FONT)
-    ax.invert_yaxis()
+    rows = [_coefficient_row(report["coefficients"][n], has_true) for n in names]
+    relative = [r for r in rows if not r["absolute"]]
+    full = _extent([v for r in relative for v in (r["lo"], r["hi"], r["est"], r["start"])])
+    zoom = _extent([v for r in relative if r["identified"] for v in (r["lo"], r["hi"], r["est"])])
+    ranges = [full] + ([zoom] if zoom is not None and full is not None and zoom < full / 3 else [])
+    ranges = [x or 1.0 for x in ranges]
+    fig, axes = style.subplots(1, len(ranges), figsize=(6.0 + 3.0 * len(ranges), 0.28 * len(names) + 1.8),
+                               path=path, squeeze=False, sharey=True)
+    for ax, edge in zip(axes[0], ranges):
+        for k, r in enumerate(rows):
+            col = style.COLOURS["simulated"] if r["identified"] else style.COLOURS["residual"]
+            if r["absolute"]:
+                ax.text(0.0, k, f"true 0: error {r['est']:+.2g}, 95% [{r['lo']:.2g}, {r['hi']:.2g}] (absolute)",
+                        ha="center", va="center", fontsize=style.MIN_FONT, color=col)
+                continue
+            lo, hi = (float(np.clip(v, -edge, edge)) if np.isfinite(v) else math.copysign(edge, v)
+                      for v in (r["lo"], r["hi"]))
+            ax.plot([lo, hi], [k, k], "-", color=col, lw=2)
+            for v, colour, size in ((r["lo"], col, 6), (r["hi"], col, 6), (r["start"], style.COLOURS["start"], 4)):
+                if not abs(v) <= edge:     # beyond the edge (or not finite): an arrow there
+                    ax.plot(math.copysign(edge, v), k, ">" if v > 0 else "<", color=colour, ms=size)
+            if abs(r["est"]) <= edge:
+                ax.plot(r["est"], k, "o", color=col, ms=4)
+            if abs(r["start"]) <= edge:
+                ax.plot(r["start"], k, "x", color=style.COLOURS["start"], ms=5)
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_xlim(-edge * 1.05, edge * 1.05)
+        ax.set_xlabel("error from the true value, %" if has_true else "change from the start value, %")
+        style.grid(ax)
+    axes[0][0].set_yticks(range(len(names)), names, fontsize=style.MIN_FONT)
+    axes[0][0].invert_yaxis()
+    axes[0][0].set_title("all coefficients", fontsize=style.SMALL)
+    if len(ranges) > 1:
+        axes[0][1].set_title("zoomed to the identified coefficients", fontsize=style.SMALL)
+    fig.suptitle("estimates (o) with 95% intervals, start (x); red: poorly identified; "
+                 "arrows: beyond the edge", fontsize=style.FONT)
     style.save(fig, path, dpi=dpi)
     return path
+
+
+def _extent(values):
+    """The largest finite |value|, with a margin; None without any."""
+    finite = [abs(v) for v in values if np.isfinite(v)]
+    return 1.1 * max(finite) if finite and max(finite) > 0 else None
+
+
+def _coefficient_row(c, has_true):
+    """A coefficient's interval, estimate and start as errors from its reference (the truth, or the
+    start without one): in % of it, or absolute where the reference is 0."""
+    ref = c["true"] if has_true else c["start"]
+    absolute = ref == 0
+    scale = 1.0 if absolute else abs(ref) / 100.0
+
+    def dev(v):
+        return (float(v) - ref) / scale if v is not None else float("nan")
+
+    lo, hi = sorted((dev(c["ci95"][0]), dev(c["ci95"][1])))
+    return {"lo": lo, "hi": hi, "est": dev(c["estimate"]), "start": dev(c["start"]), "absolute": absolute,
+            "identified": c["identified"]}
 
 
 @style.styled

@@ -173,7 +173,9 @@ def report_text(rep) -> str:
         if ad is not None:
             line += f" {_pct(c['rel_se_robust']):>8}"
         if has_true:
-            line += f" {c['true']:>13.6g} {_pct(c['error_rel']):>9}"
+            # error_rel is the absolute error where the truth is 0 (no relative error exists)
+            err = _pct(c["error_rel"]) if c["true"] != 0 else f"{c['error_rel']:+.2g} abs"
+            line += f" {c['true']:>13.6g} {err:>9}"
         L.append(line + flag)
     if rep.get("switch_times"):
         from identification.workflow import switch_text

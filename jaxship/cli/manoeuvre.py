@@ -217,8 +217,8 @@ def run(args):
     m = metrics.to_python(m)
     print(f"{head}; start u = {U0:.4g} m/s, {rpm:g} rpm; {args.method} dt = {dt:g} s")
     if env is not None:
-        print(f"  environment: {_environment_label(env)}; advance, transfer, tactical diameter and overshoots "
-              f"are over ground (the earth-fixed track and heading, drift included); speeds, speed loss and the "
+        print(f"  environment: {_environment_label(env)}; track lengths (advance, transfer, tactical "
+              f"diameter) are over ground (the earth-fixed track, drift included); speeds, speed loss and the "
               f"steady diameter (2U/r) are through the water")
     if m.get("rudder_capped"):
         print(f"  WARNING: rudder capped: {m['rudder_commanded_max_deg']:g} deg commanded, the ship's limit is "

@@ -71,6 +71,8 @@ def metric_histograms(metrics, imo=None, path=None, criteria=None, title=None, n
     """Histograms of scalar metrics; for each IMO criterion its measured values
     with the limit as a vertical line and P(pass) in the title. names: which
     metrics (default: those the IMO criteria do not already show, at most 6)."""
+    from matplotlib.ticker import MaxNLocator
+
     from jaxship.montecarlo.summary import imo_probabilities
 
     imo = imo or {}
@@ -90,22 +92,25 @@ def metric_histograms(metrics, imo=None, path=None, criteria=None, title=None, n
         if kind == "imo":
             values = np.asarray(imo[item["criterion"]]["measured"], dtype=float)
             limit = np.asarray(imo[item["criterion"]]["limit"], dtype=float)
-            name = item["criterion"]
+            name, unit = item["criterion"], criterion_unit(item["criterion"])
         else:
             values, limit, name = np.asarray(metrics[item], dtype=float), None, item
+            unit = metric_unit(item)
         good = values[np.isfinite(values)]
         if good.size:
             ax.hist(good, bins=bins, color=style.COLOURS["simulated"], alpha=0.75)
+            ax.set_xlim(*data_range(good))     # zoomed to the samples: the limit may be far off
+            ax.xaxis.set_major_locator(MaxNLocator(nbins=4))   # tight bands have long tick labels
         if limit is not None and np.isfinite(limit).any():
             lim = float(np.nanmedian(limit))
-            ax.axvline(lim, color=style.COLOURS["residual"], lw=style.LINE,
-                       label=f"IMO limit {lim:.3g}" + (" (median)" if np.ptp(limit[np.isfinite(limit)]) > 0 else ""))
-            ax.legend(loc="best")
+            text = f"IMO limit {lim:.3g} {unit}" + (" (median)" if np.ptp(limit[np.isfinite(limit)]) > 0 else "")
+            _mark_limit(ax, lim, text, good, unit)
             ax.set_title(f"{name}\nP(pass) = {item['p_pass']:.3f} +- {item['se']:.3f}", fontsize=style.SMALL)
         else:
             ax.set_title(name, fontsize=style.SMALL)
         lost = values.size - good.size
-        ax.set_xlabel("measured" + (f" ({lost} of {values.size} not reached)" if lost else ""))
+        quantity = "measured" if kind == "imo" else name
+        ax.set_xlabel(f"{quantity} [{unit}]" + (f" ({lost} of {values.size} not reached)" if lost else ""))
         ax.set_ylabel("samples")
         style.grid(ax)
     for ax in axes.ravel()[len(panels):]:
@@ -115,4 +120,44 @@ def metric_histograms(metrics, imo=None, path=None, criteria=None, title=None, n
     return style.finish(fig, path)
 
 
-__all__ = ["fan_chart", "metric_histograms"]
+def data_range(values, pad=0.08):
+    """(lo, hi) of the samples with a margin; a spread of zero gets a small one around the value."""
+    lo, hi = float(np.min(values)), float(np.max(values))
+    span = hi - lo
+    if not span > 0:
+        span = max(abs(lo) * 0.02, 1e-9)
+    return lo - pad * span, hi + pad * span
+
+
+def _mark_limit(ax, lim, text, values, unit=""):
+    """The limit as a line when it lies within the zoomed axis, else a note at the edge towards it
+    with its distance from the nearest sample."""
+    lo, hi = ax.get_xlim()
+    colour = style.COLOURS["residual"]
+    if lo <= lim <= hi:
+        ax.axvline(lim, color=colour, lw=style.LINE, label=text)
+        ax.legend(loc="best")
+        return
+    right = lim > hi
+    gap = lim - np.max(values) if right else np.min(values) - lim
+    ax.annotate(f"{text}\n{'->' if right else '<-'} off scale, {gap:.3g} {unit} beyond\nthe {'largest' if right else 'smallest'} sample",
+                xy=(0.98 if right else 0.02, 0.9),
+                xycoords="axes fraction", ha="right" if right else "left", va="top", color=colour,
+                fontsize=style.SMALL, bbox=dict(boxstyle="round", fc="white", ec=colour, alpha=0.9))
+
+
+def criterion_unit(name: str) -> str:
+    """Unit of an IMO criterion's measured value: overshoots in deg, track lengths in ship lengths."""
+    return "deg" if "overshoot" in name else "L"
+
+
+def metric_unit(name: str) -> str:
+    """Unit of a manoeuvre metric from its name's suffix: advance_L -> 'L', steady_rate_deg_s -> 'deg/s'."""
+    for suffix, unit in (("_deg_s", "deg/s"), ("_deg", "deg"), ("_m_s", "m/s"), ("_m", "m"), ("_s", "s"),
+                         ("_L", "L"), ("_frac", "-")):
+        if name.endswith(suffix):
+            return unit
+    return "-"
+
+
+__all__ = ["fan_chart", "metric_histograms", "data_range", "criterion_unit", "metric_unit"]
