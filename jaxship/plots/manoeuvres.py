@@ -93,6 +93,12 @@ def turning_plot(traj, m=None, ship=None, path=None, title="", outline_every=Non
     return style.finish(fig, path, dpi=dpi)
 
 
+def ordinal(k: int) -> str:
+    """1 -> '1st', 2 -> '2nd', 11 -> '11th', 22 -> '22nd'."""
+    suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
+    return f"{k}{suffix}"
+
+
 @style.styled
 def zigzag_plot(traj, switch_deg, m=None, path=None, title="", execute_time=0.0, dpi=style.DPI):
     """Heading change and rudder against time, switch headings and overshoots annotated."""
@@ -110,13 +116,18 @@ def zigzag_plot(traj, switch_deg, m=None, path=None, title="", execute_time=0.0,
     for s in (sw, -sw):
         ax.axhline(s, color=style.COLOURS["reference"], ls=":", lw=1)
     side = m["first_side"]
-    for i, (o, to) in enumerate(zip(m["overshoots_deg"], m["overshoot_times_s"])):
+    marks = m
+    if (m.get("n_reversals") or 0) > len(m["overshoots_deg"]):   # metrics keep max_overshoots (8): label all
+        marks = _metrics.to_python(_metrics.zigzag_metrics(traj, switch_deg, first_side=side,
+                                                           execute_time=execute_time,
+                                                           max_overshoots=int(m["n_reversals"])))
+    for i, (o, to) in enumerate(zip(marks["overshoots_deg"], marks["overshoot_times_s"])):
         if o is None:
             continue
         sgn = side * (1 if i % 2 == 0 else -1)
         peak = sgn * (sw + float(values_from("psi", o, "deg")))
         ax.plot([to, to], [sgn * sw, peak], color=style.COLOURS["residual"], lw=1.5)
-        nth = {0: "1st", 1: "2nd", 2: "3rd"}.get(i, f"{i + 1}th")
+        nth = ordinal(i + 1)
         ax.annotate(f"{nth} {o:.2f}°", (to, peak), textcoords="offset points", xytext=(4, 6 * sgn),
                     color=style.COLOURS["residual"], fontsize=style.FONT, va="bottom" if sgn > 0 else "top")
     for tr in m["reversal_times_s"]:
@@ -201,10 +212,9 @@ def imo_plots(rep, ship, prefix):
         turning_plot(take(trajs["turning"], i), ship=ship, path=p,
                      title=f"{ship.name}: turning circle, {side}, V = {rep['approach']['speed_m_s']:.2f} m/s")
         paths.append(p)
-    for i, name in enumerate(("10_10_starboard", "10_10_port", "20_20_starboard", "20_20_port")):
-        sw = 10.0 if name.startswith("10") else 20.0
-        p = f"{prefix}_zigzag_{name}.png"
-        zigzag_plot(take(trajs["zigzag"], i), sw, path=p, title=f"{ship.name}: zigzag {name.replace('_', '/', 1)} first")
+    for i, (sw, side) in enumerate(((10, "starboard"), (10, "port"), (20, "starboard"), (20, "port"))):
+        p = f"{prefix}_zigzag_{sw}_{sw}_{side}.png"
+        zigzag_plot(take(trajs["zigzag"], i), float(sw), path=p, title=f"{ship.name}: {sw}/{sw} zigzag, {side} first")
         paths.append(p)
     p = f"{prefix}_turning_histories.png"
     histories_plot(take(trajs["turning"], 0), path=p, title=f"{ship.name}: turning circle to starboard, time histories")
