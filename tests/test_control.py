@@ -134,7 +134,7 @@ def test_gradient_tuned_gains_beat_the_linear_tuning_on_held_out_sea_states(sr10
 
 
 @pytest.mark.slow
-def test_cli_course_keeping_and_turning_in_current_write_their_outputs(tmp_path):
+def test_cli_course_keeping_and_turning_in_current_write_their_outputs(tmp_path, capsys):
     """Claim: `jaxship manoeuvre` runs course keeping in a sea state (statistics in its JSON,
     the heading/rudder plot) and a turning circle in a current (the track with arrows)."""
     import json
@@ -147,7 +147,10 @@ def test_cli_course_keeping_and_turning_in_current_write_their_outputs(tmp_path)
     stats = json.loads(out.read_text())["metrics"]
     assert 0 < stats["heading_error_rms_deg"] < 2 and 0 < stats["roll_rms_deg"] < 10
     assert (tmp_path / "ck.png").stat().st_size > 10_000
+    capsys.readouterr()
     assert main(["manoeuvre", "sr108", "turning", "--current", "1/90", "--duration", "200", "--dt", "1",
                  "--plot", str(tmp_path / "turn.png")]) == 0
+    printed = capsys.readouterr().out     # the environment is named, and what is over ground (issue 25)
+    assert "environment: current 1 m/s towards 090 deg" in printed and "over ground" in printed, printed
     assert (tmp_path / "turn_environment.png").stat().st_size > 10_000
     assert main(["manoeuvre", "sr108", "course-keeping", "--sea", "2/9"]) != 0   # Hs/Tp/from: three numbers
