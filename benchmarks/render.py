@@ -200,7 +200,7 @@ def render(res: dict) -> str:
     L += one_rollout_targets(res, rows, per_step)
 
     # targets
-    L += ["## Earlier targets (issue 6)", "", "| target | reached | |", "| --- | --- | --- |"]
+    L += ["## Earlier targets (the first optimisation round)", "", "| target | reached | |", "| --- | --- | --- |"]
     ndev = max((r["devices"] for r in rows), default=1)
     for dtype, goal in (("float64", 20e6), ("float32", 40e6)):
         r = find(rows, impl=FAST, ship=SN, dtype=dtype, devices=ndev, B=10_000)
@@ -394,7 +394,7 @@ def render(res: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-ROUND_2 = """## Optimisation round 2 (issue 6): what was tried
+ROUND_2 = """## Optimisation round 2: what was tried
 
 (History. `jaxship/fast.py` has since been removed: its physics is the Son &
 Nomoto fast form in `jaxship/models/son_nomoto.py`, its rollout is
@@ -402,7 +402,7 @@ Nomoto fast form in `jaxship/models/son_nomoto.py`, its rollout is
 options `unroll=`, `stage_loop=` and `block=` went with it and are no longer
 benchmarked: as recorded below, each measured slower than or equal to the
 default. `python -m benchmarks.compare_revisions` now compares the last
-fast.py, at 066a18a, with the one rollout.)
+fast.py (git revision 066a18a of this repository, the script's default) with the one rollout.)
 
 Before/after in one process on the same (quiet, load average 0.9-1.3) machine,
 `python -m benchmarks.compare_revisions 9f75d6c` (9f75d6c: the fast.py measured

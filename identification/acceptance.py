@@ -1,4 +1,4 @@
-"""The synthetic equivalent of issue 10's held-back acceptance logs, full size:
+"""The synthetic equivalent of the held-back acceptance logs, full size:
 four SR108 logs at 2 Hz whose rudder commands switch between samples, made
 by a ship with 10 coefficients changed, written as jaxship trial logs with
 no initial state (plus the true ship file).

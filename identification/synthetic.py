@@ -81,13 +81,14 @@ LOGGER_COLUMNS = ("timestamp", "time_s", "heading_deg", "rudder_deg", "rpm", "sp
                   "rot_deg_min", "operator")
 
 
-def write_logger_export(path, log, sep=";", dec=",", bom=True, lat0=53.5, lon0=9.9):
+def write_logger_export(path, log, sep=";", dec=",", bom=True, lat0=53.5, lon0=9.9, decimals=None):
     """Write `log` (from logger_log, with u r x y psi phi delta n) the way a
     ship's logger exports it: ISO timestamps and seconds, heading 0-360 deg,
     rudder deg, rpm, speed log in knots, lat/lon (decimal degrees,
     equirectangular about lat0/lon0), roll deg, rate of turn deg/min, a text
     column; `sep`/`dec` delimiter and decimal mark, a UTF-8 BOM, a trailing
-    blank line."""
+    blank line. decimals: {column: digits after the decimal mark}, as a logger rounds
+    (default: every digit, the shortest repr)."""
     from datetime import datetime, timedelta, timezone
     from pathlib import Path
 
@@ -102,7 +103,9 @@ def write_logger_export(path, log, sep=";", dec=",", bom=True, lat0=53.5, lon0=9
         stamp = (start + timedelta(seconds=float(log.t[k]))).isoformat().replace("+00:00", "Z")
         vals = [log.t[k], (c["psi"][k] / DEG) % 360.0, c["delta"][k] / DEG, c["n"][k], c["u"][k] / knot, lat[k],
                 lon[k], c["phi"][k] / DEG, c["r"][k] / DEG * 60.0]
-        rows.append(sep.join([stamp] + [repr(float(v)).replace(".", dec) for v in vals] + ["jdoe"]))
+        text = [repr(float(v)) if decimals is None or name not in decimals else f"{float(v):.{decimals[name]}f}"
+                for name, v in zip(LOGGER_COLUMNS[1:], vals)]
+        rows.append(sep.join([stamp] + [v.replace(".", dec) for v in text] + ["jdoe"]))
     text = sep.join(LOGGER_COLUMNS) + "\n" + "\n".join(rows) + "\n\n"
     Path(path).write_bytes(("\ufeff" if bom else "").encode() + text.encode())
     return Path(path)

@@ -150,7 +150,7 @@ def test_cli_course_keeping_and_turning_in_current_write_their_outputs(tmp_path,
     capsys.readouterr()
     assert main(["manoeuvre", "sr108", "turning", "--current", "1/90", "--duration", "200", "--dt", "1",
                  "--plot", str(tmp_path / "turn.png")]) == 0
-    printed = capsys.readouterr().out     # the environment is named, and what is over ground (issue 25)
+    printed = capsys.readouterr().out     # the environment is named, and what is over ground
     assert "environment: current 1 m/s towards 090 deg" in printed and "over ground" in printed, printed
     assert (tmp_path / "turn_environment.png").stat().st_size > 10_000
     assert main(["manoeuvre", "sr108", "course-keeping", "--sea", "2/9"]) != 0   # Hs/Tp/from: three numbers

@@ -1,4 +1,4 @@
-"""Model adequacy (identification.adequacy) and the acceptance case of issue 10
+"""Model adequacy (identification.adequacy) and the acceptance case
 in small: logs at 2 Hz whose rudder commands switch between samples, no
 initial state in the sidecar, coefficients changed from the ship file. With
 the tool's own options the fit recovers them within 3 reported SE (linear

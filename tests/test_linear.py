@@ -332,7 +332,7 @@ def test_cli_linearize_prints_the_control_quantities(capsys, lin02):
     out = capsys.readouterr().out
     for text in ("A =", "eigenvalues", "roll mode: omega_n", "Nomoto 1st order", "non-minimum phase"):
         assert text in out
-    gains = [line for line in out.splitlines() if "steady gain" in line]   # units, not "- per rad" (issue 25)
+    gains = [line for line in out.splitlines() if "steady gain" in line]   # units, not "- per rad"
     assert "(rad/s)/rad" in gains[0] and "rad/rad" in gains[1] and not any("per rad" in g for g in gains), gains
     a_block = out.split("A =\n", 1)[1].split("B^T", 1)[0]
     A_printed = np.array([[float(v) for v in row.strip(" []").split()] for row in a_block.strip().splitlines()])

@@ -1,4 +1,4 @@
-"""What a new user meets first (issue 25, "Newcomer pass"): no file written unasked, printed
+"""What a new user meets first (the newcomer pass of the review): no file written unasked, printed
 units and labels, aligned tables, documented options, figures zoomed to their data, the
 packaging metadata and the typed public API. Each test names what it catches."""
 

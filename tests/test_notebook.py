@@ -1,24 +1,41 @@
-"""docs/fit_your_own_ship.ipynb runs: its code cells are executed in order in
-one namespace (no Jupyter kernel), in a temporary folder. It imports a
-logger-style export with a map file, fits it and validates on a second log;
-the assertions here check what the tutorial claims."""
+"""docs/fit_your_own_ship.ipynb runs in a real Jupyter kernel (nbclient, the `notebook`
+extra), in a temporary folder, as a reader would run it: it imports the shipped sample
+logger export with its map file, fits it and validates on a second log. The assertions
+check what the tutorial claims, from the report the notebook writes, and that the
+notebook in the repository carries the outputs of such a run."""
 
 import json
+import os
 from pathlib import Path
 
 import pytest
 
-NOTEBOOK = Path(__file__).resolve().parents[1] / "docs" / "fit_your_own_ship.ipynb"
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOK = ROOT / "docs" / "fit_your_own_ship.ipynb"
+
+
+def test_notebook_is_saved_with_its_outputs():
+    # catches: a notebook committed without outputs (a reader on the web sees empty cells)
+    cells = [c for c in json.loads(NOTEBOOK.read_text())["cells"] if c["cell_type"] == "code"]
+    assert cells and all(c["execution_count"] for c in cells), "run the notebook and save its outputs"
+    printed = "".join(o.get("text", "") if isinstance(o.get("text", ""), str) else "".join(o["text"])
+                      for c in cells for o in c["outputs"])
+    assert "verdict:" in printed and "timestamp;time_s" in printed
+    assert not any(o.get("output_type") == "error" for c in cells for o in c["outputs"])
 
 
 @pytest.mark.slow
-def test_fit_your_own_ship_notebook_runs(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    cells = [c for c in json.loads(NOTEBOOK.read_text())["cells"] if c["cell_type"] == "code"]
-    ns = {"__name__": "__notebook__"}
-    for k, cell in enumerate(cells):
-        exec(compile("".join(cell["source"]), f"{NOTEBOOK.name} cell {k + 1}", "exec"), ns)
-    rep = ns["report"]
+def test_fit_your_own_ship_notebook_runs_in_a_kernel(tmp_path, monkeypatch):
+    nbformat = pytest.importorskip("nbformat", reason="the notebook test needs the 'notebook' extra")
+    nbclient = pytest.importorskip("nbclient", reason="the notebook test needs the 'notebook' extra")
+    pytest.importorskip("ipykernel", reason="the notebook test needs the 'notebook' extra")
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    # the kernel imports this checkout's jaxship (not another installed one), and runs in tmp_path
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
+                                     resources={"metadata": {"path": str(tmp_path)}})
+    client.execute()          # raises CellExecutionError, naming the cell, if any cell fails
+    rep = json.loads((tmp_path / "fit_your_own_ship_work" / "report.json").read_text())
     assert rep["verdict"] in ("adequate", "sigmas_misdeclared"), rep["adequacy"]["message"]
     (init,) = rep["initial_state"]["logs"].values()
     assert init["choice"] == "estimated"

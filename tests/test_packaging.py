@@ -60,7 +60,7 @@ def _source_copy(dest: Path) -> Path:
         (src / name).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(ROOT / name, src / name)
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-    for folder in ("jaxship", "identification", _setuptools()["package-dir"]["jaxship.shipped_logs"]):
+    for folder in ("jaxship", "identification", *_setuptools()["package-dir"].values()):   # + data-only packages
         shutil.copytree(ROOT / folder, src / folder, ignore=ignore)
     return src
 
@@ -80,12 +80,14 @@ def test_wheel_carries_packages_ships_logs_and_license(tmp_path):
     for package in _setuptools()["packages"]:
         folder = package.replace(".", "/") + "/"
         assert any(n.startswith(folder) for n in names), package
-        if package != "jaxship.shipped_logs":   # data only
+        if package not in _setuptools()["package-dir"]:   # data only (the shipped logs, the logger sample)
             assert folder + "__init__.py" in names, package
     ships = {p.name for p in (ROOT / "jaxship" / "ships").glob("*.toml")}
     assert ships and {f"jaxship/ships/{s}" for s in ships} <= names
     logs = {p.name for p in (ROOT / "datasets" / "sr108").glob("*.[cj]s*")}
     assert len(logs) == 8 and {f"jaxship/shipped_logs/{n}" for n in logs} <= names
+    sample = {p.name for p in (ROOT / "datasets" / "logger_sample").iterdir() if p.suffix in (".csv", ".toml")}
+    assert len(sample) == 3 and {f"jaxship/sample_logger/{n}" for n in sample} <= names   # the raw export + map
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
     assert not any(n.startswith(("tests/", "datasets/", "benchmarks/")) for n in names)
     meta = next(zipfile.ZipFile(wheel).read(n) for n in names if n.endswith(".dist-info/METADATA")).decode()

@@ -1,8 +1,14 @@
 """Son & Nomoto (1981) 4-DOF model of the SR108 high-speed container ship.
 
-Seed: eq. 20-31, Tables 2-3, read through shared/reference/son_nomoto_sr108.md
-(the damaged labels and values resolved there; the same equations as MSS
-container.m, the reference implementation).
+Sources: E. Lopez, F. J. Velasco, E. Moyano, T. M. Rueda, "Mathematical models
+of ships for manoeuvring simulation and control", Journal of Maritime Research
+1(2), 2004 ("the paper"): eq. 20-31, Tables 2-3. Its tables' damaged labels and
+values are read against K. Son, K. Nomoto, "On the coupled motion of steering
+and rolling of a high speed container ship", J. Soc. Naval Arch. Japan 150
+(1981; in English in Naval Architecture and Ocean Engineering 20:73-83, 1982)
+and container.m of T. I. Fossen's Marine Systems Simulator (MSS,
+github.com/cybergalactic/MSS), the reference implementation with the same
+equations (the corrections are listed in jaxship/ships/sr108.toml and the README).
 
 State  [u v r x y psi p phi delta n]: m/s, m/s, rad/s, m, m, rad, rad/s, rad,
        rad, rpm (see jaxship.state). Control [delta_c (rad), n_c (rpm)].
@@ -12,8 +18,8 @@ Signs: SNAME axes (x fwd, y stbd, z down). Positive rudder gives positive yaw
 Everything below is in the prime system of jaxship.prime, with L and the
 instantaneous U = sqrt(u^2 + v^2): u' = u/U, v' = v/U, r' = rL/U, p' = pL/U.
 
-Equations of motion (eq. 20, eq. 31 with the sway row ordered as the note
-resolves it), nu' = [u' v' p' r']:
+Equations of motion (eq. 20, eq. 31 with the sway row ordered as container.m
+has it), nu' = [u' v' p' r']:
 
     [[m+m_x, 0,        0,         0       ],      [X + (m+m_y) v'r'                    ]
      [0,     m+m_y,   -m_y l_y,   m_y a_y ],  nu'_dot = [Y - (m+m_x) u'r'          ]
