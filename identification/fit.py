@@ -30,12 +30,16 @@ import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from jaxship.errors import JaxshipError, ParameterError
+
+if TYPE_CHECKING:   # annotations only
+    from jax.typing import ArrayLike
 
 METHODS = ("lm", "gn", "lbfgs", "adam", "optimistix-lm")
 
@@ -213,8 +217,10 @@ class _Checkpoint:
         return {**state, **arrays}
 
 
-def fit(problem, method="lm", z0=None, max_iter=100, tol=1e-10, gtol=1e-8, checkpoint=None, resume=False,
-        progress=True, callback=None, learning_rate=1e-2, lam0=1e-3):
+def fit(problem: Any, method: str = "lm", z0: ArrayLike | None = None, max_iter: int = 100, tol: float = 1e-10,
+        gtol: float = 1e-8, checkpoint: str | os.PathLike | None = None, resume: bool = False,
+        progress: bool = True, callback: Callable | None = None, learning_rate: float = 1e-2,
+        lam0: float = 1e-3) -> FitResult:
     """Minimise 0.5 |problem.residuals(z)|^2 and return a FitResult.
 
     z0: start (default problem.z0(): the reference parameters); checkpoint:

@@ -22,7 +22,7 @@ from jaxship.state import CONTROL_FIELDS, STATE_FIELDS, Control, State, Trajecto
 __version__ = _installed_version()
 
 
-def enable_x64(enabled: bool = True):
+def enable_x64(enabled: bool = True) -> None:
     """Switch JAX to double precision (needed for identification and linearisation)."""
     jax.config.update("jax_enable_x64", enabled)
 

@@ -8,6 +8,8 @@ model module, name and grouping travel as static data.
 from __future__ import annotations
 
 import math
+import os
+from typing import TYPE_CHECKING
 
 import jax
 import jax.numpy as jnp
@@ -16,6 +18,9 @@ import numpy as np
 from jaxship import dynamics, ships
 from jaxship.errors import StateError
 from jaxship.state import STATE_FIELDS, Control, State, as_control, as_state
+
+if TYPE_CHECKING:   # annotations only
+    from jax.typing import ArrayLike
 
 
 @jax.tree_util.register_pytree_node_class
@@ -128,7 +133,7 @@ class _Frozen:
         return isinstance(other, _Frozen) and self.value.get("name") == other.value.get("name")
 
 
-def load_ship(name_or_path) -> Ship:
+def load_ship(name_or_path: str | os.PathLike) -> Ship:
     """A built-in ship by name ("sr108", "sr108-mss") or a ship file path.
 
     A built-in name always means the built-in ship; anything else is a path when
@@ -139,5 +144,5 @@ def load_ship(name_or_path) -> Ship:
     return Ship(model, params, groups, meta)
 
 
-def constant_control(delta_c=0.0, n_c=0.0) -> Control:
+def constant_control(delta_c: float | ArrayLike = 0.0, n_c: float | ArrayLike = 0.0) -> Control:
     return Control(jnp.asarray(delta_c, dtype=float), jnp.asarray(n_c, dtype=float))

@@ -50,7 +50,7 @@ the first bad step and field.
 from __future__ import annotations
 
 import os
-from typing import Callable, NamedTuple
+from typing import TYPE_CHECKING, Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -62,12 +62,21 @@ from jaxship.errors import NonFiniteRolloutError, ParameterError
 from jaxship.integrate import get_stepper
 from jaxship.state import STATE_FIELDS, Control, State, Trajectory, as_state
 
+if TYPE_CHECKING:   # annotations only (no import cycle at run time)
+    from jax.typing import ArrayLike
+
+    from jaxship.environment import Environment
+    from jaxship.ship import Ship
+
 SAVES = ("trajectory", "final")
 ADJOINTS = ("scan", "checkpoint", "parallel")
 
 
-def simulate(ship, x0, controls, dt=0.1, steps=6000, method="rk4", controller_state=(), checkpoint=None,
-             check=True, *, save="trajectory", adjoint=None, backend="auto", env=None, env_state=()):
+def simulate(ship: Ship, x0: State | ArrayLike, controls: Control | Callable | ArrayLike, dt: float = 0.1,
+             steps: int = 6000, method: str = "rk4", controller_state: Any = (), checkpoint: bool | None = None,
+             check: bool = True, *, save: str | Callable = "trajectory", adjoint: str | None = None,
+             backend: str = "auto", env: Environment | Callable | None = None,
+             env_state: Any = ()) -> Trajectory | State | Any:
     """Roll the ship forward from x0. See the module docstring."""
     x0 = as_state(x0)
     dtype = jnp.result_type(float)

@@ -157,3 +157,72 @@ def test_every_zigzag_overshoot_is_labelled(tmp_path):
     labels = [t.get_text() for t in fig.axes[0].texts if re.match(r"\d+(st|nd|rd|th) ", t.get_text())]
     assert len(labels) > 8, labels
     assert labels[-1].startswith(ordinal(len(labels)))
+
+
+# --- packaging and the typed public API -----------------------------------------------------------
+
+def _public_functions():
+    from identification import workflow
+    from identification.fit import fit as fit_problem
+    from jaxship.manoeuvres import runners
+
+    top = [getattr(jaxship, n) for n in jaxship.__all__ if inspect.isfunction(getattr(jaxship, n))]
+    runs = [getattr(runners, n) for n in ("turning", "zigzag", "pull_out", "spiral", "reverse_spiral",
+                                          "initial_turning", "stopping")]
+    return top + runs + [workflow.run, fit_problem]
+
+
+def test_public_functions_are_annotated():
+    # catches: a public top-level function (jaxship.__all__, the manoeuvre runners, the fit workflow)
+    # without type hints on every parameter and its return, and a package without py.typed
+    functions = _public_functions()
+    assert len(functions) >= 15
+    for fn in functions:
+        sig = inspect.signature(fn)
+        missing = [p for p in sig.parameters.values() if p.annotation is inspect.Parameter.empty]
+        assert not missing and sig.return_annotation is not inspect.Signature.empty, (fn.__qualname__, missing)
+    assert (ROOT / "jaxship" / "py.typed").is_file()
+    import tomllib
+
+    data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    assert "py.typed" in data["jaxship"]
+
+
+def test_python_m_jaxship_is_the_command():
+    # catches: `python -m jaxship` failing ("No module named jaxship.__main__")
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "jaxship", "--version"], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    assert res.returncode == 0 and res.stdout.strip() == f"jaxship {jaxship.__version__}", res
+
+
+def test_citation_and_metadata():
+    # catches: a CITATION.cff that is not valid YAML or lacks CFF's required keys, and pyproject
+    # metadata without authors, keywords or classifiers (or with an invented URL)
+    import tomllib
+
+    yaml = pytest.importorskip("yaml")
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    assert cff["cff-version"] == "1.2.0" and cff["message"] and cff["title"] and cff["authors"]
+    assert cff["version"] == jaxship.__version__
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert project["authors"] and project["keywords"] and project["classifiers"]
+    assert "Typing :: Typed" in project["classifiers"]
+    assert "urls" not in project          # no public home yet: none invented
+    assert (ROOT / "CHANGELOG.md").read_text().startswith("# Changelog")
+
+
+def test_sample_logger_export_is_small_and_imports(tmp_path, capsys):
+    # catches: the shipped sample export missing, over 100 kB, or no longer importable with its map
+    from jaxship.samples import SAMPLE_FILES, logger_sample
+
+    folder = logger_sample()
+    assert sum((folder / n).stat().st_size for n in SAMPLE_FILES) < 100_000
+    assert cli.main(["log", "import", str(folder / "trial_1_export.csv"), "--map", str(folder / "map.toml"),
+                     "--out", str(tmp_path / "trial_1")]) == 0
+    from identification.trials import read_any
+
+    log = read_any(tmp_path / "trial_1.csv")
+    assert len(log.t) == 301 and {"psi", "delta", "u", "x", "y"} <= set(log.columns)

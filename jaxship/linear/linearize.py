@@ -35,13 +35,16 @@ jacobian route; asking for "analytic" or "seed" raises a ValueError naming it.
 from __future__ import annotations
 
 from functools import partial
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from jaxship import models
 from jaxship.linear.trim import OperatingPoint, straight_running
+
+if TYPE_CHECKING:   # annotations only
+    from jaxship.ship import Ship
 
 STATES = ("v", "p", "r", "phi", "psi")
 STATE_UNITS = ("m/s", "rad/s", "rad/s", "rad", "rad")
@@ -83,7 +86,7 @@ def _jacobian(ship, op):
     return A, B, f(x5, delta)
 
 
-def linearize(ship, op: OperatingPoint | None = None, method="jacobian") -> Linearization:
+def linearize(ship: Ship, op: OperatingPoint | None = None, method: str = "jacobian") -> Linearization:
     """A, B of eq. 39 at `op` (default: straight running at the ship's Froude
     number 0.2). method: "jacobian" (any point), "analytic" (the model's
     linear_prime, eq. 40-42, straight running), "seed" (eq. 41 as printed).

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from functools import partial
+from typing import TYPE_CHECKING
 
 import jax
 import jax.numpy as jnp
@@ -41,7 +42,13 @@ from jaxship.linear.trim import speed_at_rpm, straight_state as _straight_state
 from jaxship.manoeuvres.controllers import (pull_out_controller, reverse_spiral_controller, spiral_controller,
                                             stopping_controller, turning_controller, zigzag_controller)
 from jaxship.simulate import check_finite, simulate
-from jaxship.state import State
+from jaxship.state import State, Trajectory
+
+if TYPE_CHECKING:   # annotations only
+    from jax.typing import ArrayLike
+
+    from jaxship.environment import Environment
+    from jaxship.ship import Ship
 
 DEFAULT_DT = 0.1
 
@@ -237,8 +244,9 @@ _FACTORIES = {
 }
 
 
-def turning(ship, rudder_deg=35.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.0, side=+1,
-            execute_time=0.0, x0=None, method="rk4", env=None):
+def turning(ship: Ship, rudder_deg: float | ArrayLike = 35.0, u0: float = 8.0, n: float = 80.0, dt: float = DEFAULT_DT,
+            duration: float = 1200.0, side: float | ArrayLike = +1, execute_time: float = 0.0, x0: State | None = None,
+            method: str = "rk4", env: Environment | None = None) -> Trajectory:
     """Turning circle: commanded rudder side*|rudder_deg| from execute_time. -> Trajectory.
     env: a jaxship.Environment (e.g. a current: the circle drifts with it).
 
@@ -252,8 +260,9 @@ def turning(ship, rudder_deg=35.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.
     return run_manoeuvre("turning", ship, x0, args, dt, duration, method, env=env)
 
 
-def zigzag(ship, rudder_deg=10.0, switch_deg=10.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=600.0,
-           first_side=+1, execute_time=0.0, x0=None, method="rk4", env=None):
+def zigzag(ship: Ship, rudder_deg: float | ArrayLike = 10.0, switch_deg: float | ArrayLike = 10.0, u0: float = 8.0, n: float = 80.0,
+           dt: float = DEFAULT_DT, duration: float = 600.0, first_side: float | ArrayLike = +1, execute_time: float = 0.0,
+           x0: State | None = None, method: str = "rk4", env: Environment | None = None) -> Trajectory:
     """Zigzag rudder_deg/switch_deg (e.g. zigzag(ship, 10, 10)), first to first_side. -> Trajectory.
     env: a jaxship.Environment (e.g. a wind)."""
     _check_zigzag(rudder_deg, switch_deg)
@@ -277,8 +286,10 @@ def _check_zigzag(rudder_deg, switch_deg):
                                     else ""))
 
 
-def pull_out(ship, rudder_deg=20.0, u0=8.0, n=80.0, dt=DEFAULT_DT, turn_time=600.0, release_time=None,
-             duration=None, side=+1, execute_time=0.0, x0=None, method="rk4"):
+def pull_out(ship: Ship, rudder_deg: float | ArrayLike = 20.0, u0: float = 8.0, n: float = 80.0, dt: float = DEFAULT_DT,
+             turn_time: float = 600.0, release_time: float | None = None, duration: float | None = None,
+             side: float | ArrayLike = +1, execute_time: float = 0.0, x0: State | None = None,
+             method: str = "rk4") -> Trajectory:
     """Pull-out: turn with rudder side*rudder_deg until release_time (default
     execute_time + turn_time), then rudder 0 until duration (default release + 600 s)."""
     x0 = _x0(ship, x0, u0, n)
@@ -300,8 +311,9 @@ def spiral_schedule(max_deg=15.0):
     return np.concatenate([down, down[-2::-1]])
 
 
-def spiral(ship, angles_deg=None, hold_time=500.0, u0=8.0, n=80.0, dt=0.5, execute_time=0.0, x0=None,
-           method="rk4"):
+def spiral(ship: Ship, angles_deg: ArrayLike | None = None, hold_time: float = 500.0, u0: float = 8.0,
+           n: float = 80.0, dt: float = 0.5, execute_time: float = 0.0, x0: State | None = None,
+           method: str = "rk4") -> tuple[Trajectory, np.ndarray]:
     """Dieudonné spiral: each rudder angle (default spiral_schedule()) held hold_time s.
 
     Returns (Trajectory, angles_deg). dt defaults to 0.5 s (long, slow trial)."""
@@ -314,8 +326,10 @@ def spiral(ship, angles_deg=None, hold_time=500.0, u0=8.0, n=80.0, dt=0.5, execu
                          fixed=(jnp.deg2rad(jnp.asarray(angles)),)), angles
 
 
-def reverse_spiral(ship, rates_deg_s=None, hold_time=300.0, u0=8.0, n=80.0, dt=0.5, gain=None,
-                   integral_time=None, execute_time=0.0, x0=None, method="rk4"):
+def reverse_spiral(ship: Ship, rates_deg_s: ArrayLike | None = None, hold_time: float = 300.0, u0: float = 8.0,
+                   n: float = 80.0, dt: float = 0.5, gain: float | None = None, integral_time: float | None = None,
+                   execute_time: float = 0.0, x0: State | None = None,
+                   method: str = "rk4") -> tuple[Trajectory, np.ndarray]:
     """Reverse (Bech) spiral: yaw rates (deg/s) each held hold_time s by a PI autopilot.
 
     gain defaults to 4 L/U0 s per rad/s, integral_time to 2 L/U0 s (scaled with the
@@ -336,8 +350,9 @@ def reverse_spiral(ship, rates_deg_s=None, hold_time=300.0, u0=8.0, n=80.0, dt=0
                          fixed=(jnp.deg2rad(jnp.asarray(rates)),)), rates
 
 
-def initial_turning(ship, rudder_deg=10.0, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=200.0, side=+1,
-                    execute_time=0.0, x0=None, method="rk4"):
+def initial_turning(ship: Ship, rudder_deg: float | ArrayLike = 10.0, u0: float = 8.0, n: float = 80.0,
+                    dt: float = DEFAULT_DT, duration: float = 200.0, side: float | ArrayLike = +1, execute_time: float = 0.0,
+                    x0: State | None = None, method: str = "rk4") -> Trajectory:
     """Initial turning test: rudder side*rudder_deg (IMO: 10 deg) from straight running."""
     return turning(ship, rudder_deg, u0, n, dt, duration, side, execute_time, x0, method)
 
@@ -355,8 +370,9 @@ def astern_reason(ship) -> str:
     return models.astern_reason(ship.model)
 
 
-def stopping(ship, n_astern=None, u0=8.0, n=80.0, dt=DEFAULT_DT, duration=1200.0, execute_time=0.0,
-             x0=None, method="rk4"):
+def stopping(ship: Ship, n_astern: float | None = None, u0: float = 8.0, n: float = 80.0, dt: float = DEFAULT_DT,
+             duration: float = 1200.0, execute_time: float = 0.0, x0: State | None = None,
+             method: str = "rk4") -> Trajectory:
     """Crash stop: shaft commanded from ahead to n_astern (rpm, < 0) at execute, rudder 0.
 
     Only for models with astern thrust (jaxship.models.has_astern_thrust);

@@ -63,7 +63,7 @@ PHYSICAL = {
 }
 
 
-def builtin_ships():
+def builtin_ships() -> list[str]:
     return sorted(p.stem for p in SHIP_DIR.glob("*.toml"))
 
 
