@@ -3,7 +3,9 @@ the MARIN free-running zigzags (SIMMAN 2008) and predict the mirrored ones.
 
     .venv/bin/python datasets/fit_kvlcc2.py [--data DIR] [--out jaxship/ships/kvlcc2-bj.toml]
 
-Data: ../shared/datasets/kvlcc2_marin (or $JAXSHIP_KVLCC2_DIR, or --data);
+Data: the MARIN KVLCC2 files in --data DIR, or $JAXSHIP_KVLCC2_DIR (default
+shared/datasets/kvlcc2_marin beside the checkout; how to download them:
+docs/kvlcc2.md, "Getting the data");
 nothing of it is copied into the repository. Fitted on zz_10 and zz_20 (first
 rudder to +10 / +20 deg in the files' SNAME sign, which turns the ship to
 PORT; identification.trials.read_kvlcc2_dat negates the rudder into jaxship's
@@ -177,7 +179,7 @@ def comments(res, rate):
         "KVLCC2 tanker, full scale (Lpp 319.9 m = 7.0 m x 45.7), Blanke & Jensen structure",
         "(jaxship/models/blanke_jensen.py). Identified from the MARIN SIMMAN 2008 free-running zigzag model tests",
         "(Froude-scaled to full scale) by jaxship's identification tools (OutputError, Levenberg-Marquardt):",
-        f"    {COMMAND}   (regenerates this file; needs ../shared/datasets/kvlcc2_marin)",
+        f"    {COMMAND}   (regenerates this file; needs the MARIN KVLCC2 files: docs/kvlcc2.md, \"Getting the data\")",
         f"Fitted on: {', '.join(TRAIN)}. Not used (predicted): {', '.join(PREDICT)}.",
         f"Fit: {len(res.free)} free terms, {res.status} after {res.result.iterations} LM iterations; "
         f"weighted residual RMS {res.rms_start:.3g} at the start -> {res.rms_end:.3g}.",
@@ -199,7 +201,8 @@ def plot(pairs, path, title):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default=None, help="folder with the MARIN .dat files (default: $JAXSHIP_KVLCC2_DIR "
-                                                 "or ../shared/datasets/kvlcc2_marin)")
+                                                 "or shared/datasets/kvlcc2_marin beside the checkout; "
+                                                 "download steps: docs/kvlcc2.md)")
     ap.add_argument("--out", default=str(OUT))
     ap.add_argument("--img", default=str(IMG))
     ap.add_argument("--dt", type=float, default=0.5)

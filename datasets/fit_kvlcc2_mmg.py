@@ -6,7 +6,9 @@ free-running zigzags, starting from the published captive-test set
     .venv/bin/python datasets/fit_kvlcc2_mmg.py --loo        # leave-one-out over the four zigzags
     .venv/bin/python datasets/fit_kvlcc2_mmg.py --published  # kvlcc2-mmg's own predictions, no fit
 
-Data: ../shared/datasets/kvlcc2_marin (or $JAXSHIP_KVLCC2_DIR, or --data);
+Data: the MARIN KVLCC2 files in --data DIR, or $JAXSHIP_KVLCC2_DIR (default
+shared/datasets/kvlcc2_marin beside the checkout; how to download them:
+docs/kvlcc2.md, "Getting the data");
 nothing of it is copied into the repository. The logs' preparation is
 fit_kvlcc2.py's (the same reader, offsets, averaged approach, channels and
 weights), so kvlcc2-bj and kvlcc2-mmg-fit are fitted to the same data.
@@ -204,7 +206,7 @@ def comments(res, train, test, info):
         "KVLCC2 tanker, MMG standard method (jaxship/models/mmg.py), IDENTIFIED from the MARIN SIMMAN 2008",
         "free-running zigzags by jaxship's tools (OutputError + Levenberg-Marquardt), starting from kvlcc2-mmg (the",
         "published captive-test set, whose file gives the source of every starting value):",
-        f"    {COMMAND}   (regenerates this file; needs ../shared/datasets/kvlcc2_marin)",
+        f"    {COMMAND}   (regenerates this file; needs the MARIN KVLCC2 files: docs/kvlcc2.md, \"Getting the data\")",
         f"Fitted on: {', '.join(ZIGZAGS[k] for k in train)}. Not used (predicted): "
         f"{', '.join(ZIGZAGS[k] for k in test) or 'none'}.",
         *calibration_lines(info),

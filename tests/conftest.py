@@ -34,7 +34,7 @@ KVLCC2_SKIP = "KVLCC2 trial data not found"
 def kvlcc2_dir():
     if not KVLCC2_DIR.is_dir():
         pytest.skip(f"{KVLCC2_SKIP} at {KVLCC2_DIR} (set JAXSHIP_KVLCC2_DIR); "
-                    "the real-data tests need ../shared/datasets/kvlcc2_marin")
+                    "download steps: docs/kvlcc2.md, 'Getting the data'")
     return KVLCC2_DIR
 
 

@@ -140,7 +140,8 @@ def _mark_limit(ax, lim, text, values, unit=""):
         return
     right = lim > hi
     gap = lim - np.max(values) if right else np.min(values) - lim
-    ax.annotate(f"{text}\n{'->' if right else '<-'} off scale, {gap:.3g} {unit} beyond\nthe {'largest' if right else 'smallest'} sample",
+    where = f"{'->' if right else '<-'} off scale, {gap:.3g} {unit} beyond\nthe {'largest' if right else 'smallest'} sample"
+    ax.annotate(f"{text}\n{where}",
                 xy=(0.98 if right else 0.02, 0.9),
                 xycoords="axes fraction", ha="right" if right else "left", va="top", color=colour,
                 fontsize=style.SMALL, bbox=dict(boxstyle="round", fc="white", ec=colour, alpha=0.9))
