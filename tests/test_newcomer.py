@@ -226,3 +226,19 @@ def test_sample_logger_export_is_small_and_imports(tmp_path, capsys):
 
     log = read_any(tmp_path / "trial_1.csv")
     assert len(log.t) == 301 and {"psi", "delta", "u", "x", "y"} <= set(log.columns)
+
+
+def test_every_dependency_has_a_tested_lower_bound():
+    # catches: a dependency without a lower bound, and a jax bound below 0.6.1 (the first jax with
+    # jax.shard_map, which the multi-device Monte-Carlo calls: an older jax crashed there)
+    import tomllib
+
+    deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    bounds = {}
+    for dep in deps:
+        name, _, rest = dep.partition(">=")
+        assert rest, f"{dep!r} has no lower bound"
+        bounds[name.strip()] = tuple(int(p) for p in rest.split(",")[0].split("."))
+    assert bounds["jax"] >= (0, 6, 1) and bounds["jaxlib"] >= (0, 6, 1)
+    assert set(bounds) >= {"jax", "jaxlib", "numpy", "optax", "optimistix", "matplotlib", "tqdm"}
+    assert hasattr(__import__("jax"), "shard_map")
