@@ -65,7 +65,7 @@ def coefficients(report, path, dpi=90):
     zoom = _extent([v for r in relative if r["identified"] for v in (r["lo"], r["hi"], r["est"])])
     ranges = [full] + ([zoom] if zoom is not None and full is not None and zoom < full / 3 else [])
     ranges = [x or 1.0 for x in ranges]
-    fig, axes = style.subplots(1, len(ranges), figsize=(6.0 + 3.0 * len(ranges), 0.28 * len(names) + 1.8),
+    fig, axes = style.subplots(1, len(ranges), figsize=(8.0 if len(ranges) == 1 else 13.0, 0.28 * len(names) + 1.5),
                                path=path, squeeze=False, sharey=True)
     for ax, edge in zip(axes[0], ranges):
         for k, r in enumerate(rows):
