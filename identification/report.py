@@ -105,7 +105,7 @@ def build_report(result, ident, truth=None, notes=(), command=None, adequacy=Non
         "elapsed_s": result.elapsed,
         "n_data": int(problem.n_data), "n_free": len(result.names),
         "logs": [{"name": l.name, "path": l.path, "manoeuvre": l.meta.get("manoeuvre"),
-                  "duration_s": l.duration, "channels": l.channels} for l in problem.logs],
+                  "duration_s": l.duration, "channels": l.channels, **_zigzag_reading(l)} for l in problem.logs],
         "dt": getattr(problem, "dt", None),
         "notes": list(notes), "command": command,
         "coefficients": coeffs,
@@ -114,6 +114,19 @@ def build_report(result, ident, truth=None, notes=(), command=None, adequacy=Non
         "history": result.history,
         "truth": None if truth is None else truth.name,
     }
+
+
+def _zigzag_reading(log) -> dict:
+    """{"zigzag": how a zigzag log was read (identification.trials.describe)}, {} for other logs.
+    The disagreements with the data are already among the report's warnings (workflow.run)."""
+    from identification.trials import describe
+
+    if not describe.is_zigzag(log):
+        return {}
+    try:
+        return {"zigzag": describe.describe_zigzag(log, warn=False).as_dict()}
+    except ValueError as e:
+        return {"zigzag": {"error": str(e)}}
 
 
 def write_report(rep, path):
@@ -153,6 +166,12 @@ def report_text(rep) -> str:
                  + ("; raise --max-iter or --resume from the checkpoint" if rep["status"] != "failed" else ""))
     L.append(f"  {rep['n_data']} samples from {len(rep['logs'])} log(s): " +
              ", ".join(f"{l['name']} ({l['duration_s']:.0f} s)" for l in rep["logs"]))
+    for lg in rep["logs"]:
+        zz = lg.get("zigzag")
+        if zz:
+            from identification.trials.describe import ZigzagDescription
+            L.append(f"  {lg['name']}: " + (f"not read: {zz['error']}" if "error" in zz else
+                                            f"read as zigzag {ZigzagDescription(**zz).text()}"))
     has_true = rep["truth"] is not None
     head = f"  {'coefficient':<12} {'estimate':>13} {'95% interval':>29} {'rel se':>8} {'start':>13}"
     if ad is not None:

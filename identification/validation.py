@@ -14,7 +14,10 @@ grid of identification.workflow.simulate_log. Per log it reports:
     against the measured channels (workflow.predict);
   * zigzags: the first and second overshoots (and the time to the first
     reversal), measured and predicted (jaxship.metrics.zigzag_metrics with
-    the log's switching angle, first side and execute time);
+    the log's switching angle, first side and execute time, read as the
+    zigzag was run by identification.trials.describe: the manoeuvre field,
+    "zigzag 20/10", checked against the heading change at the rudder
+    reversals, a disagreement warned of by name; row "zigzag");
   * turning logs (a rudder held at one angle past 90 deg of heading change):
     advance, transfer, tactical diameter, steady turning diameter and speed
     loss, measured and predicted (jaxship.metrics.turning_metrics, the turn
@@ -48,6 +51,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from identification import workflow
+from identification.trials import describe
 from identification.trials.prepare import PreparedLog
 from jaxship import atomic
 from jaxship.manoeuvres.controllers import ZigzagSetUp, zigzag_state0, zigzag_step
@@ -62,25 +66,25 @@ TURNING_KEYS = ("advance_m", "transfer_m", "tactical_diameter_m", "steady_diamet
 def is_turning(log, held_deg=1.0, min_change_deg=90.0):
     """A turning log: after its execute, the heading changes by min_change_deg with the rudder
     held (within held_deg) at one angle of at least 10 deg."""
-    if workflow.is_zigzag(log) or "psi" not in log.columns:
+    if describe.is_zigzag(log) or "psi" not in log.columns:
         return False
     t = np.asarray(log.t)
-    d = workflow.rudder(log)
+    d = describe.rudder(log)
     k = int(np.argmax(np.abs(np.unwrap(log.columns["psi"]) - log.columns["psi"][0]) >= min_change_deg * DEG))
     if k == 0:
         return False
     held = d[k]
-    te = workflow.execute_time(log)
+    te = describe.execute_time(log)
     ramp_done = t >= te + 35.0 / 2.0          # no MARIN rudder ramps slower than 2 deg/s
     window = (t <= t[k]) & ramp_done
     return bool(abs(held) >= 10 * DEG and np.all(np.abs(d[window] - held) <= held_deg * DEG))
 
 
 def _turning_row(ship, log, sim):
-    te = workflow.execute_time(log)
+    te = describe.execute_time(log)
     L = float(ship.params["L"])
     ms = turning_metrics(sim, execute_time=te, L=L)
-    mm = turning_metrics(workflow.log_trajectory(log), execute_time=te, L=L)
+    mm = turning_metrics(describe.log_trajectory(log), execute_time=te, L=L)
     return {k: {"measured": float(mm[k]), "predicted": float(ms[k]), "error": float(ms[k] - mm[k]),
                 "error_frac": float(ms[k] / mm[k] - 1.0) if float(mm[k]) != 0 else float("nan")}
             for k in TURNING_KEYS}
@@ -92,18 +96,22 @@ _STEP_BLOCK = 200   # closed-loop runs are padded to a multiple of this many ste
 
 def zigzag_set_up(log):
     """The zigzag's definition and set-up from a log (not its response): a dict of execute_time_s,
-    first_side, switch_rad, approach_rudder_rad (mean before execute), rudder_starboard_rad and
-    rudder_port_rad (medians of the plateaus beyond half the switching angle) and n_rpm (mean)."""
-    t, d = np.asarray(log.t), workflow.rudder(log)
-    te = workflow.execute_time(log)
-    switch = workflow.switch_deg(log) * DEG
-    stbd, port = d[d > 0.5 * switch], d[d < -0.5 * switch]
+    first_side, switch_rad (the switching angle as run: identification.trials.describe, the manoeuvre
+    field checked against the heading at the reversals), approach_rudder_rad (mean before execute),
+    rudder_starboard_rad and rudder_port_rad (medians of the samples beyond half the rudder angle on
+    each side: the angles held) and n_rpm (mean)."""
+    t, d = np.asarray(log.t), describe.rudder(log)
+    zz = describe.describe_zigzag(log)
+    te = zz.execute_time_s
+    switch = zz.switch_deg * DEG
+    half = 0.5 * zz.rudder_deg * DEG
+    stbd, port = d[d > half], d[d < -half]
     if stbd.size == 0 or port.size == 0:
         raise ValueError(f"{log.name}: a zigzag needs rudder plateaus on both sides (rudder column "
-                         f"{log.rudder_input!r} has {stbd.size} samples beyond +{switch / 2 / DEG:g} deg and "
-                         f"{port.size} beyond -{switch / 2 / DEG:g} deg)")
+                         f"{log.rudder_input!r} has {stbd.size} samples beyond +{half / DEG:g} deg and "
+                         f"{port.size} beyond -{half / DEG:g} deg)")
     n = np.asarray(log.columns[log.shaft_input], dtype=float)
-    return {"execute_time_s": float(te), "first_side": float(workflow.first_side(log)), "switch_rad": float(switch),
+    return {"execute_time_s": float(te), "first_side": float(zz.first_side), "switch_rad": float(switch),
             "approach_rudder_rad": float(np.mean(d[t <= te])), "rudder_starboard_rad": float(np.median(stbd)),
             "rudder_port_rad": float(np.median(port)), "n_rpm": float(np.mean(n[np.isfinite(n)]))}
 
@@ -155,7 +163,7 @@ def validate(ship, logs, *, plot=None, dt=0.5, labels=("measured", "predicted"),
         raise ValueError(f"validate: rudder={rudder!r}, one of {RUDDER_INPUTS}")
     rows, pairs = [], []
     for log in logs:
-        if rudder == "zigzag" and workflow.is_zigzag(log):
+        if rudder == "zigzag" and describe.is_zigzag(log):
             row, sim = _predict_closed_loop(ship, log, dt)
         else:
             row, sim = workflow.predict(ship, log, dt)
@@ -163,7 +171,7 @@ def validate(ship, logs, *, plot=None, dt=0.5, labels=("measured", "predicted"),
         for k in workflow.ZIGZAG_METRICS:
             if k in row:
                 row[k] = {"measured": row[k]["measured"], "predicted": row[k]["simulated"], "error": row[k]["error"]}
-        row["kind"] = "zigzag" if workflow.is_zigzag(log) else ("turning" if is_turning(log) else "other")
+        row["kind"] = "zigzag" if describe.is_zigzag(log) else ("turning" if is_turning(log) else "other")
         if row["kind"] == "turning":
             row["turning"] = _turning_row(ship, log, sim)
         rows.append(row)
@@ -177,6 +185,7 @@ def validate(ship, logs, *, plot=None, dt=0.5, labels=("measured", "predicted"),
         errs = [abs(r[key]["error"]) for r in rows if key in r and np.isfinite(r[key]["error"])]
         if errs:
             summary[f"max_abs_{key}_error"] = float(max(errs))
+    summary["warnings"] = [w for r in rows for w in r.get("zigzag", {}).get("warnings", [])]
     out = {"summary": summary, "logs": rows, "plots": []}
     if plot is not None and pairs:
         from jaxship.plots import trajectory
@@ -202,7 +211,16 @@ def text(report, heading="validation"):
         for key, v in r.get("turning", {}).items():
             parts.append(f"{key} {v['predicted']:.4g} vs {v['measured']:.4g}")
         lines.append(" ".join(parts))
+        if "zigzag" in r:
+            lines.extend(zigzag_lines(r["zigzag"], "    "))
     return "\n".join(lines)
+
+
+def zigzag_lines(zz, indent="  "):
+    """How a zigzag log was read (identification.trials.describe.ZigzagDescription.as_dict()): one
+    line, and a WARNING line for each disagreement of its manoeuvre field with its data."""
+    return ([f"{indent}read as zigzag {describe.ZigzagDescription(**zz).text()}"]
+            + [f"{indent}WARNING: {w}" for w in zz.get("warnings", [])])
 
 
 def write_json(obj, path):

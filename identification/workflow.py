@@ -47,7 +47,7 @@ from identification.trials.prepare import PreparedLog
 from jaxship.errors import ParameterError
 from jaxship import ships
 from jaxship.metrics import zigzag_metrics
-from jaxship.state import STATE_FIELDS, Control, State, Trajectory
+from jaxship.state import Control, Trajectory
 
 DEG = math.pi / 180.0
 PRIORS = ("none", "relative", "minimal")
@@ -191,6 +191,8 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
                                 auto_switched="retimed")[0] for lg in validation]
     for lg in logs:
         warnings.extend(plausibility(lg, ship))
+    for lg in [*logs, *validation]:
+        warnings.extend(reading_warnings(lg))   # a zigzag's manoeuvre field against its data
     if redundant:
         notes.append("fixed at the ship file's values, because the trials cannot separate them from the free "
                      "terms (exact products; --keep-redundant frees them): "
@@ -516,40 +518,12 @@ def simulate_log(ship, log, dt=0.5):
     return Trajectory(p.grid, st, Control(st.delta, st.n))
 
 
-def rudder(log):
-    return np.asarray(log.columns[log.rudder_input])
-
-
-def is_zigzag(log):
-    return str(log.meta.get("manoeuvre", "")).lower().startswith("zigzag")
-
-
-def first_side(log):
-    """The side of the first heading excursion: the sign of the first rudder (jaxship convention)."""
-    d = rudder(log)
-    k = int(np.argmax(np.abs(d - d[0]) > 2 * DEG))
-    return 1.0 if d[k] > d[0] else -1.0
-
-
-def execute_time(log):
-    """The last sample before the rudder first leaves its approach angle by 0.5 deg."""
-    d = rudder(log)
-    k = int(np.argmax(np.abs(d - np.mean(d[:5])) > 0.5 * DEG))
-    return float(log.t[max(k - 1, 0)])
-
-
-def switch_deg(log):
-    """The zigzag's switching angle: its largest rudder, to the nearest 10 deg."""
-    return float(abs(round(np.max(np.abs(rudder(log))) / DEG / 10.0) * 10.0))
-
-
-def log_trajectory(log):
-    """A Trajectory of the measured log (missing channels 0), for the metric helpers."""
-    z = np.zeros_like(log.t)
-    c = dict(log.columns)
-    c.setdefault("delta", rudder(log))
-    st = State(**{f: c.get(f, z) for f in STATE_FIELDS})
-    return Trajectory(np.asarray(log.t), st, Control(st.delta, st.n))
+# The log-description helpers live in identification.trials.describe (a zigzag read as it was run:
+# its manoeuvre field checked against the data); re-exported here under their old names.
+from identification.trials.describe import (  # noqa: E402
+    describe_zigzag, execute_time, first_side, is_zigzag, log_trajectory, reading_warnings, rudder, rudder_deg,
+    switch_deg,
+)
 
 
 def predict(ship, log, dt=0.5, sim=None):
@@ -570,7 +544,9 @@ def predict(ship, log, dt=0.5, sim=None):
         y = np.interp(t, log.t[ok], col[ok])
         row[key] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
     if is_zigzag(log) and "psi" in log.columns:
-        kw = dict(switch_deg=switch_deg(log), first_side=first_side(log), execute_time=execute_time(log))
+        zz = describe_zigzag(log)   # the zigzag as it was run (identification.trials.describe)
+        kw = dict(switch_deg=zz.switch_deg, first_side=zz.first_side, execute_time=zz.execute_time_s)
+        row["zigzag"] = zz.as_dict()
         ms, mm = zigzag_metrics(sim, **kw), zigzag_metrics(log_trajectory(log), **kw)
         for k in ZIGZAG_METRICS:
             row[k] = {"measured": float(mm[k]), "simulated": float(ms[k]), "error": float(ms[k] - mm[k])}

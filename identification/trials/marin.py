@@ -31,6 +31,12 @@ def read_kvlcc2_dat(path) -> TrialLog:
     first, the heading first decreases). jaxship's convention is positive
     rudder = turn to starboard (as MSS and Son & Nomoto), so ``delta`` is
     negated here; ``meta["rudder_sign"]`` records it.
+
+    The manoeuvre is MARIN's title in the signed form "zigzag R/H": rudder R
+    and heading change H in degrees with the file's signs (``zigzag 10/-10``:
+    10 deg SNAME rudder, so to port, until the heading has changed by -10 deg).
+    identification.trials.describe reads the angles and the first side (the
+    sign of H) from it, and checks them against the data.
     """
     path = Path(path)
     if not path.is_file():
@@ -80,8 +86,11 @@ def read_kvlcc2_dat(path) -> TrialLog:
         "r": raw["r"] * deg, "x": raw["x"], "y": raw["y"], "psi": psi,
         "p": raw["p"] * deg, "phi": raw["phi"] * deg,
     }
-    m = re.search(r"(-?\d+)\s*/\s*(-?\d+)", title)
-    manoeuvre = f"zigzag {m.group(1)}/{m.group(2)}" if m else title
+    # MARIN's title "Zig-zag manoeuvring for KVLCC2 : 20 / -10": rudder / heading change, signed
+    # (rudder in the file's SNAME sign, so 20/-10 is first to port); kept signed in the manoeuvre
+    # field, which identification.trials.describe reads ("zigzag 20/-10")
+    m = re.search(r"(-?\d+(?:\.\d+)?)\s*/\s*(-?\d+(?:\.\d+)?)", title)
+    manoeuvre = f"zigzag {m.group(1)}/{m.group(2)}" if m and re.search(r"zig[\s_-]?zag", title, re.I) else title
     meta = {"format": FORMAT, "ship": "kvlcc2", "manoeuvre": manoeuvre, "sample_rate": 1.0 / slope,
             "sigmas": dict(KVLCC2_SIGMAS), "source": f"MARIN free-running KVLCC2 (SIMMAN 2008): {path.name}",
             "title": title, "name": path.stem,
