@@ -82,6 +82,10 @@ def test_report_json_and_text(mss_report):
     adv = data["trials"]["turning"]["port"]["advance_L"]
     assert any(r["measured"] == adv for r in data["criteria"] if r["trial"].endswith("port")
                and r["criterion"].startswith("advance"))
+    # issue 24: the worse side of each two-sided criterion; sr108-mss's port runs mirror the
+    # starboard ones, so neither side is worse (catches a side named worse on a symmetric ship)
+    assert len(data["worse_side"]) == 6 and {w["worse"] for w in data["worse_side"] if w["starboard"]} == {"neither"}
+    assert "worse side of each criterion" in text
 
 
 @pytest.mark.slow

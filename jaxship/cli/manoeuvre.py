@@ -14,6 +14,7 @@ and ship lengths L), optionally writing them as JSON, the trajectory as CSV
 and a plot.
 
   jaxship manoeuvre sr108-mss turning --rudder 35        turning circle
+  jaxship manoeuvre sr108 turning --rudder 35 --both-sides   both sides in one report, and their difference
   jaxship manoeuvre sr108-mss zigzag 20/20               zigzag delta/psi
   jaxship manoeuvre sr108 imo --fn 0.2 --json imo.json   the whole IMO set
   jaxship manoeuvre sr108 pullout | spiral | reverse-spiral | initial | stopping
@@ -47,6 +48,9 @@ def add_parser(sub):
     p.add_argument("--rudder", type=finite_float, help="rudder angle, deg (turning 35, initial 10, pullout 20)")
     p.add_argument("--side", choices=("starboard", "port"), default="starboard",
                    help="turning side, or zigzag first rudder side (default starboard)")
+    p.add_argument("--both-sides", action="store_true",
+                   help="turning: run the circle to starboard and to port at |--rudder| and "
+                        "report both and their difference (--json, --csv and --plot get one entry or file per side)")
     p.add_argument("--u0", default=None, help="initial surge speed m/s, or 'steady' (default 8; imo: steady)")
     p.add_argument("--rpm", type=nonnegative_float, default=None, help="shaft speed, rpm (default 80; imo: the Fn 0.2 rpm)")
     p.add_argument("--fn", type=positive_float, default=None,
@@ -162,6 +166,10 @@ def run(args):
     U0 = float(x0.u)
     head = f"{ship.name}: {args.kind}"
     fig_path = args.plot
+    if args.both_sides and args.kind != "turning":
+        raise ValueError(f"--both-sides applies to turning (the imo report always runs both sides), not to {args.kind}")
+    if args.both_sides:
+        return _turning_both_sides(ship, args, env, common, U0, rpm, dt)
     if args.kind in ("turning", "initial"):
         rudder = args.rudder if args.rudder is not None else (35.0 if args.kind == "turning" else 10.0)
         duration = args.duration or (1200.0 if args.kind == "turning" else 200.0)
@@ -170,7 +178,7 @@ def run(args):
             m = metrics.turning_metrics(traj, ship, args.execute)
         else:
             m = metrics.initial_turning_metrics(traj, 10.0, args.execute, ship)
-        head += f" {rudder:g} deg {args.side}"
+        head += f" {abs(rudder):g} deg {args.side if rudder >= 0 else _OTHER[args.side]}"
         if fig_path:
             if args.kind == "turning":
                 plots.turning_plot(traj, m, ship, fig_path, title=head, execute_time=args.execute)
@@ -237,6 +245,64 @@ def run(args):
         track_path = (fig_path[:-4] if fig_path.lower().endswith(".png") else fig_path) + "_environment.png"
         track_with_environment(traj, env, title=head, path=track_path)
         print(f"  wrote {track_path}")
+    return 0
+
+
+_OTHER = {"starboard": "port", "port": "starboard"}   # a negative --rudder turns to the other side
+# the turning figures of the both-sides report, in its order
+BOTH_SIDES_KEYS = ("advance_m", "advance_L", "transfer_m", "transfer_L", "tactical_diameter_m",
+                   "tactical_diameter_L", "steady_diameter_m", "steady_diameter_L", "speed_loss_frac",
+                   "steady_rate_deg_s", "steady_drift_deg", "steady_heel_deg", "time_to_90_s", "time_to_180_s")
+
+
+def _side_file(path, side):
+    """FILE.ext -> FILE_starboard.ext (one file per side)."""
+    from pathlib import Path
+
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}_{side}{p.suffix}"))
+
+
+def _turning_both_sides(ship, args, env, common, U0, rpm, dt):
+    """The turning circle to starboard and to port at |--rudder|: both sides' figures in one table,
+    with port - starboard and port / starboard - 1. The two runs are the one-side command's run with
+    side +1 and -1 (one compilation, which `--rudder 35` and `--rudder -35` then reuse)."""
+    from jaxship import csvio, imo, manoeuvres as M, metrics
+    from jaxship.plots import manoeuvres as plots
+
+    rudder = abs(args.rudder if args.rudder is not None else 35.0)
+    duration = args.duration or 1200.0
+    trajs = {name: M.turning(ship, rudder, duration=duration, side=side, env=env, **common)
+             for name, side in (("starboard", 1.0), ("port", -1.0))}
+    by_side = {name: metrics.to_python(metrics.turning_metrics(traj, ship, args.execute))
+               for name, traj in trajs.items()}
+    table = imo.compare_sides(by_side, BOTH_SIDES_KEYS)
+    head = f"{ship.name}: turning {rudder:g} deg, both sides"
+    print(f"{head}; start u = {U0:.4g} m/s, {rpm:g} rpm; {args.method} dt = {dt:g} s, {duration:g} s")
+    for name, m in by_side.items():
+        if m.get("rudder_capped"):
+            print(f"  WARNING: rudder capped ({name}): {m['rudder_commanded_max_deg']:g} deg commanded, the ship's "
+                  f"limit is {m.get('rudder_limit_deg', m['rudder_actual_max_deg']):g} deg")
+    print(f"  {'':24s} {'starboard':>12s} {'port':>12s} {'port - stbd':>12s} {'port/stbd-1':>12s}")
+    for k, row in table.items():
+        diff = "-" if row["difference"] is None else f"{row['difference']:+.4g}"
+        rel = "-" if row["relative"] is None else f"{100 * row['relative']:+.2f}%"
+        print(f"  {k:24s} {row['starboard']:>12.6g} {row['port']:>12.6g} {diff:>12s} {rel:>12s}")
+    if args.json:
+        atomic.write_json(args.json, {"ship": ship.name, "manoeuvre": "turning", "both_sides": True,
+                                      "rudder_deg": rudder, "u0_m_s": U0, "rpm": rpm, "dt_s": dt,
+                                      "duration_s": duration, "method": args.method,
+                                      "execute_time_s": args.execute, "sides": by_side, "comparison": table})
+        print(f"  wrote {args.json}")
+    for name, traj in trajs.items():
+        if args.csv:
+            csvio.write_trajectory(_side_file(args.csv, name), traj)
+            print(f"  wrote {_side_file(args.csv, name)}")
+        if args.plot:
+            plots.turning_plot(traj, metrics.turning_metrics(traj, ship, args.execute), ship,
+                               _side_file(args.plot, name), title=f"{ship.name}: turning {rudder:g} deg {name}",
+                               execute_time=args.execute)
+            print(f"  wrote {_side_file(args.plot, name)}")
     return 0
 
 

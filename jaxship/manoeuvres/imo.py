@@ -18,6 +18,11 @@ Criteria (L: length, m; V: approach speed, m/s; L/V in s):
 
 Each trial is run to both sides (starboard first and port first), because a
 ship with asymmetric rudder inflow (sr108's two-sided gamma) turns differently.
+The report names the worse side of each criterion (worse_sides: the side whose
+value is larger, as every criterion is an upper limit; "neither" where the two
+agree to 1e-9 relative) with the difference between the sides.
+compare_sides is the same side-by-side table for any metrics (the `jaxship
+manoeuvre SHIP turning --both-sides` report).
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ SIDE_NAMES = {1: "starboard", -1: "port"}
 
 __all__ = ["ADVANCE_LIMIT_L", "TACTICAL_LIMIT_L", "INITIAL_TURNING_LIMIT_L", "STOPPING_LIMIT_L",
            "ZIGZAG20_FIRST_LIMIT_DEG", "SIDE_NAMES", "first_overshoot_limit_10", "second_overshoot_limit_10",
-           "report", "as_json", "format_text"]
+           "report", "as_json", "format_text", "compare_sides", "worse_sides", "SAME_SIDES_REL"]
 
 
 def _xp(*values):
@@ -146,6 +151,7 @@ def report(ship, x0=None, n=None, u0=None, dt=runners.DEFAULT_DT, method="rk4",
         rows.append({"criterion": "stopping: track reach <= 15 L", "trial": "crash stop", "measured": None,
                      "limit": STOPPING_LIMIT_L, "unit": "L", "status": "not evaluated", "note": stop_note})
 
+    worse = worse_sides(rows)
     evaluated = [r for r in rows if r["status"] != "not evaluated"]
     return {
         "standard": "IMO MSC.137(76)",
@@ -154,6 +160,7 @@ def report(ship, x0=None, n=None, u0=None, dt=runners.DEFAULT_DT, method="rk4",
         "integration": {"method": method, "dt_s": float(dt), "duration_s": float(duration)},
         "rudder_limit_deg": dmax,
         "criteria": rows,
+        "worse_side": worse,
         "passed": sum(r["status"] == "pass" for r in rows),
         "failed": sum(r["status"] == "fail" for r in rows),
         "not_evaluated": sum(r["status"] == "not evaluated" for r in rows),
@@ -166,6 +173,60 @@ def report(ship, x0=None, n=None, u0=None, dt=runners.DEFAULT_DT, method="rk4",
         },
         "_trajectories": {"turning": turn, "zigzag": zz, "initial_turning": it},
     }
+
+
+SAME_SIDES_REL = 1e-9    # port and starboard values this close (relative) are the same: "neither" is worse
+
+
+def _side_of(trial):
+    for name in SIDE_NAMES.values():
+        if f" {name}" in trial:
+            return name, trial.replace(f" {name}", "")
+    return None, trial
+
+
+def worse_sides(rows):
+    """For each criterion run to both sides: {"criterion", "trial" (without the side), "unit",
+    "limit", "starboard", "port" (measured, None if not evaluated), "worse" ("starboard" | "port" |
+    "neither" | None when a side was not evaluated), "difference" (port - starboard), "margin"
+    (limit - the worse value: < 0 fails)}. Every IMO criterion is an upper limit, so the worse side
+    is the one with the larger value."""
+    pairs = {}
+    for r in rows:
+        side, trial = _side_of(r["trial"])
+        if side is not None:
+            pairs.setdefault((r["criterion"], trial), {})[side] = r
+    out = []
+    for (criterion, trial), by in pairs.items():
+        if set(by) != {"starboard", "port"}:
+            continue
+        s, p = by["starboard"]["measured"], by["port"]["measured"]
+        row = {"criterion": criterion, "trial": trial, "unit": by["starboard"]["unit"],
+               "limit": by["starboard"]["limit"], "starboard": s, "port": p, "worse": None,
+               "difference": None, "margin": None}
+        if s is not None and p is not None:
+            row["difference"] = p - s
+            same = abs(p - s) <= SAME_SIDES_REL * max(abs(p), abs(s), 1e-300)
+            row["worse"] = "neither" if same else ("port" if p > s else "starboard")
+            row["margin"] = row["limit"] - max(p, s)
+        out.append(row)
+    return out
+
+
+def compare_sides(by_side, keys):
+    """Side-by-side metrics: {key: {"starboard", "port", "difference" (port - starboard),
+    "relative" (port / starboard - 1, None where starboard is 0 or either is missing)}} for the
+    keys present in both of by_side["starboard"] and by_side["port"] (metrics.to_python dicts)."""
+    out = {}
+    for k in keys:
+        s, p = by_side["starboard"].get(k), by_side["port"].get(k)
+        if not isinstance(s, (int, float)) or not isinstance(p, (int, float)) or isinstance(s, bool):
+            continue
+        s, p = float(s), float(p)
+        finite = np.isfinite(s) and np.isfinite(p)
+        out[k] = {"starboard": s, "port": p, "difference": p - s if finite else None,
+                  "relative": p / s - 1.0 if finite and s != 0 else None}
+    return out
 
 
 def _f(v):
@@ -225,4 +286,14 @@ def format_text(rep):
             lines.append(f"{'':34s}   note: {r['note']}")
     lines.append("")
     lines.append(f"passed {rep['passed']}, failed {rep['failed']}, not evaluated {rep['not_evaluated']}")
+    if rep.get("worse_side"):
+        lines.append("")
+        lines.append("worse side of each criterion run to both sides (the larger value; every limit is an upper one):")
+        lines.append(f"{'trial':34s} {'criterion':58s} {'worse':>9s} {'stbd':>9s} {'port':>9s} {'port-stbd':>10s}"
+                     f" {'margin':>8s}")
+        for w in rep["worse_side"]:
+            def num(v, width, sign=""):
+                return f"{'-':>{width}s}" if v is None else f"{v:>{sign}{width}.3f}"
+            lines.append(f"{w['trial']:34s} {w['criterion']:58s} {w['worse'] or '-':>9s} {num(w['starboard'], 9)} "
+                         f"{num(w['port'], 9)} {num(w['difference'], 10, '+')} {num(w['margin'], 8)}")
     return "\n".join(lines)
