@@ -5,7 +5,7 @@ read back through the trial format (write_trial / read_trial) and through the MA
 file in MARIN's .dat layout), report the overshoots of jaxship.manoeuvres.metrics.zigzag_metrics
 for the same ship to 0.01 deg (validation.validate's measured and predicted columns: the fit
 report's validation section is that function). Before issue 24 the switching angle was the
-largest rudder rounded to 10 deg: 20, 10, 40 and 10 deg for these four.
+largest rudder rounded to 10 deg: 20, 10, 40 and 0 deg for these four.
 
 The ship is a linear 5-state ship (jaxship.models.linear, a Nomoto-like yaw with sway and roll)
 with sr108-mss's steering machine and a 35 deg rudder limit: the reading does not depend on the
@@ -23,12 +23,13 @@ import pytest
 
 import jaxship
 from identification import report as report_mod, validation, workflow
-from identification.trials import describe, from_trajectory, read_kvlcc2_dat, read_trial, write_trial
+from identification.trials import (describe, from_trajectory, read_kvlcc2_dat, read_trial, write_kvlcc2_dat,
+                                   write_trial)
 from jaxship.manoeuvres import runners
 from jaxship.metrics import zigzag_metrics
 
 CASES = ((20.0, 10.0, 1.0), (10.0, 5.0, -1.0), (35.0, 5.0, 1.0), (5.0, 1.0, -1.0))   # rudder, switch, first side
-OLD_RULE = (20.0, 10.0, 40.0, 10.0)     # the largest rudder rounded to 10 deg: what was read before
+OLD_RULE = (20.0, 10.0, 40.0, 0.0)      # the largest rudder rounded to 10 deg (Python rounds 0.5 to 0): read before
 DT, DURATION, EXECUTE, U0, RPM = 0.5, 300.0, 5.0, 7.0, 80.0
 CHANNELS = ("u", "v", "r", "x", "y", "psi", "p", "phi", "delta")
 SIDE = {1.0: "starboard", -1.0: "port"}
@@ -66,29 +67,18 @@ def made():
     return ship, out
 
 
-def trial_log(traj, r, s, side, manoeuvre=None, every=1):
+def trial_log(traj, r, s, side, manoeuvre=None, every=1, actual=False):
+    """The run as a trial log: commanded inputs (delta_c, n_c), or with actual=True the actual
+    rudder and shaft speed (as MARIN logs them)."""
     text = f"zigzag {r:g}/{s:g}, first to {SIDE[side]}" if manoeuvre is None else manoeuvre
-    return from_trajectory(traj, CHANNELS, every=every, sigmas={k: 0.01 for k in CHANNELS},
+    inputs = ("delta", "n") if actual else ("delta_c", "n_c")
+    return from_trajectory(traj, CHANNELS, every=every, sigmas={k: 0.01 for k in CHANNELS}, inputs=inputs,
                            meta={"name": f"zz_{r:g}_{s:g}", "manoeuvre": text})
 
 
-def write_marin(path, traj, r, s, side):
-    """traj in MARIN's .dat layout (two title lines, a blank line, tab-separated columns t x y phi psi
-    u_earth v_earth p r delta n; degrees; the rudder in SNAME sign, + = port turn), printed with six
-    significant digits where MARIN prints three (so that the comparison is not of the quantisation)."""
-    st = traj.state
-    psi = np.asarray(st.psi)
-    u, v = np.asarray(st.u), np.asarray(st.v)
-    deg = np.degrees
-    cols = [np.asarray(traj.t), np.asarray(st.x), np.asarray(st.y), deg(st.phi), deg(psi),
-            u * np.cos(psi) - v * np.sin(psi), u * np.sin(psi) + v * np.cos(psi), deg(st.p), deg(st.r),
-            -deg(st.delta), np.asarray(st.n)]
-    sname = -side          # MARIN's title: the first rudder in SNAME sign / the heading change, signed
-    lines = ["MARIN(Maritime Research Institute Netherlands)",
-             f"Zig-zag manoeuvring for KVLCC2 : {sname * r:g} / {side * s:g}", ""]
-    lines += ["\t".join(f"{x:.5E}" for x in row) for row in np.stack(cols, axis=1)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
+def marin_title(r, s, side):
+    """MARIN's title: the first rudder in the file's SNAME sign (+ = port turn) / the heading change, signed."""
+    return f"Zig-zag manoeuvring for KVLCC2 : {-side * r:g} / {side * s:g}"
 
 
 def test_parse_zigzag_reads_the_forms_in_use():
@@ -152,7 +142,11 @@ def test_four_zigzags_through_the_marin_reader(made, tmp_path):
     is checked is the reading. Catches a sign or title form the reader or describe get wrong."""
     _, runs = made
     for r, s, side, traj, m in runs:
-        log = read_kvlcc2_dat(write_marin(tmp_path / f"MARIN_FREE_KVLCC2_zz_{r:g}_{s:g}_m.dat", traj, r, s, side))
+        path = tmp_path / f"MARIN_FREE_KVLCC2_zz_{r:g}_{s:g}_m.dat"
+        # MARIN's layout (identification.trials.marin.write_kvlcc2_dat) with six significant digits
+        # where MARIN prints three, so that what is compared is the reading, not the print
+        log = read_kvlcc2_dat(write_kvlcc2_dat(path, trial_log(traj, r, s, side, every=1, actual=True),
+                                               marin_title(r, s, side)))
         assert log.rudder_input == "delta"
         zz = describe.describe_zigzag(log)
         assert (zz.rudder_deg, zz.switch_deg, zz.first_side) == (r, s, side) and zz.warnings == []

@@ -98,3 +98,32 @@ def read_kvlcc2_dat(path) -> TrialLog:
     log = TrialLog(t, cols, meta, str(path))
     validate(log)
     return log
+
+
+def write_kvlcc2_dat(path, log, title, digits=6):
+    """Write a TrialLog in MARIN's KVLCC2 .dat layout (read_kvlcc2_dat's inverse, for round-trip
+    tests and synthetic runs): two title lines ("MARIN(...)" and `title`, e.g. "Zig-zag
+    manoeuvring for KVLCC2 : -20 / 10"), a blank line, then tab-separated rows t x y phi psi u_earth
+    v_earth p r delta n; degrees, earth-fixed velocities, the rudder in the file's SNAME sign.
+    digits: significant digits printed (MARIN prints 3; more keeps the data, not the print). The log
+    needs the columns u v r x y psi p phi and the rudder delta (or delta_c) and shaft n (or n_c).
+    Written atomically."""
+    from jaxship import atomic
+
+    c = log.columns
+    need = ("u", "v", "r", "x", "y", "psi", "p", "phi")
+    missing = [k for k in need if k not in c]
+    if missing:
+        raise TrialLogError(f"{log.name}: cannot write MARIN .dat {path}: missing column(s) {', '.join(missing)}")
+    deg = 180.0 / math.pi
+    psi = np.asarray(c["psi"], dtype=float)
+    u, v = np.asarray(c["u"], dtype=float), np.asarray(c["v"], dtype=float)
+    delta = np.asarray(c["delta"] if "delta" in c else c["delta_c"], dtype=float)
+    cols = [np.asarray(log.t, dtype=float), c["x"], c["y"], np.asarray(c["phi"]) * deg, psi * deg,
+            np.cos(psi) * u - np.sin(psi) * v, np.sin(psi) * u + np.cos(psi) * v,
+            np.asarray(c["p"]) * deg, np.asarray(c["r"]) * deg, -delta * deg, c["n"] if "n" in c else c["n_c"]]
+    rows = np.stack([np.asarray(a, dtype=float) for a in cols], axis=1)
+    fmt = f"{{:.{max(int(digits) - 1, 0)}E}}"
+    lines = ["MARIN(Maritime Research Institute Netherlands)", str(title), ""]
+    lines += ["\t".join(fmt.format(x) for x in row) for row in rows]
+    return atomic.write_text(Path(path), "\n".join(lines) + "\n")

@@ -253,6 +253,7 @@ _OTHER = {"starboard": "port", "port": "starboard"}   # a negative --rudder turn
 BOTH_SIDES_KEYS = ("advance_m", "advance_L", "transfer_m", "transfer_L", "tactical_diameter_m",
                    "tactical_diameter_L", "steady_diameter_m", "steady_diameter_L", "speed_loss_frac",
                    "steady_rate_deg_s", "steady_drift_deg", "steady_heel_deg", "time_to_90_s", "time_to_180_s")
+SIGNED_KEYS = ("steady_rate_deg_s", "steady_drift_deg", "steady_heel_deg")   # shown x side: the turn's own sense
 
 
 def _side_file(path, side):
@@ -276,18 +277,21 @@ def _turning_both_sides(ship, args, env, common, U0, rpm, dt):
              for name, side in (("starboard", 1.0), ("port", -1.0))}
     by_side = {name: metrics.to_python(metrics.turning_metrics(traj, ship, args.execute))
                for name, traj in trajs.items()}
-    table = imo.compare_sides(by_side, BOTH_SIDES_KEYS)
+    table = imo.compare_sides(by_side, BOTH_SIDES_KEYS, mirrored=SIGNED_KEYS)
     head = f"{ship.name}: turning {rudder:g} deg, both sides"
     print(f"{head}; start u = {U0:.4g} m/s, {rpm:g} rpm; {args.method} dt = {dt:g} s, {duration:g} s")
     for name, m in by_side.items():
         if m.get("rudder_capped"):
             print(f"  WARNING: rudder capped ({name}): {m['rudder_commanded_max_deg']:g} deg commanded, the ship's "
                   f"limit is {m.get('rudder_limit_deg', m['rudder_actual_max_deg']):g} deg")
-    print(f"  {'':24s} {'starboard':>12s} {'port':>12s} {'port - stbd':>12s} {'port/stbd-1':>12s}")
+    print(f"  {'':27s} {'starboard':>12s} {'port':>12s} {'port - stbd':>12s} {'port/stbd-1':>12s}")
     for k, row in table.items():
         diff = "-" if row["difference"] is None else f"{row['difference']:+.4g}"
         rel = "-" if row["relative"] is None else f"{100 * row['relative']:+.2f}%"
-        print(f"  {k:24s} {row['starboard']:>12.6g} {row['port']:>12.6g} {diff:>12s} {rel:>12s}")
+        label = k + (" (x side)" if row["mirrored"] else "")
+        print(f"  {label:27s} {row['starboard']:>12.6g} {row['port']:>12.6g} {diff:>12s} {rel:>12s}")
+    print("  (x side): a signed quantity times the side (+1 starboard, -1 port), so both are in the turn's sense "
+          "(heel + = into the turn)")
     if args.json:
         atomic.write_json(args.json, {"ship": ship.name, "manoeuvre": "turning", "both_sides": True,
                                       "rudder_deg": rudder, "u0_m_s": U0, "rpm": rpm, "dt_s": dt,

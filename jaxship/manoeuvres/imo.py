@@ -213,19 +213,21 @@ def worse_sides(rows):
     return out
 
 
-def compare_sides(by_side, keys):
+def compare_sides(by_side, keys, mirrored=()):
     """Side-by-side metrics: {key: {"starboard", "port", "difference" (port - starboard),
-    "relative" (port / starboard - 1, None where starboard is 0 or either is missing)}} for the
-    keys present in both of by_side["starboard"] and by_side["port"] (metrics.to_python dicts)."""
+    "relative" (port / starboard - 1, None where starboard is 0 or either is missing), "mirrored"}}
+    for the keys present in both of by_side["starboard"] and by_side["port"] (metrics.to_python
+    dicts). Keys in `mirrored` (signed quantities: yaw rate, drift, heel) are multiplied by the side
+    (+1 starboard, -1 port), so that both sides are in the turn's own sense and compare."""
     out = {}
     for k in keys:
         s, p = by_side["starboard"].get(k), by_side["port"].get(k)
         if not isinstance(s, (int, float)) or not isinstance(p, (int, float)) or isinstance(s, bool):
             continue
-        s, p = float(s), float(p)
+        s, p = float(s), float(p) * (-1.0 if k in mirrored else 1.0)
         finite = np.isfinite(s) and np.isfinite(p)
         out[k] = {"starboard": s, "port": p, "difference": p - s if finite else None,
-                  "relative": p / s - 1.0 if finite and s != 0 else None}
+                  "relative": p / s - 1.0 if finite and s != 0 else None, "mirrored": k in mirrored}
     return out
 
 
