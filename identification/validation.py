@@ -97,10 +97,11 @@ _STEP_BLOCK = 200   # closed-loop runs are padded to a multiple of this many ste
 def zigzag_set_up(log):
     """The zigzag's definition and set-up from a log (not its response): a dict of execute_time_s,
     first_side, switch_rad (the switching angle as run: identification.trials.describe, the manoeuvre
-    field checked against the heading at the reversals), approach_rudder_rad (mean before execute),
+    field checked against the heading at the reversals), approach_rudder_rad (the mean before
+    execute, describe.approach_rudder),
     rudder_starboard_rad and rudder_port_rad (medians of the samples beyond half the rudder angle on
     each side: the angles held) and n_rpm (mean)."""
-    t, d = np.asarray(log.t), describe.rudder(log)
+    d = describe.rudder(log)
     zz = describe.describe_zigzag(log)
     te = zz.execute_time_s
     switch = zz.switch_deg * DEG
@@ -112,7 +113,7 @@ def zigzag_set_up(log):
                          f"{port.size} beyond -{half / DEG:g} deg)")
     n = np.asarray(log.columns[log.shaft_input], dtype=float)
     return {"execute_time_s": float(te), "first_side": float(zz.first_side), "switch_rad": float(switch),
-            "approach_rudder_rad": float(np.mean(d[t <= te])), "rudder_starboard_rad": float(np.median(stbd)),
+            "approach_rudder_rad": describe.approach_rudder(log), "rudder_starboard_rad": float(np.median(stbd)),
             "rudder_port_rad": float(np.median(port)), "n_rpm": float(np.mean(n[np.isfinite(n)]))}
 
 

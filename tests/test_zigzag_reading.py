@@ -133,6 +133,14 @@ def test_four_zigzags_read_back_report_the_runners_overshoots(made, tmp_path):
             assert row[k]["predicted"] == pytest.approx(float(m[k]), abs=0.01), (r, s, k)
     text = validation.text(rep)
     assert "read as zigzag 20/10, first to starboard" in text and "read as zigzag 5/1, first to port" in text
+    # closed loop (`--validate-rudder zigzag`): the same ship reverses where the runner did. Catches a
+    # set-up read wrong from a commanded log (the execute sample, which holds the order, counted in
+    # the approach rudder moved 35/5's first overshoot by 0.34 deg on sr108)
+    closed = validation.validate(ship, logs, dt=DT, rudder="zigzag")
+    for (r, s, side, _, m), row in zip(runs, closed["logs"]):
+        assert row["set_up"]["approach_rudder_rad"] == 0.0
+        for k in ("overshoot_1_deg", "overshoot_2_deg"):
+            assert row[k]["predicted"] == pytest.approx(float(m[k]), abs=0.01), (r, s, k)
 
 
 def test_four_zigzags_through_the_marin_reader(made, tmp_path):

@@ -159,6 +159,16 @@ def execute_time(log) -> float:
     return round(float(log.t[k]), 6)   # to the microsecond: a time axis rebuilt from print gives one value
 
 
+def approach_rudder(log) -> float:
+    """The rudder before execute, rad: the mean of the rudder input's samples before the execute
+    instant (with a commanded rudder the execute sample already holds the order; with the actual
+    rudder it is the last sample before it moves, so it counts)."""
+    t, d = np.asarray(log.t, dtype=float), rudder(log)
+    te = execute_time(log)
+    before = t < te - 1e-9 if log.rudder_input == "delta_c" else t <= te + 1e-9
+    return float(np.mean(d[before])) if before.any() else float(d[0])
+
+
 def rudder_plateaus(log) -> list:
     """The rudder's plateaus after execute, in order: dicts of side (+1 / -1), value_rad (median),
     start and end sample indices, and left_s (the instant the rudder left it: midway between its
@@ -173,16 +183,11 @@ def rudder_plateaus(log) -> list:
     if h <= 0:
         return []
     side = np.where(a > h, 1.0, np.where(a < -h, -1.0, 0.0))
-    runs, k = [], 0
-    while k < side.size:
-        if side[k] == 0:
-            k += 1
-            continue
-        j = k
-        while j + 1 < side.size and side[j + 1] != -side[k]:   # through the ramp until the other side
-            j += 1
-        runs.append((side[k], k, j))
-        k = j + 1
+    beyond = np.flatnonzero(side)
+    # a run lasts from its first sample beyond h on one side, through the ramp, until the other side
+    starts = beyond[np.r_[0, np.flatnonzero(np.diff(side[beyond]) != 0) + 1]] if beyond.size else []
+    ends = np.r_[np.asarray(starts[1:]) - 1, side.size - 1] if len(starts) else []
+    runs = [(side[k], int(k), int(j)) for k, j in zip(starts, ends)]
     out = []
     for i, (s, k, j) in enumerate(runs):
         on = a[k:j + 1]
@@ -243,10 +248,6 @@ def measure_zigzag(log) -> dict:
             out["heading_step_deg"] = float(np.median([abs(change(p, p["bracket_s"][1]) - change(p, p["bracket_s"][0]))
                                                        for p in reversals]))
     return out
-
-
-def _interval(t):
-    return float(np.median(np.diff(t))) if len(t) > 1 else 0.0
 
 
 def _snap(v):
@@ -360,5 +361,6 @@ def reading_warnings(log) -> list:
 
 
 __all__ = ["ZigzagDescription", "ZigzagReadingWarning", "is_zigzag", "parse_zigzag", "rudder", "execute_time",
+           "approach_rudder",
            "rudder_plateaus", "measure_zigzag", "describe_zigzag", "switch_deg", "rudder_deg", "first_side",
            "log_trajectory", "reading_warnings"]
