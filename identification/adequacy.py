@@ -12,8 +12,20 @@ channel's samples, heading wrapped):
                        by N - p, N data, p free parameters incl. nuisance)
   lag-1 autocorrelation rho_1
   Ljung-Box whiteness  Q = n (n + 2) sum_{k=1..m} rho_k^2 / (n - k), m =
-                       min(20, n // 5); p-value from chi2(m). White noise gives
-                       p uniform on (0, 1); model error gives p ~ 0.
+                       min(20, n // 5). White noise gives p uniform on (0, 1);
+                       model error gives p ~ 0. The verdict's p-value is a
+                       permutation p-value (calibrated_p): chi2(m) is the
+                       large-n law of Q only, and at n = 200, m = 20 it puts
+                       1.9x the nominal share of white series below p = 0.01
+                       and 5-6x below 5e-4 (the Bonferroni levels of the
+                       verdict): Q's variance is 47, not 2m = 40. Permuting
+                       the series' own values gives Q's exact null law for
+                       exchangeable (white) residuals, whatever their
+                       distribution; a sequential Monte Carlo (Besag &
+                       Clifford 1991: stop at PERMUTATION_HITS exceedances,
+                       else after max(1000, 4 / level) permutations) keeps it
+                       cheap and the test exact: P(p <= a) <= a. The chi2
+                       p-value is kept as ljung_box_p_chi2.
 
 Verdict (one word, report key adequacy.verdict):
 
@@ -52,6 +64,8 @@ from scipy import stats
 ALPHA = 0.01
 CHI2_BAND = (0.5, 2.0)
 VERDICTS = ("adequate", "sigmas_misdeclared", "inadequate")
+PERMUTATION_HITS = 10      # sequential permutation p-value: stop after this many Q_perm >= Q
+PERMUTATION_SEED = 0
 
 
 def ljung_box(e, lags=None):
@@ -65,6 +79,52 @@ def ljung_box(e, lags=None):
     rho = autocorrelation(e, m)
     q = n * (n + 2) * float(np.sum(rho[1:] ** 2 / (n - np.arange(1, m + 1))))
     return q, float(stats.chi2.sf(q, m)), m, float(rho[1])
+
+
+def _q_of_rows(X, m, den):
+    """Ljung-Box Q of each row of X (centred rows, each with sum of squares den), by FFT."""
+    n = X.shape[1]
+    nfft = 1 << (2 * n - 1).bit_length()
+    F = np.fft.rfft(X, nfft, axis=1)
+    rho = np.fft.irfft(F * np.conj(F), nfft, axis=1)[:, 1: m + 1] / den
+    return n * (n + 2) * np.sum(rho**2 / (n - np.arange(1, m + 1)), axis=1)
+
+
+def calibrated_p(e, q, m, level=ALPHA, hits=PERMUTATION_HITS, seed=PERMUTATION_SEED):
+    """(p-value, permutations drawn) of a Ljung-Box statistic q of series e
+    with m lags, from permutations of e (exact for exchangeable residuals).
+
+    Sequential (Besag & Clifford 1991): stop at the `hits`-th permutation
+    whose Q >= q, p = hits / permutations; otherwise after
+    max(1000, ceil(4 / level)) permutations, p = (exceedances + 1) /
+    (permutations + 1), so a series is resolved down to a quarter of the
+    level the verdict tests it at. Deterministic: seeded by (seed, n)."""
+    x = np.asarray(e, dtype=float)
+    x = x[np.isfinite(x)]
+    n = len(x)
+    if n < 10 or not np.isfinite(q):
+        return float("nan"), 0
+    x = x - x.mean()
+    den = float(x @ x)
+    if den == 0.0:
+        return 1.0, 0
+    r_max = int(max(1000, math.ceil(4.0 / level)))
+    rng = np.random.default_rng([seed, n])
+    nfft = 1 << (2 * n - 1).bit_length()
+    cap = max(16, int(2e6 // nfft))            # rows per batch: bounded memory
+    count, done, batch = 0, 0, 32
+    q_edge = q * (1.0 - 1e-12)                  # FFT and direct sums differ in the last bits
+    while done < r_max:
+        b = min(batch, cap, r_max - done)
+        X = rng.permuted(np.tile(x, (b, 1)), axis=1)
+        exceed = np.flatnonzero(_q_of_rows(X, m, den) >= q_edge)
+        if count + len(exceed) >= hits:
+            drawn = done + int(exceed[hits - count - 1]) + 1
+            return hits / drawn, drawn
+        count += len(exceed)
+        done += b
+        batch *= 2
+    return (count + 1) / (r_max + 1), r_max
 
 
 def autocorrelation(e, max_lag):
@@ -140,17 +200,22 @@ def assess(problem, z, J=None, n_free=None):
     alpha = ALPHA / k
     worst = []
     for log, ch, _, e in series:
-        q, pval, m, rho1 = ljung_box(e)
+        q, p_chi2, m, rho1 = ljung_box(e)
+        pval, drawn = calibrated_p(e, q, m, level=alpha)
         chi2 = float(e @ e) / max(len(e), 1)
         white = bool(not (pval < alpha))     # too few samples to test: not evidence against
         row = {"samples": int(len(e)), "reduced_chi2": chi2, "rms_over_sigma": math.sqrt(chi2),
                "lag1_autocorrelation": rho1, "ljung_box_q": q, "ljung_box_lags": m, "ljung_box_p": pval,
+               "ljung_box_p_chi2": p_chi2, "ljung_box_permutations": drawn,
+               "ljung_box_p_floor": bool(drawn and pval <= 1.0 / drawn + 1e-15),
                "white": white}
         channels.setdefault(log, {})[ch] = row
         if not white:
             worst.append(f"{log}:{ch}")
     chi2_ok = all(CHI2_BAND[0] <= r["reduced_chi2"] <= CHI2_BAND[1] for rows in channels.values()
                   for r in rows.values()) and CHI2_BAND[0] <= chi2_overall <= CHI2_BAND[1]
+    # sigmas estimated from these residuals (identification.noise): their chi-square is ~1 by construction
+    estimated = dict((getattr(problem, "sigma_estimation", None) or {}).get("estimated", {}))
     if worst:
         verdict = "inadequate"
     elif not chi2_ok:
@@ -175,14 +240,27 @@ def assess(problem, z, J=None, n_free=None):
         "n_data": int(n_data), "n_free": p,
         "alpha": ALPHA, "alpha_per_channel": alpha, "chi2_band": list(CHI2_BAND),
         "non_white": worst,
+        "p_value": "permutation (sequential, Besag & Clifford); ljung_box_p_chi2 is the asymptotic chi2(m) one",
+        "sigmas_estimated": estimated,
+        "n_sigmas_estimated": len(set(estimated.values())),
         "channels": channels,
         "se_covariance": dict(zip(problem.params.names, map(float, se_cov))),
         "se_residual_scaled": dict(zip(problem.params.names, map(float, se_scaled))),
         "se_robust": dict(zip(problem.params.names, map(float, se_nw))),
         "robust_method": "Newey-West sandwich per log and channel (Bartlett kernel, data-driven lag)",
         "covariance_robust": cov_nw[:npar, :npar] * np.outer(scale, scale),
-        "message": _message(verdict, chi2_overall, worst),
+        "message": _message(verdict, chi2_overall, worst) + _estimated_note(estimated),
     }
+
+
+def _estimated_note(estimated):
+    if not estimated:
+        return ""
+    chans = sorted({k.split(":", 1)[-1] for k in estimated})
+    return (f". Noise sigmas of {', '.join(chans)} ({len(estimated)} log channels) were estimated from these "
+            "residuals: their "
+            "chi-square is 1 by construction (n_c (1 - p/N) degrees of freedom each), so for them the verdict "
+            "rests on whiteness")
 
 
 def _message(verdict, chi2, worst):

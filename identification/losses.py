@@ -241,24 +241,90 @@ class _Loss:
         if family is None:
             res = jax.jit(lambda z, d: self.data_residuals(z, d))
             jac = jax.jit(self._data_jacobian)
-            family = self._family = (res, jac)
-        res, jac = family
+            family = self._family = (res, jac, self.sigma_rows())
+        res, jac, traced_sigmas = family
         data, Jp, params = self.data, self.prior_jacobian(), self.params
+        # sigmas set by with_sigmas after the family was traced: rescale the channel rows
+        rows = self.sigma_rows()
+        w = None if rows is None or np.array_equal(rows, traced_sigmas) else jnp.asarray(traced_sigmas / rows)
+
+        def weighted(r, J=None):
+            if w is None:
+                return r if J is None else (J, r)
+            n = len(w)
+            r = jnp.concatenate([r[:n] * w, r[n:]])
+            return r if J is None else (jnp.concatenate([J[:n] * w[:, None], J[n:]]), r)
 
         def residuals(z):
-            r = res(z, data)
+            r = weighted(res(z, data))
             if not len(Jp):
                 return r
             return jnp.concatenate([r, params.prior_residuals(jnp.asarray(z)[: params.size])])
 
         def jacobian(z):
             J, r = jac(z, data)
+            J, r = weighted(r, J)
             if not len(Jp):
                 return J, r
             return (jnp.concatenate([J, jnp.asarray(Jp)]),
                     jnp.concatenate([r, params.prior_residuals(jnp.asarray(z)[: params.size])]))
 
         return residuals, jacobian
+
+    def sigma_rows(self):
+        """The noise sigma of every channel row of the data residuals (the
+        first rows, in their order), or None for a loss without channels."""
+        try:
+            view = self.output_error_view() if self.kind != "output-error" else self
+        except NotImplementedError:
+            return None
+        prepared = getattr(view, "prepared", None)
+        if prepared is None:
+            return None
+        return np.concatenate([np.full(len(c["y"]), float(c["sigma"])) for p in prepared for c in p.channels])
+
+    def with_sigmas(self, sigmas):
+        """A copy whose channels are weighted by other noise sigmas (SI): one
+        {channel: sigma} for every log, or a list of them, one per log;
+        channels not named keep theirs. The logs' metadata "sigmas" carry the
+        new values too (so with_params, fit_key and reports see them). The
+        copy shares the compiled functions: its channel rows are rescaled by
+        (traced sigma / new sigma), exact for a loss whose data residuals are
+        (predicted - measured) / sigma (output error, multiple shooting). A
+        loss in which the sigmas enter otherwise (filter error: R in the
+        Kalman gain) overrides this method."""
+        import copy
+
+        from identification.trials import TrialLog
+        self.compiled()   # trace first, so that the copy shares the family and its traced sigmas
+        per_log = list(sigmas) if isinstance(sigmas, (list, tuple)) else [sigmas] * len(self.logs)
+        if len(per_log) != len(self.logs):
+            raise ValueError(f"with_sigmas: {len(per_log)} sigma sets for {len(self.logs)} logs")
+        view = self.output_error_view() if self.kind != "output-error" else self
+        logs, prepared = [], []
+        for lg, p, sig in zip(self.logs, view.prepared, per_log):
+            names = {c["name"] for c in p.channels}
+            for name, v in sig.items():
+                if name not in names:
+                    raise KeyError(f"with_sigmas: {lg.name} has no fitted channel {name!r} (has {sorted(names)})")
+                check_positive(v, f"sigma of {lg.name}:{name}", "a noise sigma must be a finite number > 0")
+            meta = dict(lg.meta)
+            meta["sigmas"] = {**meta.get("sigmas", {}), **{k: float(v) for k, v in sig.items()}}
+            new_log = TrialLog(lg.t, lg.columns, meta, lg.path, dict(lg.fine_inputs))
+            q = copy.copy(p)
+            q.log = new_log
+            q.channels = [dict(c, sigma=float(sig.get(c["name"], c["sigma"]))) for c in p.channels]
+            logs.append(new_log)
+            prepared.append(q)
+        new = copy.copy(self)
+        new.logs = logs
+        if view is self:
+            new.prepared = prepared
+        else:
+            base = copy.copy(view)
+            base.logs, base.prepared = logs, prepared
+            new.base = base
+        return new
 
     def _data_jacobian(self, z, data):
         """(d data_residuals / dz, data_residuals) at z (forward mode)."""

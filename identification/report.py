@@ -113,7 +113,17 @@ def build_report(result, ident, truth=None, notes=(), command=None, adequacy=Non
         "residuals": channel_rms(problem, result.z),
         "history": result.history,
         "truth": None if truth is None else truth.name,
+        "sigmas": _sigmas(problem),
     }
+
+
+def _sigmas(problem):
+    """The noise sigmas the fit weighted by and where each came from (identification.noise)."""
+    from identification import noise
+    try:
+        return noise.report_section(problem)
+    except (AttributeError, NotImplementedError):   # a loss without channels (equation error)
+        return None
 
 
 def write_report(rep, path):
@@ -195,6 +205,10 @@ def report_text(rep) -> str:
         comb = " ".join(f"{v:+.2f}*{k}" for k, v in w["combination"])
         L.append(f"  weak combination (+-{w['sd_relative']:.3g} relative): {comb}")
         L.append(f"      would help: {w['suggest']}")
+    if rep.get("sigmas"):
+        from identification import noise
+        L.append("")
+        L.extend(noise.report_lines(rep["sigmas"]))
     L.append("")
     L.append("  residual RMS / sigma per channel:")
     for log, rows in rep["residuals"].items():
@@ -202,10 +216,12 @@ def report_text(rep) -> str:
     if ad is not None:
         L.append("")
         L.append(f"  adequacy: reduced chi-square {ad['reduced_chi2']:.3g} overall; per channel "
-                 f"chi2 / lag-1 autocorrelation / Ljung-Box p (white if p >= {ad['alpha_per_channel']:.2g}):")
+                 f"chi2 / lag-1 autocorrelation / Ljung-Box p (permutation; white if p >= "
+                 f"{ad['alpha_per_channel']:.2g}):")
         for log, rows in ad["channels"].items():
             L.append(f"    {log:<18} " + " ".join(
-                f"{k}={v['reduced_chi2']:.3g}/{v['lag1_autocorrelation']:.2f}/{v['ljung_box_p']:.2g}"
+                f"{k}={v['reduced_chi2']:.3g}/{v['lag1_autocorrelation']:.2f}/"
+                + ("<" if v.get("ljung_box_p_floor") else "") + f"{v['ljung_box_p']:.2g}"
                 + ("" if v["white"] else "*") for k, v in rows.items()))
         L.append(f"  verdict: {ad['verdict'].upper()}" + ("  (* = correlated residuals)" if ad["non_white"] else ""))
     if rep.get("initial_state"):

@@ -40,7 +40,7 @@ import numpy as np
 
 import jaxship
 from identification.fit import fit as fit_problem
-from identification import losses, report as report_mod, uncertainty
+from identification import losses, noise, report as report_mod, uncertainty
 from jaxship import atomic
 from identification.trials.inputs import CHOICES as RUDDER_CHOICES, choose_rudder
 from identification.trials.prepare import PreparedLog
@@ -98,6 +98,7 @@ class Options:
     rudder_input: str = "auto"        # "auto" | "command" | "measured" | "retimed" | "estimated" (trials.inputs)
     validate_rudder: str = "logged"   # validation logs: "logged" rudder prescribed, or "zigzag" (zigzag logs
                                       # closed loop, identification.validation.zigzag_replay)
+    sigmas: str = "auto"              # noise sigmas: "auto" | "log" | "estimate" (identification.noise)
 
 
 @dataclass
@@ -191,6 +192,11 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
                                 auto_switched="retimed")[0] for lg in validation]
     for lg in logs:
         warnings.extend(plausibility(lg, ship))
+    sigma_plan = noise.channels_to_estimate(logs, opts.sigmas)
+    logs = noise.with_starting_sigmas(logs, sigma_plan)
+    if any(sigma_plan) and opts.resume:
+        raise ParameterError("--resume with estimated noise sigmas (--sigmas): the relaxation restarts from its "
+                             "first round; run without --resume")
     if redundant:
         notes.append("fixed at the ship file's values, because the trials cannot separate them from the free "
                      "terms (exact products; --keep-redundant frees them): "
@@ -242,8 +248,13 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
         _say(opts, f"jaxship fit: WARNING: {w}", file=sys.stderr)
     view = problem.output_error_view()
     rms_start = math.sqrt(2 * float(view.cost(np.asarray(z0)[: view.size])) / view.n_data)
-    raw = fit_problem(problem, method=opts.method, z0=z0, max_iter=opts.max_iter, tol=opts.tol,
-                      checkpoint=opts.checkpoint, resume=opts.resume, progress=opts.progress)
+    if any(sigma_plan):
+        raw = noise.relax(problem, lambda pr, z, budget: fit_problem(
+            pr, method=opts.method, z0=z, max_iter=budget, tol=opts.tol, checkpoint=opts.checkpoint,
+            progress=opts.progress), z0, sigma_plan, max_iter=opts.max_iter, echo=lambda m: _say(opts, m, file=sys.stderr))
+    else:
+        raw = fit_problem(problem, method=opts.method, z0=z0, max_iter=opts.max_iter, tol=opts.tol,
+                          checkpoint=opts.checkpoint, resume=opts.resume, progress=opts.progress)
     result = raw.as_output_error()
     ident = uncertainty.analyse(result.problem, result.z, threshold=opts.threshold)
     init_report = (result.problem.initial_state_report(result.z)
@@ -376,6 +387,8 @@ def check_options(opts):
         raise ParameterError(f"initial_state (--initial-state) = {opts.initial_state!r}: one of {INITIAL_STATES}")
     if opts.rudder_input not in RUDDER_CHOICES:
         raise ParameterError(f"rudder_input (--rudder-input) = {opts.rudder_input!r}: one of {RUDDER_CHOICES}")
+    if opts.sigmas not in noise.CHOICES:
+        raise ParameterError(f"sigmas (--sigmas) = {opts.sigmas!r}: one of {noise.CHOICES}")
     if opts.validate_rudder not in VALIDATE_RUDDER:
         raise ParameterError(f"validate_rudder (--validate-rudder) = {opts.validate_rudder!r}: "
                              f"one of {VALIDATE_RUDDER}")

@@ -113,6 +113,12 @@ def add_parser(sub):
                         "estimated (nuisance parameters of output error) where the sidecar gives none; "
                         "'estimate' = estimate it for every log; 'given' = the sidecar's, else the first samples "
                         "(warned). Multiple shooting keeps its free segment starts")
+    p.add_argument("--sigmas", choices=("auto", "log", "estimate"), default="auto",
+                   help="measurement-noise sigmas the channels are weighted by: 'auto' (default) = the sidecar's, "
+                        "estimated from the fit residuals for the channels it gives none for; 'log' = the "
+                        "sidecar's only (a missing one is an error); 'estimate' = every channel's estimated "
+                        "(relaxation of the noise covariance between fits, identification.noise; the report "
+                        "lists the values and the verdict accounts for them)")
     p.add_argument("--out", default=None, help="fitted ship file (.toml) to write")
     p.add_argument("--report", default=None,
                    help="report to write: PATH.json (JSON) gets PATH.txt (text) beside it; PATH.txt (text) gets "
@@ -162,7 +168,7 @@ def run(args):
         resume=args.resume, progress=not args.no_progress, out=args.out, report=args.report, plot=args.plot,
         command=command, meta={"description": f"{name} fitted by jaxship fit"}, echo=print,
         rudder_input=args.rudder_input, initial_state=args.initial_state,
-        validate_rudder=args.validate_rudder)
+        validate_rudder=args.validate_rudder, sigmas=args.sigmas)
     workflow.check_options(opts)    # clear errors (--dt 0, --duration -5) before reading or compiling anything
     res = workflow.run(ship, [read_any(p) for p in paths], [read_any(p) for p in args.validate], opts)
     if res.report.get("verdict") == "inadequate":
