@@ -143,9 +143,11 @@ def residual_series(problem, z):
     of problem.data_residuals (output-error problems)."""
     preds = problem.predict(z)
     out, offset = [], 0
-    for p, pred in zip(problem.prepared, preds):
-        for c in p.channels:
-            d = np.asarray(pred[c["name"]]) - np.asarray(c["y"])
+    # the measurements the residuals use (a with_data copy keeps the first logs' in prepared)
+    data = getattr(problem, "data", None) or [[c["y"] for c in p.channels] for p in problem.prepared]
+    for p, pred, ys in zip(problem.prepared, preds, data):
+        for c, y in zip(p.channels, ys):
+            d = np.asarray(pred[c["name"]]) - np.asarray(y)
             if c["name"] == "psi":
                 d = np.arctan2(np.sin(d), np.cos(d))
             e = d / c["sigma"]
@@ -259,8 +261,8 @@ def _estimated_note(estimated):
     chans = sorted({k.split(":", 1)[-1] for k in estimated})
     return (f". Noise sigmas of {', '.join(chans)} ({len(estimated)} log channels) were estimated from these "
             "residuals: their "
-            "chi-square is 1 by construction (n_c (1 - p/N) degrees of freedom each), so for them the verdict "
-            "rests on whiteness")
+            "chi-square is 1 by construction (each channel's samples less its share of the p fitted parameters), "
+            "so for them the verdict rests on whiteness")
 
 
 def _message(verdict, chi2, worst):

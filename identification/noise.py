@@ -9,14 +9,17 @@ Levenberg-Marquardt), hold the parameters and set R to the residuals'
 covariance, and repeat until R settles. With R diagonal the second step is,
 per channel c,
 
-    sigma_c^2 = sum_k d_k^2 / (n_c - p n_c / N)
+    sigma_c^2 = sum_k d_k^2 / (n_c - h_c)
 
-d_k the SI residuals (heading wrapped), n_c the channel's samples, N all
-the fitted samples and p the free parameters (coefficients and nuisance
-parameters). Each sample carries its share p / N of the degrees of freedom
-the fit used, so when every channel is estimated sum e^2 / (N - p) = 1
-exactly (the overall reduced chi-square is then no test, which the adequacy
-section says; the verdict rests on whiteness for those channels). pool=True
+d_k the SI residuals (heading wrapped), n_c the channel's samples and h_c
+the degrees of freedom the fit took from them: the trace of the hat matrix
+J (J^T J)^-1 J^T over the channel's rows (exact for a linear model; they
+sum to p, the free parameters with the nuisance ones; the roll channel of
+an SR108 hull fit takes half of them, the rudder none). So when every
+channel is estimated sum e^2 / (N - p) = 1 exactly: the overall reduced
+chi-square is then no test, which the adequacy section says; the verdict
+rests on whiteness for those channels. Multiple shooting uses the uniform
+share h_c = p n_c / N. pool=True
 (default) gives a channel one sigma over all logs that estimate it (the same
 sensor on every run); pool=False one per log and channel.
 
@@ -54,32 +57,58 @@ TOLERANCE = 1e-3       # relaxation stops when no sigma moves by more than this 
 MAX_ROUNDS = 10
 
 
-def estimate_sigmas(residuals, n_free=0, n_data=None, pool=True):
+def estimate_sigmas(residuals, n_free=0, n_data=None, pool=True, leverage=None):
     """{key: sigma} from {key: SI residual array}, key = (log, channel).
 
-    n_free: parameters fitted to the data (each sample consumes n_free /
-    n_data degrees of freedom); n_data: samples they were fitted to (default:
-    all the residuals given). pool: one sigma per channel over the logs."""
+    Degrees of freedom of a key's residuals: its samples less its share of
+    the fitted parameters, leverage[key] (the trace of the hat matrix
+    J (J^T J)^-1 J^T over its rows, exact for a linear model) when given,
+    else n_free / n_data per sample (n_data: the samples the parameters were
+    fitted to, default all the residuals given). pool: one sigma per channel
+    over the logs (key[1] is the channel)."""
     sizes = {k: int(np.isfinite(np.asarray(v, dtype=float)).sum()) for k, v in residuals.items()}
     total = int(n_data if n_data is not None else sum(sizes.values()))
     share = float(n_free) / max(total, 1)
+    used = {k: (float(leverage[k]) if leverage is not None else share * sizes[k]) for k in residuals}
     sums = {k: float(np.nansum(np.asarray(v, dtype=float) ** 2)) for k, v in residuals.items()}
     groups = {}
     for k in residuals:
         groups.setdefault(k[1] if pool else k, []).append(k)
     out = {}
     for g, keys in groups.items():
-        dof = sum(sizes[k] * (1.0 - share) for k in keys)
-        if not dof > 0:
-            raise ParameterError(f"noise sigma of {', '.join(f'{a}:{b}' for a, b in keys)}: no degrees of freedom "
-                                 f"left ({sum(sizes[k] for k in keys)} samples, {n_free} free parameters over "
-                                 f"{total}); give the sigma (--sigmas log) or fit fewer parameters")
+        dof = sum(sizes[k] - used[k] for k in keys)
+        what = ", ".join(f"{a}:{b}" for a, b in keys)
+        if not dof > 0.5:
+            raise ParameterError(f"noise sigma of {what}: no degrees of freedom left ({sum(sizes[k] for k in keys)} "
+                                 f"samples, {sum(used[k] for k in keys):.3g} used by the {n_free} free parameters); "
+                                 "give the sigma (--sigmas log) or fit fewer parameters")
         sigma = math.sqrt(sum(sums[k] for k in keys) / dof)
         if not sigma > 0:
-            raise ParameterError(f"noise sigma of {', '.join(f'{a}:{b}' for a, b in keys)} estimated as 0: the "
-                                 "residuals vanish (noise-free data?); give the sigma in the sidecar")
+            raise ParameterError(f"noise sigma of {what} estimated as 0: the residuals vanish (noise-free "
+                                 "data?); give the sigma in the sidecar")
         for k in keys:
             out[k] = sigma
+    return out
+
+
+def leverages(problem, z):
+    """{(log index, channel): trace of the hat matrix over the channel's
+    rows} at z, from the problem's jacobian (priors included in J^T J);
+    None for a loss whose data rows are not its channels' (multiple shooting)."""
+    import jax.numpy as jnp
+
+    if problem.output_error_view() is not problem or not hasattr(problem, "prepared"):
+        return None
+    J = np.asarray(problem.compiled()[1](jnp.asarray(z))[0])
+    A_inv = np.linalg.pinv(J.T @ J, rcond=1e-12, hermitian=True)
+    D = J[: problem.n_data]
+    h = np.einsum("ij,jk,ik->i", D, A_inv, D)
+    out, off = {}, 0
+    for i, p in enumerate(problem.prepared):
+        for c in p.channels:
+            n = len(c["y"])
+            out[(i, c["name"])] = float(h[off: off + n].sum())
+            off += n
     return out
 
 
@@ -131,7 +160,7 @@ def with_starting_sigmas(logs, plan):
 
 
 def residuals_by_channel(problem, z):
-    """{(log name, channel): SI residuals (predicted - measured, heading
+    """{(log index, channel): SI residuals (predicted - measured, heading
     wrapped)} at z. A loss with its own residuals_by_channel (innovations of
     a filter) answers for itself."""
     if hasattr(problem, "residuals_by_channel"):
@@ -139,12 +168,13 @@ def residuals_by_channel(problem, z):
     view = problem.output_error_view()
     z = np.asarray(z, dtype=float)[: view.size]
     out = {}
-    for p, pred in zip(view.prepared, view.predict(z)):
-        for c in p.channels:
-            d = np.asarray(pred[c["name"]]) - np.asarray(c["y"])
+    data = getattr(view, "data", None) or [[c["y"] for c in p.channels] for p in view.prepared]
+    for i, (p, pred, ys) in enumerate(zip(view.prepared, view.predict(z), data)):   # data: with_data's
+        for c, y in zip(p.channels, ys):
+            d = np.asarray(pred[c["name"]]) - np.asarray(y)
             if c["name"] == "psi":
                 d = np.arctan2(np.sin(d), np.cos(d))
-            out[(p.log.name, c["name"])] = d
+            out[(i, c["name"])] = d
     return out
 
 
@@ -167,14 +197,18 @@ def relax(problem, fit, z0, plan, pool=True, tol=TOLERANCE, max_rounds=MAX_ROUND
     output-error view) carry `sigma_estimation`, the record of the rounds."""
     from identification.fit import FitResult
 
-    names = [lg.name for lg in problem.logs]
-    keys = [(n, c) for n, chans in zip(names, plan) for c in chans]
+    labels = log_labels(problem.logs)
+    keys = [(i, c) for i, chans in enumerate(plan) for c in chans]
     if not keys:
         return fit(problem, z0, max_iter)
     z = np.asarray(z0, dtype=float)
     rounds, history, iterations, elapsed = [], [], 0, 0.0
     res = None
-    start = {(n, c): v for n, sig in zip(names, current_sigmas(problem)) for c, v in sig.items() if (n, c) in keys}
+
+    def sigmas_of(pr):
+        return {(i, c): v for i, sig in enumerate(current_sigmas(pr)) for c, v in sig.items()}
+
+    start = sigmas_of(problem)
     for k in range(max_rounds):
         budget = None if max_iter is None else max(max_iter - iterations, 0)
         res = fit(problem, z, budget)
@@ -185,24 +219,27 @@ def relax(problem, fit, z0, plan, pool=True, tol=TOLERANCE, max_rounds=MAX_ROUND
         z = np.asarray(res.z, dtype=float)
         resid = residuals_by_channel(problem, z)
         view = problem.output_error_view()   # multiple shooting: its segment states are no data's freedom
-        new = estimate_sigmas({key: resid[key] for key in keys}, n_free=view.size, n_data=view.n_data, pool=pool)
-        old = {(n, c): v for n, sig in zip(names, current_sigmas(problem)) for c, v in sig.items()}
+        lev = leverages(problem, z)
+        new = estimate_sigmas({key: resid[key] for key in keys}, n_free=view.size, n_data=view.n_data, pool=pool,
+                              leverage=None if lev is None else {key: lev[key] for key in keys})
+        old = sigmas_of(problem)
         change = max(abs(new[key] / old[key] - 1.0) for key in keys)
         rounds.append({"round": k + 1, "iterations": res.iterations, "cost": res.cost, "max_change": change,
-                       "sigmas": {f"{a}:{b}": old[(a, b)] for a, b in keys}})
+                       "sigmas": {f"{labels[i]}:{c}": old[(i, c)] for i, c in keys}})
         if echo is not None:
             echo(f"jaxship fit: noise sigmas, relaxation round {k + 1}: {res.iterations} iterations, largest "
                  f"change of a sigma {100 * change:.3g}%")
         if change <= tol or res.status != "converged" or (max_iter is not None and iterations >= max_iter):
             break
-        per_log = [{c: new[(n, c)] for c in chans} for n, chans in zip(names, plan)]
-        problem = problem.with_sigmas(per_log)
+        problem = problem.with_sigmas([{c: new[(i, c)] for c in chans} for i, chans in enumerate(plan)])
     settled = rounds[-1]["max_change"] <= tol
-    record = {"method": "relaxation (Maine & Iliff): R = residual covariance per channel between fits, "
-                        "degrees of freedom n_c (1 - p / N)",
+    record = {"method": "relaxation (Maine & Iliff): R = residual covariance per channel between fits; degrees "
+                        "of freedom n_c - trace of the hat matrix over the channel's rows"
+                        + ("" if lev is not None else " (here n_c (1 - p / N))"),
               "pooled_over_logs": bool(pool), "rounds": rounds, "settled": settled, "tolerance": tol,
-              "estimated": {f"{a}:{b}": v for (a, b), v in ((key, old[key]) for key in keys)},
-              "start": {f"{a}:{b}": float(start[(a, b)]) for a, b in keys}}
+              "estimated": {f"{labels[i]}:{c}": old[(i, c)] for i, c in keys},
+              "start": {f"{labels[i]}:{c}": float(start[(i, c)]) for i, c in keys},
+              "degrees_of_freedom_used": None if lev is None else {f"{labels[i]}:{c}": lev[(i, c)] for i, c in keys}}
     problem.sigma_estimation = record
     view = problem.output_error_view()
     if view is not problem:
@@ -214,6 +251,12 @@ def relax(problem, fit, z0, plan, pool=True, tol=TOLERANCE, max_rounds=MAX_ROUND
                      elapsed, message)
 
 
+def log_labels(logs):
+    """Each log's name, made unique with its position where names repeat."""
+    names = [lg.name for lg in logs]
+    return [n if names.count(n) == 1 else f"{n}#{i + 1}" for i, n in enumerate(names)]
+
+
 def report_section(problem):
     """The report's "sigmas" section: per log and channel the sigma (SI) the
     fit weighted by and its source ("log", "log, importer's high-pass
@@ -221,18 +264,18 @@ def report_section(problem):
     record = getattr(problem, "sigma_estimation", None)
     estimated = set((record or {}).get("estimated", {}))
     logs = {}
-    for lg, sig in zip(problem.logs, current_sigmas(problem)):
+    for lg, label, sig in zip(problem.logs, log_labels(problem.logs), current_sigmas(problem)):
         guessed = set(lg.meta.get("sigmas_estimated") or {})
         rows = {}
         for c, v in sig.items():
-            key = f"{lg.name}:{c}"
+            key = f"{label}:{c}"
             source = "estimated" if key in estimated else ("log, importer's high-pass estimate" if c in guessed
                                                            else "log")
             row = {"sigma": v, "source": source}
             if key in estimated and record is not None:
                 row["start"] = record["start"][key]
             rows[c] = row
-        logs[lg.name] = rows
+        logs[label] = rows
     values = set((record or {}).get("estimated", {}).values())
     return {"logs": logs, "estimation": record, "n_estimated": len(values)}
 
