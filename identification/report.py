@@ -21,6 +21,12 @@ rel_se <= threshold) and "moved_orders_of_magnitude" (estimate / start
 outside [0.1, 10] or a sign change). "covariance" is the covariance-based
 covariance matrix of the free coefficients (theta units, order "names"),
 "covariance_robust" the Newey-West one.
+
+"sigmas" (identification.noise.report_section): per log and channel the
+noise sigma (SI) the fit weighted by and its source ("log", "log, importer's
+high-pass estimate" or "estimated"), and with --sigmas estimate (or auto on
+a log without sigmas) the relaxation's record: rounds, start and estimated
+values, degrees of freedom each channel's estimate lost to the fit.
 """
 
 from __future__ import annotations
