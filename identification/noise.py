@@ -159,6 +159,33 @@ def with_starting_sigmas(logs, plan):
     return out
 
 
+def fill_missing(logs, problem=None):
+    """Copies of logs (e.g. validation logs, predicted but not fitted) in which
+    every channel without a sigma gets one: the fit's estimate of that channel
+    (problem's weights, the first log that has it), else the high-pass guess.
+    Logs that have all their sigmas come back as they are."""
+    from identification.trials import TrialLog
+    from identification.trials.importer import estimate_sigma
+
+    fitted = {}
+    for sig in (current_sigmas(problem) if problem is not None else []):
+        for c, v in sig.items():
+            fitted.setdefault(c, v)
+    out = []
+    for lg in logs:
+        sig = dict(lg.meta.get("sigmas") or {})
+        missing = [c for c in lg.channels if c not in sig]
+        if not missing:
+            out.append(lg)
+            continue
+        for c in missing:
+            s = fitted.get(c, estimate_sigma(lg.columns[c]))
+            sig[c] = s if (math.isfinite(s) and s > 0) else 1.0
+        meta = {**lg.meta, "sigmas": sig, "sigmas_filled": missing}
+        out.append(TrialLog(lg.t, lg.columns, meta, lg.path, dict(lg.fine_inputs)))
+    return out
+
+
 def residuals_by_channel(problem, z):
     """{(log index, channel): SI residuals (predicted - measured, heading
     wrapped)} at z. A loss with its own residuals_by_channel (innovations of

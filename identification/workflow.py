@@ -285,6 +285,8 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
         out.ship = jaxship.load_ship(opts.out)   # it must load back; predictions use the ship as written
         out.files.append(str(opts.out))
         _say(opts, f"wrote {opts.out}")
+    if opts.sigmas != "log":   # logs predicted, not fitted, need no sigmas: the fit's estimates fill in
+        validation = noise.fill_missing(validation, result.problem)
     for key, group in (("fitted", logs if opts.predict_fitted else []), ("validation", list(validation))):
         pairs = []
         for lg in group:
