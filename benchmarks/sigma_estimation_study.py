@@ -152,11 +152,13 @@ def main(argv=None):
     covered = sum(r["covered"] for r in rows)
     total = sum(r["intervals"] for r in rows)
     out = {
-        "command": "python -m benchmarks.sigma_estimation_study " + " ".join(argv if argv is not None else sys.argv[1:]),
+        "command": "python -m benchmarks.sigma_estimation_study "
+                   + " ".join(argv if argv is not None else sys.argv[1:]),
         "seeds": args.seeds, "logs": list(LOGS), "duration_s": args.duration, "dt": args.dt,
         "free": names, "well_identified": [names[i] for i in well],
         "truth_sigmas": truth_sigmas,
-        "sigma_over_true": {c: {"min": min(v), "median": float(np.median(v)), "max": max(v)} for c, v in ratios.items()},
+        "sigma_over_true": {c: {"min": min(v), "median": float(np.median(v)), "max": max(v)}
+                            for c, v in ratios.items()},
         "max_sigma_error": max(abs(x - 1.0) for v in ratios.values() for x in v),
         "start_sigma_over_true": {c: float(np.median([r["start_sigma_over_true"][c] for r in rows])) for c in channels},
         "verdicts": {v: sum(r["verdict"] == v for r in rows) for v in adequacy.VERDICTS},

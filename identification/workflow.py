@@ -249,9 +249,11 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
     view = problem.output_error_view()
     rms_start = math.sqrt(2 * float(view.cost(np.asarray(z0)[: view.size])) / view.n_data)
     if any(sigma_plan):
-        raw = noise.relax(problem, lambda pr, z, budget: fit_problem(
-            pr, method=opts.method, z0=z, max_iter=budget, tol=opts.tol, checkpoint=opts.checkpoint,
-            progress=opts.progress), z0, sigma_plan, max_iter=opts.max_iter, echo=lambda m: _say(opts, m, file=sys.stderr))
+        def fit_round(pr, z, budget):
+            return fit_problem(pr, method=opts.method, z0=z, max_iter=budget, tol=opts.tol,
+                               checkpoint=opts.checkpoint, progress=opts.progress)
+        raw = noise.relax(problem, fit_round, z0, sigma_plan, max_iter=opts.max_iter,
+                          echo=lambda m: _say(opts, m, file=sys.stderr))
     else:
         raw = fit_problem(problem, method=opts.method, z0=z0, max_iter=opts.max_iter, tol=opts.tol,
                           checkpoint=opts.checkpoint, resume=opts.resume, progress=opts.progress)

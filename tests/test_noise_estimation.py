@@ -59,8 +59,7 @@ def test_sigmas_log_refuses_a_missing_sigma_and_auto_estimates_it():
     with pytest.raises(ParameterError, match=r"run7.*\br\b.*--sigmas estimate"):
         noise.channels_to_estimate([log], "log")
     assert noise.channels_to_estimate([log], "auto") == [["r"]]
-    assert noise.channels_to_estimate([log], "estimate") == [["r", "psi"]] or \
-        sorted(noise.channels_to_estimate([log], "estimate")[0]) == ["psi", "r"]
+    assert noise.channels_to_estimate([log], "estimate") == [["r", "psi"]]
     with pytest.raises(ParameterError, match="--sigmas"):
         workflow.check_options(workflow.Options(sigmas="guess"))
 
@@ -140,7 +139,6 @@ def test_cli_passes_sigmas_to_the_workflow(monkeypatch, tmp_path):
     """`jaxship fit --sigmas estimate` reaches workflow.Options (default auto); other values refused."""
     from types import SimpleNamespace
 
-    import jaxship
     from identification.trials import write_trial
     from jaxship import cli
 
@@ -162,4 +160,3 @@ def test_cli_passes_sigmas_to_the_workflow(monkeypatch, tmp_path):
     assert seen["opts"].sigmas == "auto"
     with pytest.raises(SystemExit):
         cli.main(["fit", "sr108", str(path), "--sigmas", "guess"])
-    del jaxship
