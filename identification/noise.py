@@ -188,8 +188,9 @@ def fill_missing(logs, problem=None):
 
 def residuals_by_channel(problem, z):
     """{(log index, channel): SI residuals (predicted - measured, heading
-    wrapped)} at z. A loss with its own residuals_by_channel (innovations of
-    a filter) answers for itself."""
+    wrapped)} at z. A loss with its own residuals_by_channel(z), same keys,
+    answers for itself (filter error: residuals whose mean square is the
+    R part of the innovation variance)."""
     if hasattr(problem, "residuals_by_channel"):
         return problem.residuals_by_channel(z)
     view = problem.output_error_view()
@@ -206,7 +207,10 @@ def residuals_by_channel(problem, z):
 
 
 def current_sigmas(problem):
-    """Per log (in order), {channel: sigma (SI)} the problem weights its channels by."""
+    """Per log (in order), {channel: sigma (SI)} the problem weights its channels by
+    (a loss whose R is not its output-error view's, filter error, answers with its sigmas())."""
+    if callable(getattr(problem, "sigmas", None)):
+        return problem.sigmas()
     view = problem.output_error_view()
     return [{c["name"]: float(c["sigma"]) for c in p.channels} for p in view.prepared]
 
