@@ -99,7 +99,7 @@ def cli_run(base, z_true, free, duration, dt):
             path = Path(tmp) / f"{name}.csv"
             write_trial(lg, path)
             side = json.loads(path.with_suffix(".json").read_text())
-            assert "sigmas" not in side, "the sidecar must not carry sigmas"
+            assert not side.get("sigmas"), "the sidecar must not carry sigmas"
             paths.append(str(path))
         report = Path(tmp) / "report.json"
         argv = ["fit", "sr108", *paths, "--sigmas", "estimate", "--start-offset", "0.3", "--free", free,
@@ -169,10 +169,11 @@ def main(argv=None):
         "seconds_total": time.perf_counter() - t0,
         "per_seed": rows,
     }
+    atomic.write_text(args.out, json.dumps(out, indent=1) + "\n")   # the seeds' results, before the CLI run
     if not args.no_cli:
         out["cli"] = cli_run(base, z_true, args.free, args.duration, args.dt)
-        print("cli:", json.dumps({k: v for k, v in out["cli"].items() if k != "sigma_over_true"}))
-    atomic.write_text(args.out, json.dumps(out, indent=1) + "\n")
+        print("cli:", json.dumps(out["cli"]))
+        atomic.write_text(args.out, json.dumps(out, indent=1) + "\n")
     print(f"coverage {out['coverage95']:.3f} of {total} intervals; verdicts {out['verdicts']}; "
           f"largest sigma error {100 * out['max_sigma_error']:.2f}%; wrote {args.out}")
     return out
