@@ -140,10 +140,27 @@ def autocorrelation(e, max_lag):
 
 def residual_series(problem, z):
     """[(log name, channel, row offset, normalised residuals)] in the row order
-    of problem.data_residuals (output-error problems)."""
+    of problem.data_residuals (output-error problems): the rows of the
+    problem's compiled residuals (heading wrapped, weighted by the sigmas in
+    use), so a report compiles nothing more than the fit did."""
+    import jax.numpy as jnp
+
+    if not hasattr(problem, "compiled"):
+        return _predicted_series(problem, z)
+    r = np.asarray(problem.compiled()[0](jnp.asarray(np.asarray(z, dtype=float))))
+    out, offset = [], 0
+    for p in problem.prepared:
+        for c in p.channels:
+            n = len(c["y"])
+            out.append((p.log.name, c["name"], offset, r[offset: offset + n]))
+            offset += n
+    return out
+
+
+def _predicted_series(problem, z):
+    """residual_series from problem.predict (a problem without compiled residuals)."""
     preds = problem.predict(z)
     out, offset = [], 0
-    # the measurements the residuals use (a with_data copy keeps the first logs' in prepared)
     data = getattr(problem, "data", None) or [[c["y"] for c in p.channels] for p in problem.prepared]
     for p, pred, ys in zip(problem.prepared, preds, data):
         for c, y in zip(p.channels, ys):

@@ -191,19 +191,15 @@ def residuals_by_channel(problem, z):
     wrapped)} at z. A loss with its own residuals_by_channel(z), same keys,
     answers for itself (filter error: residuals whose mean square is the
     R part of the innovation variance)."""
+    from identification.adequacy import residual_series
+
     if hasattr(problem, "residuals_by_channel"):
         return problem.residuals_by_channel(z)
     view = problem.output_error_view()
     z = np.asarray(z, dtype=float)[: view.size]
-    out = {}
-    data = getattr(view, "data", None) or [[c["y"] for c in p.channels] for p in view.prepared]
-    for i, (p, pred, ys) in enumerate(zip(view.prepared, view.predict(z), data)):   # data: with_data's
-        for c, y in zip(p.channels, ys):
-            d = np.asarray(pred[c["name"]]) - np.asarray(y)
-            if c["name"] == "psi":
-                d = np.arctan2(np.sin(d), np.cos(d))
-            out[(i, c["name"])] = d
-    return out
+    sigma = [c["sigma"] for p in view.prepared for c in p.channels]
+    index = [i for i, p in enumerate(view.prepared) for _ in p.channels]
+    return {(i, ch): e * s for i, s, (_, ch, _, e) in zip(index, sigma, residual_series(view, z))}
 
 
 def current_sigmas(problem):

@@ -40,19 +40,16 @@ import numpy as np
 
 def channel_rms(problem, z):
     """Per log, per channel: RMS residual in units of the declared sigma and in SI."""
-    preds = problem.predict(z) if hasattr(problem, "predict") else None
+    from identification.adequacy import residual_series
+
+    if not hasattr(problem, "predict"):
+        return {}
     out = {}
-    if preds is None:
-        return out
-    for p, pred in zip(problem.prepared, preds):
-        rows = {}
-        for c in p.channels:
-            d = pred[c["name"]] - c["y"]
-            if c["name"] == "psi":
-                d = np.arctan2(np.sin(d), np.cos(d))
-            rms = float(np.sqrt(np.mean(d**2)))
-            rows[c["name"]] = {"rms": rms, "rms_over_sigma": rms / c["sigma"], "samples": int(len(d))}
-        out[p.log.name] = rows
+    sigma = {(p.log.name, c["name"]): c["sigma"] for p in problem.prepared for c in p.channels}
+    for log, ch, _, e in residual_series(problem, z):
+        rms_sigma = float(np.sqrt(np.mean(np.asarray(e) ** 2)))
+        out.setdefault(log, {})[ch] = {"rms": rms_sigma * sigma[(log, ch)], "rms_over_sigma": rms_sigma,
+                                       "samples": int(len(e))}
     return out
 
 

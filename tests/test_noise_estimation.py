@@ -84,9 +84,8 @@ def withheld_fit(sr108):
                           meta={"name": "zz20", "initial_state": {f: float(getattr(x0, f)) for f in
                                                                   ("u", "v", "r", "p", "phi", "psi", "x", "y")}})
     log.meta.pop("sigmas")
-    # the same log also as a validation log: predicted, it needs no sigmas (noise.fill_missing)
-    return workflow.run(sr108, [log], [log], options=workflow.Options(free="N_v,N_r", start_offset=0.2, seed=1,
-                                                                      progress=False))
+    return workflow.run(sr108, [log], options=workflow.Options(free="N_v,N_r", start_offset=0.2, seed=1,
+                                                               progress=False))
 
 
 def test_withheld_sigmas_are_estimated_and_reported(withheld_fit):
@@ -106,7 +105,10 @@ def test_withheld_sigmas_are_estimated_and_reported(withheld_fit):
     assert rep["adequacy"]["reduced_chi2"] == pytest.approx(1.0, abs=0.01)
     assert "noise sigmas ESTIMATED" in withheld_fit.text
     assert all(c["ci_covers_true"] for c in rep["coefficients"].values())
-    assert len(withheld_fit.validation) == 1 and withheld_fit.validation[0]["rms_psi_deg"] < 0.5
+    # a validation log without sigmas (predicted, not fitted) gets the fit's estimates
+    (filled,) = noise.fill_missing([withheld_fit.problem.logs[0].__class__(
+        withheld_fit.problem.logs[0].t, withheld_fit.problem.logs[0].columns, {"name": "v"})], withheld_fit.problem)
+    assert filled.meta["sigmas"] == pytest.approx({c: r["sigma"] for c, r in rows.items()})
 
 
 def test_with_sigmas_rescales_rows_without_recompiling(withheld_fit):
