@@ -21,6 +21,12 @@ rel_se <= threshold) and "moved_orders_of_magnitude" (estimate / start
 outside [0.1, 10] or a sign change). "covariance" is the covariance-based
 covariance matrix of the free coefficients (theta units, order "names"),
 "covariance_robust" the Newey-West one.
+
+"sigmas" (identification.noise.report_section): per log and channel the
+noise sigma (SI) the fit weighted by and its source ("log", "log, importer's
+high-pass estimate" or "estimated"), and with --sigmas estimate (or auto on
+a log without sigmas) the relaxation's record: rounds, start and estimated
+values, degrees of freedom each channel's estimate lost to the fit.
 """
 
 from __future__ import annotations
@@ -34,19 +40,16 @@ import numpy as np
 
 def channel_rms(problem, z):
     """Per log, per channel: RMS residual in units of the declared sigma and in SI."""
-    preds = problem.predict(z) if hasattr(problem, "predict") else None
+    from identification.adequacy import residual_series
+
+    if not hasattr(problem, "predict"):
+        return {}
     out = {}
-    if preds is None:
-        return out
-    for p, pred in zip(problem.prepared, preds):
-        rows = {}
-        for c in p.channels:
-            d = pred[c["name"]] - c["y"]
-            if c["name"] == "psi":
-                d = np.arctan2(np.sin(d), np.cos(d))
-            rms = float(np.sqrt(np.mean(d**2)))
-            rows[c["name"]] = {"rms": rms, "rms_over_sigma": rms / c["sigma"], "samples": int(len(d))}
-        out[p.log.name] = rows
+    sigma = {(p.log.name, c["name"]): c["sigma"] for p in problem.prepared for c in p.channels}
+    for log, ch, _, e in residual_series(problem, z):
+        rms_sigma = float(np.sqrt(np.mean(np.asarray(e) ** 2)))
+        out.setdefault(log, {})[ch] = {"rms": rms_sigma * sigma[(log, ch)], "rms_over_sigma": rms_sigma,
+                                       "samples": int(len(e))}
     return out
 
 
@@ -113,6 +116,7 @@ def build_report(result, ident, truth=None, notes=(), command=None, adequacy=Non
         "residuals": channel_rms(problem, result.z),
         "history": result.history,
         "truth": None if truth is None else truth.name,
+        "sigmas": _sigmas(problem),
     }
 
 
@@ -127,6 +131,15 @@ def _zigzag_reading(log) -> dict:
         return {"zigzag": describe.describe_zigzag(log, warn=False).as_dict()}
     except ValueError as e:
         return {"zigzag": {"error": str(e)}}
+
+
+def _sigmas(problem):
+    """The noise sigmas the fit weighted by and where each came from (identification.noise)."""
+    from identification import noise
+    try:
+        return noise.report_section(problem)
+    except (AttributeError, NotImplementedError):   # a loss without channels (equation error)
+        return None
 
 
 def write_report(rep, path):
@@ -216,6 +229,10 @@ def report_text(rep) -> str:
         comb = " ".join(f"{v:+.2f}*{k}" for k, v in w["combination"])
         L.append(f"  weak combination (+-{w['sd_relative']:.3g} relative): {comb}")
         L.append(f"      would help: {w['suggest']}")
+    if rep.get("sigmas"):
+        from identification import noise
+        L.append("")
+        L.extend(noise.report_lines(rep["sigmas"]))
     L.append("")
     L.append("  residual RMS / sigma per channel:")
     for log, rows in rep["residuals"].items():
@@ -223,10 +240,12 @@ def report_text(rep) -> str:
     if ad is not None:
         L.append("")
         L.append(f"  adequacy: reduced chi-square {ad['reduced_chi2']:.3g} overall; per channel "
-                 f"chi2 / lag-1 autocorrelation / Ljung-Box p (white if p >= {ad['alpha_per_channel']:.2g}):")
+                 f"chi2 / lag-1 autocorrelation / Ljung-Box p (permutation; white if p >= "
+                 f"{ad['alpha_per_channel']:.2g}):")
         for log, rows in ad["channels"].items():
             L.append(f"    {log:<18} " + " ".join(
-                f"{k}={v['reduced_chi2']:.3g}/{v['lag1_autocorrelation']:.2f}/{v['ljung_box_p']:.2g}"
+                f"{k}={v['reduced_chi2']:.3g}/{v['lag1_autocorrelation']:.2f}/"
+                + ("<" if v.get("ljung_box_p_floor") else "") + f"{v['ljung_box_p']:.2g}"
                 + ("" if v["white"] else "*") for k, v in rows.items()))
         L.append(f"  verdict: {ad['verdict'].upper()}" + ("  (* = correlated residuals)" if ad["non_white"] else ""))
     if rep.get("initial_state"):

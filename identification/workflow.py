@@ -41,7 +41,7 @@ import numpy as np
 
 import jaxship
 from identification.fit import fit as fit_problem
-from identification import losses, report as report_mod, uncertainty
+from identification import losses, noise, report as report_mod, uncertainty
 from jaxship import atomic
 from identification.trials.inputs import CHOICES as RUDDER_CHOICES, choose_rudder
 from identification.trials.prepare import PreparedLog
@@ -99,6 +99,7 @@ class Options:
     rudder_input: str = "auto"        # "auto" | "command" | "measured" | "retimed" | "estimated" (trials.inputs)
     validate_rudder: str = "logged"   # validation logs: "logged" rudder prescribed, or "zigzag" (zigzag logs
                                       # closed loop, identification.validation.zigzag_replay)
+    sigmas: str = "auto"              # noise sigmas: "auto" | "log" | "estimate" (identification.noise)
 
 
 @dataclass
@@ -205,6 +206,11 @@ def run(ship: jaxship.Ship | str | Path, logs: Iterable, validation: Iterable = 
         warnings.extend(plausibility(lg, ship))
     for lg in [*logs, *validation]:
         warnings.extend(reading_warnings(lg))   # a zigzag's manoeuvre field against its data
+    sigma_plan = noise.channels_to_estimate(logs, opts.sigmas)
+    logs = noise.with_starting_sigmas(logs, sigma_plan)
+    if any(sigma_plan) and opts.resume:
+        raise ParameterError("--resume with estimated noise sigmas (--sigmas): the relaxation restarts from its "
+                             "first round; run without --resume")
     if redundant:
         notes.append("fixed at the ship file's values, because the trials cannot separate them from the free "
                      "terms (exact products; --keep-redundant frees them): "
@@ -255,8 +261,15 @@ def run(ship: jaxship.Ship | str | Path, logs: Iterable, validation: Iterable = 
         _say(opts, f"jaxship fit: WARNING: {w}", file=sys.stderr)
     view = problem.output_error_view()
     rms_start = math.sqrt(2 * float(view.cost(np.asarray(z0)[: view.size])) / view.n_data)
-    raw = fit_problem(problem, method=opts.method, z0=z0, max_iter=opts.max_iter, tol=opts.tol,
-                      checkpoint=opts.checkpoint, resume=opts.resume, progress=opts.progress)
+    if any(sigma_plan):
+        def fit_round(pr, z, budget):
+            return fit_problem(pr, method=opts.method, z0=z, max_iter=budget, tol=opts.tol,
+                               checkpoint=opts.checkpoint, progress=opts.progress)
+        raw = noise.relax(problem, fit_round, z0, sigma_plan, max_iter=opts.max_iter,
+                          echo=lambda m: _say(opts, m, file=sys.stderr))
+    else:
+        raw = fit_problem(problem, method=opts.method, z0=z0, max_iter=opts.max_iter, tol=opts.tol,
+                          checkpoint=opts.checkpoint, resume=opts.resume, progress=opts.progress)
     result = raw.as_output_error()
     ident = uncertainty.analyse(result.problem, result.z, threshold=opts.threshold)
     init_report = (result.problem.initial_state_report(result.z)
@@ -278,6 +291,8 @@ def run(ship: jaxship.Ship | str | Path, logs: Iterable, validation: Iterable = 
         fitted.meta.update(opts.meta)
     out = WorkflowResult(ship, truth, free, notes, priors, raw, result, ident, rep, text, fitted, rms_start,
                          math.sqrt(2 * result.cost / view.n_data))
+    if opts.sigmas != "log":   # logs predicted, not fitted, need no sigmas: the fit's estimates fill in
+        validation = noise.fill_missing(validation, result.problem)
     _write_outputs(out, result, rep, fitted, logs, validation, ship, opts)
     if result.status != "converged":
         _say(opts, f"jaxship fit: NOT converged ({result.status}: {result.message})", file=sys.stderr)
@@ -420,6 +435,8 @@ def check_options(opts):
         raise ParameterError(f"initial_state (--initial-state) = {opts.initial_state!r}: one of {INITIAL_STATES}")
     if opts.rudder_input not in RUDDER_CHOICES:
         raise ParameterError(f"rudder_input (--rudder-input) = {opts.rudder_input!r}: one of {RUDDER_CHOICES}")
+    if opts.sigmas not in noise.CHOICES:
+        raise ParameterError(f"sigmas (--sigmas) = {opts.sigmas!r}: one of {noise.CHOICES}")
     if opts.validate_rudder not in VALIDATE_RUDDER:
         raise ParameterError(f"validate_rudder (--validate-rudder) = {opts.validate_rudder!r}: "
                              f"one of {VALIDATE_RUDDER}")
