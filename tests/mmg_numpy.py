@@ -8,6 +8,13 @@ N'_H, and the 3x3 mass matrix of eq. 4 solved with numpy.linalg.solve.
 Inputs are SI (u, v at midship in m/s; r in rad/s; delta in rad; n_P in rps)
 and a dict of the paper's parameters (names as in jaxship's ship file, with
 lengths x_P, x_R, x_H, l_R as fractions of L, as the paper's primes).
+
+The optional single-screw terms (jaxship.models.mmg's header; absent keys are 0,
+which is the paper): with sigma the propeller's rotation (+1 right-handed) and
+s = sqrt(1 + 8 K_T / (pi J_P^2)) the slipstream factor,
+    delta_P = -sigma swirl_delta (1 - 1/s)     added to the rudder's inflow angle,
+    kappa on the side of the rudder angle: kappa (1 + sigma kappa_side) for
+    delta >= 0, kappa (1 - sigma kappa_side) for delta < 0.
 """
 
 from __future__ import annotations
@@ -47,15 +54,19 @@ def mmg3_accelerations(prm, u, v_m, r, delta, n_P):
     T = rho * n_P ** 2 * D_P ** 4 * K_T
     X_P = (1.0 - prm["t_P"]) * T
 
-    # rudder, eq. 17-30
+    # rudder, eq. 17-30, with the optional single-screw terms
+    sigma = prm.get("rotation", 0.0)
+    slip = math.sqrt(1.0 + 8.0 * K_T / (math.pi * J_P ** 2))
+    side = 1.0 if delta >= 0 else -1.0
+    kappa = prm["kappa"] * (1.0 + side * sigma * prm.get("kappa_side", 0.0))
+    swirl = -sigma * prm.get("swirl_delta", 0.0) * (slip - 1.0) / slip
     eta = D_P / prm["H_R"]
     u_P = (1.0 - w_P) * u
-    u_R = prm["epsilon"] * u_P * math.sqrt(
-        eta * (1.0 + prm["kappa"] * (math.sqrt(1.0 + 8.0 * K_T / (math.pi * J_P ** 2)) - 1.0)) ** 2 + (1.0 - eta))
+    u_R = prm["epsilon"] * u_P * math.sqrt(eta * (1.0 + kappa * (slip - 1.0)) ** 2 + (1.0 - eta))
     beta_R = beta - prm["l_R"] * r_p
     gamma_R = prm["gamma_neg"] if beta_R < 0 else prm["gamma_pos"]
     v_R = U * gamma_R * beta_R
-    alpha_R = delta - math.atan(v_R / u_R)
+    alpha_R = delta + prm.get("delta_0", 0.0) + swirl - math.atan(v_R / u_R)
     U_R2 = u_R ** 2 + v_R ** 2
     F_N = 0.5 * rho * prm["A_R"] * U_R2 * prm["f_alpha"] * math.sin(alpha_R)
     X_R = -(1.0 - prm["t_R"]) * F_N * math.sin(delta)

@@ -46,20 +46,144 @@ def _random_states(rng, k):
     return out
 
 
+# the single-screw terms switched on (a right-handed propeller), with a static offset as well: sizes a few
+# times what the MARIN fits give, so that every term is well above the 1e-10 of the comparison
+ASYM = {"rotation": 1.0, "swirl_delta": 2.0 * DEG, "kappa_side": 0.15, "delta_0": 0.4 * DEG}
+
+
 def test_three_dof_equals_independent_numpy_transcription():
     """roll held at zero: u_dot, v_dot, r_dot equal tests/mmg_numpy.py to 1e-10 (relative to the
-    largest of the three in its own units; float64), at 240 states of every regime."""
+    largest of the three in its own units; float64), at 240 states of every regime, for the
+    published set and for it with the single-screw terms (ASYM: catches a wrong swirl offset,
+    side switch or sign of the rotation in either transcription)."""
+    for extra in ({}, ASYM):
+        P = {**SHIP.params, **{k: jnp.float64(v) for k, v in extra.items()}}
+        prm = {k: float(v) for k, v in P.items()}
+        rng = np.random.default_rng(14)
+        for st in _random_states(rng, 240):
+            ours = np.asarray(ACC(P, _state(**st)))
+            ref = np.array(mmg3_accelerations(prm, st["u"], st["v"], st["r"], st["delta"], st["n"] / 60.0))
+            mine = ours[[0, 1, 3]]
+            scale = np.array([1.0, 1.0, 1.0 / prm["L"]]) * np.max(np.abs(ref * np.array([1.0, 1.0, prm["L"]])))
+            err = np.max(np.abs(mine - ref) / scale)
+            assert err < 1e-10, (extra, st, mine, ref)
+            assert np.all(np.isfinite(ours))
+
+
+def _rudder_normal_force_before_the_option(P, U, u_P, n2KT, beta, r_prime, delta):
+    """mmg.rudder_normal_force as it was before [propeller_rudder] (frozen copy, for the test below)."""
+    D = P["D_P"]
+    eta = D / P["H_R"]
+    slip = jnp.sqrt(1.0 + 8.0 * n2KT * D**2 / (math.pi * u_P**2))
+    u_R = P["epsilon"] * u_P * jnp.sqrt(eta * (1.0 + P["kappa"] * (slip - 1.0)) ** 2 + 1.0 - eta)
+    beta_R = beta - P["l_R"] * r_prime
+    v_R = U * jnp.where(beta_R < 0.0, P["gamma_neg"], P["gamma_pos"]) * beta_R
+    alpha_R = delta + P["delta_0"] - jnp.arctan(v_R / u_R)
+    return 0.5 * P["rho"] * P["A_R"] * (u_R**2 + v_R**2) * P["f_alpha"] * jnp.sin(alpha_R)
+
+
+def test_zero_single_screw_terms_are_the_symmetric_model_bit_for_bit():
+    """With swirl_delta = kappa_side = 0 the rudder force is the one before the option existed,
+    to the last bit, for rotation 0, +1 and -1 (the default ships' results cannot change), in the
+    same process (no stored floats). Catches an asymmetry term that leaks when its coefficient is 0
+    (e.g. an offset not multiplied by swirl_delta, or kappa scaled by 1 + sigma)."""
+    P = SHIP.params
+    args = jax.jit(lambda P, s: _force_args(P, s))
+    new = jax.jit(lambda P, a: mmg.rudder_normal_force(P, *a))
+    old = jax.jit(lambda P, a: _rudder_normal_force_before_the_option(P, *a))
+    rng = np.random.default_rng(5)
+    for st in _random_states(rng, 40):
+        a = args(P, _state(**st))
+        ref = np.asarray(old(P, a))
+        for rotation in (0.0, 1.0, -1.0):
+            Q = {**P, "rotation": jnp.float64(rotation)}
+            assert np.asarray(new(Q, a)) == ref, (rotation, st)
+    assert float(P["rotation"]) == 0.0 and float(P["swirl_delta"]) == 0.0 and float(P["kappa_side"]) == 0.0
+
+
+def _force_args(P, s):
+    """The arguments of mmg.rudder_normal_force at state s (as mmg.forces computes them)."""
+    L = P["L"]
+    U = jnp.sqrt(s.u**2 + s.v**2)
+    beta, r1 = jnp.arctan(-s.v / s.u), s.r * L / U
+    u_P, _, n2KT = mmg.propeller(P, s.u, beta, r1, (1.0 + P["rpm_excess"]) * s.n / 60.0)
+    return U, u_P, n2KT, beta, r1, s.delta
+
+
+def test_left_handed_propeller_is_the_mirror_image_of_the_right_handed():
+    """The single-screw terms change sign with the propeller's rotation: with the hull's own asymmetry
+    removed (gamma_R, C_2 equal on both sides), the left-handed ship (rotation -1) at the mirrored
+    state has the mirrored accelerations of the right-handed one, while the right-handed ship is not
+    mirror-symmetric. Catches a term that ignores the rotation, or a side switch on the wrong sign."""
+    P = dict(SHIP.params)
+    sym = {**P, "gamma_neg": P["gamma_pos"], "C_2_neg": P["C_2_pos"],
+           **{k: jnp.float64(v) for k, v in ASYM.items() if k != "delta_0"}}
+    right, left = {**sym, "rotation": jnp.float64(1.0)}, {**sym, "rotation": jnp.float64(-1.0)}
+    rng = np.random.default_rng(8)
+    for st in _random_states(rng, 40):
+        if st["delta"] == 0.0:
+            continue
+        a = np.asarray(ACC(right, _state(**st, p=0.001, phi=0.02)))
+        mirrored = dict(st, v=-st["v"], r=-st["r"], delta=-st["delta"])
+        b = np.asarray(ACC(left, _state(**mirrored, p=-0.001, phi=-0.02)))
+        np.testing.assert_allclose(b, a * np.array([1, -1, -1, -1]), rtol=1e-12, atol=1e-15)
+    st = dict(u=7.5, v=-1.0, r=0.004, delta=10 * DEG, n=90.0)
+    a = np.asarray(ACC(right, _state(**st)))
+    b = np.asarray(ACC(right, _state(**dict(st, v=1.0, r=-0.004, delta=-10 * DEG))))
+    assert abs(b[3] + a[3]) > 1e-2 * abs(a[3])
+
+
+def test_single_screw_terms_follow_the_propeller_loading():
+    """Straight ahead (beta = r = 0, so v_R = 0) the terms are what the header's equations give for
+    the loading, with the slipstream factor s computed here from K_T(J_P) (not from the model):
+    the swirl offset alone puts F_N = 1/2 rho A_R u_R^2 f_alpha sin(-swirl_delta (1 - 1/s)) on the
+    rudder at delta = 0, which grows with the shaft speed and vanishes where K_T = 0 (s = 1); the
+    side term alone makes |F_N(+10 deg)| / |F_N(-10 deg)| = u_R(kappa(1 + k))^2 / u_R(kappa(1 - k))^2,
+    which is 1 where the propeller is unloaded and grows with the loading. Catches a term that does
+    not scale with the loading (a static offset), or scales with another power of s."""
     P = SHIP.params
     prm = {k: float(v) for k, v in P.items()}
-    rng = np.random.default_rng(14)
-    for st in _random_states(rng, 240):
-        ours = np.asarray(ACC(P, _state(**st)))
-        ref = np.array(mmg3_accelerations(prm, st["u"], st["v"], st["r"], st["delta"], st["n"] / 60.0))
-        mine = ours[[0, 1, 3]]
-        scale = np.array([1.0, 1.0, 1.0 / prm["L"]]) * np.max(np.abs(ref * np.array([1.0, 1.0, prm["L"]])))
-        err = np.max(np.abs(mine - ref) / scale)
-        assert err < 1e-10, (st, mine, ref)
-        assert np.all(np.isfinite(ours))
+    fn = jax.jit(lambda P, s: mmg.rudder_normal_force(P, *_force_args(P, s)))
+    u, D, eta = 7.0, prm["D_P"], prm["D_P"] / prm["H_R"]
+    u_P = (1.0 - prm["w_P0"]) * u
+    J0 = -prm["k_1"] / (2 * prm["k_2"]) - math.sqrt((prm["k_1"] / (2 * prm["k_2"])) ** 2 - prm["k_0"] / prm["k_2"])
+    n_unloaded = 60.0 * u_P / (J0 * D)         # rpm at which K_T(J_P) = 0
+
+    def slip_factor(n):
+        J = u_P / (n / 60.0 * D)
+        K_T = prm["k_0"] + prm["k_1"] * J + prm["k_2"] * J**2
+        return math.sqrt(1.0 + 8.0 * K_T / (math.pi * J**2))
+
+    def u_R(kappa, s):
+        return prm["epsilon"] * u_P * math.sqrt(eta * (1.0 + kappa * (s - 1.0)) ** 2 + 1.0 - eta)
+
+    q = 0.5 * prm["rho"] * prm["A_R"] * prm["f_alpha"]
+    swirl = {**P, "rotation": jnp.float64(1.0), "swirl_delta": jnp.float64(2.0 * DEG)}
+    side = {**P, "rotation": jnp.float64(1.0), "kappa_side": jnp.float64(0.1)}
+    offsets, ratios = [], []
+    for n in (n_unloaded, 60.0, 90.0, 120.0):
+        s = slip_factor(n)
+        got = float(fn(swirl, _state(u, 0.0, 0.0, 0.0, n)))
+        want = q * u_R(prm["kappa"], s) ** 2 * math.sin(-2.0 * DEG * (1.0 - 1.0 / s))
+        assert got == pytest.approx(want, rel=1e-10, abs=1e-9 * q * u**2)
+        offsets.append(-got)
+        plus, minus = (float(fn(side, _state(u, 0.0, 0.0, d, n))) for d in (10 * DEG, -10 * DEG))
+        ratio = -plus / minus
+        assert ratio == pytest.approx((u_R(prm["kappa"] * 1.1, s) / u_R(prm["kappa"] * 0.9, s)) ** 2, rel=1e-10)
+        ratios.append(ratio)
+    assert abs(offsets[0]) < 1e-9 * q * u**2 and ratios[0] == pytest.approx(1.0, abs=1e-12)   # unloaded
+    assert np.all(np.diff(offsets) > 0) and np.all(np.diff(ratios) > 0)
+    assert 1.05 < ratios[2] < 1.25      # about 15% per side at the approach loading with kappa_side 0.1
+
+
+def test_single_screw_parameters_are_checked():
+    """A rotation other than +-1/0, a term given without a rotation, and |kappa_side| >= 1 are refused
+    with the section and key named."""
+    P = SHIP.params
+    assert mmg.validate_params({**P, "rotation": 2.0})[0].startswith("[propeller_rudder] rotation")
+    assert "rotation = 1" in mmg.validate_params({**P, "swirl_delta": 0.01})[0]
+    assert mmg.validate_params({**P, "rotation": 1.0, "kappa_side": 1.0})[0].startswith("[propeller_rudder] kappa_side")
+    assert not mmg.validate_params({**P, "rotation": -1.0, "swirl_delta": 0.01, "kappa_side": -0.2})
 
 
 def test_transcription_differs_when_a_coefficient_differs():

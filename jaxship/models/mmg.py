@@ -68,6 +68,44 @@ Rudder (Y&Y eq. 17-30):
 
   (8 K_T/(pi J_P^2) = 8 n_P^2 K_T D_P^2 / (pi u_P^2), as for the thrust.)
 
+Single-screw asymmetry (optional section [propeller_rudder], ours; every term is 0 by default, and
+then the rudder force is the paper's to the last bit): the propeller's slipstream at the rudder
+is not symmetric for one screw. In Y&Y that asymmetry appears only as gamma_R's two values
+(beta_R < 0 and > 0, as the captive tests measured them); the terms below add the propeller-loading-dependent part, with sigma = rotation (+1 a right-handed
+propeller, turning clockwise seen from astern; -1 left-handed; 0 none) and the slipstream factor
+s = sqrt(1 + 8 K_T/(pi J_P^2)) of the actuator disc (s = 1 unloaded; s - 1 = 4 K_T/(pi J_P^2)
+for light loading):
+
+    delta_P = -sigma swirl_delta (1 - 1/s)            (propeller swirl: an inflow-angle offset)
+    kappa_R = kappa (1 + sigma kappa_side sgn(delta)) (side-dependent slipstream; sgn(0) = +1)
+    alpha_R = delta + delta_0 + delta_P - atan(v_R / u_R),  u_R with kappa_R for kappa
+
+  * delta_P: the swirl of the slipstream turns the inflow at the rudder by an angle that grows
+    with the propeller loading. By momentum theory the tangential velocity far behind the disc
+    is v_t = Q / (mdot r_bar), the axial increment Delta u = T / mdot, so the swirl angle is
+    v_t / u_inf = (K_Q D / (K_T r_bar)) (Delta u / u_inf) with Delta u / u_inf = 1 - 1/s. Above
+    and below the shaft it has opposite signs; what is left on the whole rudder (its span above
+    and below the shaft, the hull's vertical wake gradient) is a fraction that the ship's
+    geometry fixes: swirl_delta (rad) lumps that fraction and K_Q D/(K_T r_bar) into one
+    constant, the offset at infinite loading. Positive swirl_delta with a right-handed propeller
+    turns the bow to port (the upper part of the rudder, in the swirl moving to starboard,
+    dominating: the single-screw ship that needs starboard helm to hold a straight course).
+  * kappa_R: the slipstream's contribution to the rudder inflow speed differs with the side to
+    which the rudder is put (the rudder's suction side with or against the swirl). It
+    multiplies only the propeller-induced part kappa (s - 1), so it too vanishes unloaded and
+    grows with the loading. The issue-14 experiment (datasets/kvlcc2_mmg_asymmetry.py) found a
+    rudder normal force 5% stronger to one side (k_side 0.050-0.057, split and in-sample
+    alike); at the KVLCC2's approach loading (s ~ 2.8) that is kappa_side ~ 0.06.
+  * Both change sign with the propeller's rotation (sigma): a left-handed ship is the mirror
+    image of the right-handed one (tests/test_mmg.py).
+  Sources: the asymmetry of the flow at the rudder from the propeller's rotation, and the
+  side-dependent flow straightening, are Y&Y's (gamma_R); the dependence on the loading is the
+  actuator disc's (the same s as in Y&Y eq. 25); the single-screw asymmetry studies of Kijima
+  et al. (1990) and Khanfir, Hasegawa et al. (2011, J. Mar. Sci. Technol.) treat the rudder
+  inflow as depending on the propeller loading and the side. Those two papers were not at hand
+  (not in the reference collection); the forms above are our own, built on the MMG slipstream
+  model, and their constants are identified from free-running trials (docs/kvlcc2.md).
+
 Roll, the 4-DOF extension (seed eq. 14-19 with the body origin's vertical
 position at G, so z_G = 0 and the rigid body has no sway-roll coupling; G
 lies d - KG below the waterline):
@@ -135,6 +173,8 @@ OPTIONAL = {
     "restoring": ("GZ_phi3", "GZ_phi5"),                     # m per rad^3, rad^5
     "asymmetry": ("delta_0",),                               # rad
     "propeller": ("rpm_excess",),                            # n_P = (1 + rpm_excess) n / 60
+    # single-screw asymmetry: rotation +1 right-handed, -1 left-handed (0: none); swirl_delta rad, kappa_side -
+    "propeller_rudder": ("rotation", "swirl_delta", "kappa_side"),
 }
 
 
@@ -159,15 +199,25 @@ def propeller(P, u, beta, r_prime, n_rps):
     return u_P, X_P, n2KT
 
 
+def propeller_asymmetry(P, slip, delta):
+    """(delta_P rad, kappa_R): the single-screw terms of the header, from the slipstream factor
+    slip = sqrt(1 + 8 K_T/(pi J_P^2)) and the rudder angle; (0, kappa) when rotation is 0."""
+    sigma = P["rotation"]
+    delta_P = -sigma * P["swirl_delta"] * (1.0 - 1.0 / slip)
+    kappa_R = P["kappa"] * (1.0 + sigma * P["kappa_side"] * jnp.where(delta < 0.0, -1.0, 1.0))
+    return delta_P, kappa_R
+
+
 def rudder_normal_force(P, U, u_P, n2KT, beta, r_prime, delta):
-    """F_N (N) of Y&Y eq. 24-30."""
+    """F_N (N) of Y&Y eq. 24-30 (with the optional single-screw terms of the header)."""
     D = P["D_P"]
     eta = D / P["H_R"]
     slip = jnp.sqrt(1.0 + 8.0 * n2KT * D**2 / (math.pi * u_P**2))          # sqrt(1 + 8 K_T/(pi J^2))
-    u_R = P["epsilon"] * u_P * jnp.sqrt(eta * (1.0 + P["kappa"] * (slip - 1.0)) ** 2 + 1.0 - eta)
+    delta_P, kappa_R = propeller_asymmetry(P, slip, delta)
+    u_R = P["epsilon"] * u_P * jnp.sqrt(eta * (1.0 + kappa_R * (slip - 1.0)) ** 2 + 1.0 - eta)
     beta_R = beta - P["l_R"] * r_prime
     v_R = U * _sign_select(beta_R, P["gamma_neg"], P["gamma_pos"]) * beta_R
-    alpha_R = delta + P["delta_0"] - jnp.arctan(v_R / u_R)
+    alpha_R = delta + P["delta_0"] + delta_P - jnp.arctan(v_R / u_R)
     return 0.5 * P["rho"] * P["A_R"] * (u_R**2 + v_R**2) * P["f_alpha"] * jnp.sin(alpha_R)
 
 
@@ -266,6 +316,18 @@ def validate_params(P):
             msgs.append(f"[{_section(key)}] {key} must be in [0, 1) (got {float(P[key])})")
     if float(P["zeta_roll"]) < 0:
         msgs.append(f"[roll] zeta_roll must be >= 0 (got {float(P['zeta_roll'])})")
+    rotation = float(P["rotation"])
+    if rotation not in (-1.0, 0.0, 1.0):
+        msgs.append(f"[propeller_rudder] rotation must be +1 (right-handed), -1 (left-handed) or 0 (no "
+                    f"single-screw terms) (got {rotation})")
+    elif rotation == 0.0:
+        for key in ("swirl_delta", "kappa_side"):
+            if float(P[key]) != 0.0:
+                msgs.append(f"[propeller_rudder] {key} = {float(P[key])} has no effect with rotation = 0: give "
+                            "rotation = 1 (right-handed propeller) or -1 (left-handed)")
+    if not abs(float(P["kappa_side"])) < 1.0:
+        msgs.append(f"[propeller_rudder] kappa_side must be in (-1, 1) (got {float(P['kappa_side'])}): "
+                    "kappa (1 +- kappa_side) is the slipstream factor of each side")
     return msgs
 
 
