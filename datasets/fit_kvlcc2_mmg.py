@@ -25,7 +25,14 @@ The start (every change from kvlcc2-mmg is listed in the written file):
     rudder, the propeller's asymmetry) is freed, started at 0: a coefficient
     that starts at 0 gets the prior scale 0.1 rad (losses.ParameterSet), so it
     is in effect free (started at -(approach rudder) with a relative prior it
-    came out the same, +0.23 deg; docs/kvlcc2.md).
+    came out the same, +0.23 deg; docs/kvlcc2.md);
+  * with --single-screw swirl|side|both, the model's single-screw terms
+    (jaxship.models.mmg [propeller_rudder]: rotation +1, the KVLCC2's
+    right-handed propeller) are switched on and swirl_delta (the
+    loading-dependent inflow-angle offset) and/or kappa_side (the
+    side-dependent slipstream) freed, started at 0 with physical priors
+    (SINGLE_SCREW_PRIOR_SD: 1 deg and 0.1, the sizes momentum theory and
+    the issue-14 k_side give), not the relative ones.
 Priors: the captive-test values are real prior information. The fit puts
 relative priors (sd 30%, centred on the published values) on the coefficients
 identification.minimal_priors selects at the start: those without which some
@@ -48,6 +55,7 @@ its response, not an input). docs/kvlcc2.md gives both.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -63,7 +71,7 @@ if str(ROOT) not in sys.path:
 import identification  # noqa: E402,F401  (float64)
 import jaxship  # noqa: E402
 from datasets import fit_kvlcc2 as bj  # noqa: E402
-from identification import starting_values as sv, validation, workflow  # noqa: E402
+from identification import losses, starting_values as sv, validation, workflow  # noqa: E402
 from identification.trials import prepare_log, read_kvlcc2_dat  # noqa: E402
 from jaxship import models  # noqa: E402
 
@@ -73,7 +81,14 @@ OUT = ROOT / "jaxship" / "ships" / "kvlcc2-mmg-fit.toml"
 IMG = ROOT / "docs" / "img"
 ZIGZAGS = {"zz_10": "MARIN_FREE_KVLCC2_zz_10_m.dat", "zz_20": "MARIN_FREE_KVLCC2_zz_20_m.dat",
            "zz_-10": "MARIN_FREE_KVLCC2_zz_-10_m.dat", "zz_-20": "MARIN_FREE_KVLCC2_zz_-20_m.dat"}
-EXTRA_FREE = ()          # ("delta_0",) with --asymmetry
+EXTRA_FREE = ()          # ("delta_0",) with --asymmetry; + SINGLE_SCREW[...] with --single-screw
+# --single-screw: which of jaxship.models.mmg's single-screw terms are fitted
+SINGLE_SCREW = {"none": (), "swirl": ("swirl_delta",), "side": ("kappa_side",), "both": ("swirl_delta", "kappa_side")}
+# their priors (centre 0, absolute sd): a zero start has no relative scale. swirl_delta: the net swirl offset
+# on the rudder is a fraction of the slipstream's swirl angle (~10 deg above and below the shaft at the
+# KVLCC2's loading, J_P/(2.2 eta_0) of the axial increment): 1 deg; kappa_side: issue 14's k_side 0.05 is
+# kappa_side ~0.06 at the approach loading: 0.1.
+SINGLE_SCREW_PRIOR_SD = {"swirl_delta": 1.0 * math.pi / 180.0, "kappa_side": 0.1}
 
 
 def read_logs(d, keys):
@@ -130,8 +145,11 @@ CALIBRATIONS = ("rpm", "resistance")
 
 
 def start_ship(d, train, calibration="rpm"):
-    """kvlcc2-mmg with the MARIN propeller, R'_0 balanced at the approach, delta_0 and the logged rudder rate."""
+    """kvlcc2-mmg with the MARIN propeller, R'_0 balanced at the approach, delta_0 and the logged rudder rate
+    (rotation +1, the right-handed propeller, when single-screw terms are fitted)."""
     pub = jaxship.load_ship("kvlcc2-mmg")
+    if any(n in EXTRA_FREE for n in SINGLE_SCREW["both"]):
+        pub = pub.replace(rotation=np.float64(1.0))
     prop, kt_err = marin_propeller(d)
     U0, n0 = sv.approach(train)
     trim = approach_rudder(train)
@@ -182,8 +200,45 @@ FIXED = ("w_P0", "t_P", "C_1", "C_2_pos", "C_2_neg", "X_vv", "X_vr", "X_rr", "X_
          "Y_vvv", "Y_vvr", "Y_vrr", "Y_rrr", "N_vvv", "N_vvr", "N_vrr", "N_rrr")
 
 
-def free_names(ship, fixed=FIXED):
+def free_names(ship, fixed=None):
+    fixed = FIXED if fixed is None else fixed
     return [n for n in models.default_free(ship) if n not in fixed] + list(EXTRA_FREE)
+
+
+@contextlib.contextmanager
+def absolute_priors(sd_by_name):
+    """While the block runs, the relative priors of the names in sd_by_name have these absolute sds
+    (centred on the start, as before): a term that starts at 0 has no relative scale of its own."""
+    relative_prior = losses.relative_prior
+
+    def prior(params, names, rel_sd):
+        out = relative_prior(params, names, rel_sd)
+        for n in names:
+            if n in sd_by_name:
+                out[n] = (out[n][0], float(sd_by_name[n]))
+        return out
+
+    losses.relative_prior = prior
+    try:
+        yield
+    finally:
+        losses.relative_prior = relative_prior
+
+
+# captive-test values (kvlcc2-mmg) of the rudder-inflow and wake coefficients, against which the fitted
+# values are reported (captive_check): z = (fitted - captive) / (prior sd); a |z| above 2 is a finding.
+CAPTIVE_CHECK = ("epsilon", "kappa", "l_R", "gamma_neg", "gamma_pos", "w_P0", "t_P", "C_2_pos", "C_2_neg")
+
+
+def captive_check(ship, prior_sd=PRIOR_SD):
+    """{name: {captive, fitted, z, outside}} for CAPTIVE_CHECK; z in prior sds (relative sd prior_sd)."""
+    pub = jaxship.load_ship("kvlcc2-mmg")
+    out = {}
+    for n in CAPTIVE_CHECK:
+        c, f = float(pub.params[n]), float(ship.params[n])
+        z = (f - c) / (prior_sd * abs(c))
+        out[n] = {"captive": c, "fitted": f, "z": z, "outside_2sd": abs(z) > 2.0}
+    return out
 
 
 def calibration_lines(info):
@@ -217,6 +272,9 @@ def comments(res, train, test, info):
         "Held at the captive-test values (datasets/fit_kvlcc2_mmg.py FIXED says why): the nonlinear hull terms, the",
         "wake (w_P0, t_P, C_1, C_2), the rudder and interaction (A_R, f_alpha, t_R, a_H, x_H), added masses.",
         ("delta_0 (static rudder inflow offset) fitted. " if "delta_0" in res.free else "")
+        + ("Single-screw terms ([propeller_rudder], right-handed propeller) fitted with priors of sd "
+           + ", ".join(f"{SINGLE_SCREW_PRIOR_SD[n]:.4g} on {n}" for n in SINGLE_SCREW["both"] if n in res.free)
+           + " about 0. " if any(n in res.free for n in SINGLE_SCREW["both"]) else "")
         + "Exact products (jaxship.models.mmg.IDENTIFICATION) would be fixed if their partners were free.",
         *closed_loop_lines(info.get("closed_loop")),
         "Roll: GM, k_xx (HSVA), KG (assumed) fixed; lever-arm depths z_H, z_R and zeta_roll fitted. docs/kvlcc2.md.",
@@ -285,13 +343,8 @@ def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, 
     pub, start, info = start_ship(d, train_logs, calibration)
     info["prior_sd"] = prior_sd
     t0 = time.perf_counter()
-    res = workflow.run(start, train_logs, test_logs, workflow.Options(
-        free=free_names(start), priors=priors, prior_sd=prior_sd, threshold=0.1, dt=dt, max_iter=max_iter,
-        tol=tol, progress=progress, out=None,
-        meta={"name": "kvlcc2-mmg-fit", "model": "mmg",
-              "description": "KVLCC2 tanker (full scale, Froude-scaled 1:45.7), MMG standard method identified from "
-                             "the MARIN SIMMAN 2008 free-running zigzags, starting from the captive-test set",
-              "source": f"identified by `{COMMAND}` from MARIN {', '.join(train)} (kvlcc2-mmg as the start and prior)"}))
+    with absolute_priors({n: sd for n, sd in SINGLE_SCREW_PRIOR_SD.items() if n in EXTRA_FREE}):
+        res = _run(start, train, train_logs, test_logs, max_iter, tol, progress, dt, prior_sd, priors)
     info["output_error_fit_s"] = time.perf_counter() - t0
     info["closed_loop"] = None
     if closed_loop:
@@ -307,7 +360,18 @@ def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, 
     U0, n0 = info["U0_m_s"], info["n0_rpm"]
     info["fitted_speed_m_s"] = straight_speed(fitted, n0, info["approach_rudder_deg"] * DEG)
     info["fitted_speed_error_frac"] = info["fitted_speed_m_s"] / U0 - 1.0
+    info["captive_check"] = captive_check(fitted, prior_sd)
     return res, info, train_logs, test_logs
+
+
+def _run(start, train, train_logs, test_logs, max_iter, tol, progress, dt, prior_sd, priors):
+    return workflow.run(start, train_logs, test_logs, workflow.Options(
+        free=free_names(start), priors=priors, prior_sd=prior_sd, threshold=0.1, dt=dt, max_iter=max_iter,
+        tol=tol, progress=progress, out=None,
+        meta={"name": "kvlcc2-mmg-fit", "model": "mmg",
+              "description": "KVLCC2 tanker (full scale, Froude-scaled 1:45.7), MMG standard method identified from "
+                             "the MARIN SIMMAN 2008 free-running zigzags, starting from the captive-test set",
+              "source": f"identified by `{COMMAND}` from MARIN {', '.join(train)} (kvlcc2-mmg as the start and prior)"}))
 
 
 def main(argv=None):
@@ -331,10 +395,23 @@ def main(argv=None):
     ap.add_argument("--closed-loop", action="store_true",
                     help="add the closed-loop stage (fit_closed_loop) after the output-error fit; with --loo the "
                          "JSON is kvlcc2_mmg_loo_closed_loop.json (not the default: docs/kvlcc2.md)")
+    ap.add_argument("--single-screw", default="none", choices=tuple(SINGLE_SCREW),
+                    help="fit jaxship.models.mmg's single-screw terms (rotation +1): swirl (swirl_delta, the "
+                         "loading-dependent inflow-angle offset), side (kappa_side, the side-dependent slipstream), "
+                         "both; default none (the symmetric terms of the paper)")
+    ap.add_argument("--fix", default="", help="comma-separated coefficients also held at the captive values")
+    ap.add_argument("--loo-out", default=None, help="the --loo JSON (default docs/img/kvlcc2_mmg_loo.json, "
+                                                    "kvlcc2_mmg_loo_closed_loop.json with --closed-loop)")
+    ap.add_argument("--fit-json", default=None, help="the fit's JSON (default docs/img/kvlcc2_mmg_fit.json)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
-    global EXTRA_FREE
-    EXTRA_FREE = ("delta_0",) if args.asymmetry else ()
+    global EXTRA_FREE, FIXED
+    EXTRA_FREE = (("delta_0",) if args.asymmetry else ()) + SINGLE_SCREW[args.single_screw]
+    extra_fixed = tuple(n.strip() for n in args.fix.split(",") if n.strip())
+    unknown = [n for n in extra_fixed if n not in jaxship.load_ship("kvlcc2-mmg").params]
+    if unknown:
+        ap.error(f"--fix: {unknown} are not kvlcc2-mmg coefficients")
+    FIXED = FIXED + extra_fixed
     d = bj.data_dir(args.data)
     img = Path(args.img)
     img.mkdir(parents=True, exist_ok=True)
@@ -363,13 +440,21 @@ def main(argv=None):
                                            closed_loop=args.closed_loop)
             v = validation.validate(res.ship, test_logs)
             vc = validation.validate(res.ship, test_logs, rudder="zigzag")
+            row = vc["logs"][0]
+            errors = [abs(row[k]["error"]) for k in ("overshoot_1_deg", "overshoot_2_deg")]
             rows.append({"held_out": held, "train": train, "fit_s": info["fit_s"], "status": res.status,
-                         "iterations": res.result.iterations, "validation": v, "validation_closed_loop": vc})
+                         "iterations": res.result.iterations, "free": res.free,
+                         "values": {n: float(res.ship.params[n]) for n in res.free},
+                         "captive_check": info["captive_check"], "closed_loop_overshoot_errors_deg": errors,
+                         "both_within_1_5_deg": bool(max(errors) <= 1.5),
+                         "validation": v, "validation_closed_loop": vc})
             print(f"held out {held}: {res.status}, {info['fit_s']:.0f} s; " + validation.text(v, "logged rudder")
                   + "\n" + validation.text(vc, "zigzag closed loop"), flush=True)
         results["leave_one_out"] = rows
-        validation.write_json(results, img / ("kvlcc2_mmg_loo_closed_loop.json" if args.closed_loop
-                                               else "kvlcc2_mmg_loo.json"))
+        results["folds_within_1_5_deg"] = sum(r["both_within_1_5_deg"] for r in rows)
+        print(f"folds with both held-out overshoots within 1.5 deg (closed loop): {results['folds_within_1_5_deg']} of 4")
+        loo_out = args.loo_out or img / ("kvlcc2_mmg_loo_closed_loop.json" if args.closed_loop else "kvlcc2_mmg_loo.json")
+        validation.write_json(results, loo_out)
         return 0
     train = [s.strip() for s in args.train.split(",")]
     test = [k for k in ZIGZAGS if k not in train]
@@ -384,11 +469,15 @@ def main(argv=None):
                     "start_values": {n: float(res.start.params[n]) for n in res.free},
                     "rel_se": dict(zip(res.ident.names, map(float, res.ident.rel_se)))
                     if hasattr(res.ident, "names") else None})
+    results["captive_check"] = info["captive_check"]
     results["fitted"] = validation.validate(res.ship, train_logs, plot=img / "kvlcc2_mmg_fit.png")
-    results["predicted"] = validation.validate(res.ship, test_logs, plot=img / "kvlcc2_mmg_prediction.png")
-    results["fitted_closed_loop"] = validation.validate(res.ship, train_logs, rudder="zigzag")
-    results["predicted_closed_loop"] = validation.validate(res.ship, test_logs, rudder="zigzag",
-                                                           plot=img / "kvlcc2_mmg_prediction_closed_loop.png")
+    results["fitted_closed_loop"] = validation.validate(res.ship, train_logs, rudder="zigzag",
+                                                        plot=img / "kvlcc2_mmg_fit_closed_loop.png" if not test_logs
+                                                        else None)
+    if test_logs:
+        results["predicted"] = validation.validate(res.ship, test_logs, plot=img / "kvlcc2_mmg_prediction.png")
+        results["predicted_closed_loop"] = validation.validate(res.ship, test_logs, rudder="zigzag",
+                                                               plot=img / "kvlcc2_mmg_prediction_closed_loop.png")
     bj_ship = jaxship.load_ship("kvlcc2-bj")
     results["kvlcc2-bj_closed_loop"] = validation.validate(bj_ship, train_logs + test_logs, rudder="zigzag")
     print(f"{res.status} after {res.result.iterations} iterations in {info['fit_s']:.1f} s; straight speed at "
@@ -396,12 +485,14 @@ def main(argv=None):
           f"({100 * info['fitted_speed_error_frac']:+.2f}%); priors on {list(res.priors)}; poorly {res.ident.poorly}")
     results["turning"] = turning_predictions(res.ship, info["n0_rpm"], info["approach_rudder_deg"] * DEG)
     print(json.dumps(results["turning"], indent=1))
+    print(json.dumps(results["captive_check"], indent=1))
     print(validation.text(results["fitted"], "fitted"))
-    print(validation.text(results["predicted"], "predicted"))
     print(validation.text(results["fitted_closed_loop"], "fitted, zigzag closed loop"))
-    print(validation.text(results["predicted_closed_loop"], "predicted, zigzag closed loop"))
+    if test_logs:
+        print(validation.text(results["predicted"], "predicted"))
+        print(validation.text(results["predicted_closed_loop"], "predicted, zigzag closed loop"))
     print(validation.text(results["kvlcc2-bj_closed_loop"], "kvlcc2-bj, zigzag closed loop"))
-    validation.write_json(results, img / "kvlcc2_mmg_fit.json")
+    validation.write_json(results, Path(args.fit_json) if args.fit_json else img / "kvlcc2_mmg_fit.json")
     return 0 if res.status == "converged" else 1
 
 
