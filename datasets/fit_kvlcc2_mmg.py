@@ -198,6 +198,7 @@ def turning_predictions(ship, n0, trim, duration=1500.0, dt=0.5):
 PRIOR_SD = 0.1
 FIXED = ("w_P0", "t_P", "C_1", "C_2_pos", "C_2_neg", "X_vv", "X_vr", "X_rr", "X_vvvv",
          "Y_vvv", "Y_vvr", "Y_vrr", "Y_rrr", "N_vvv", "N_vvr", "N_vrr", "N_rrr")
+BASE_FIXED = FIXED       # FIXED plus --fix
 
 
 def free_names(ship, fixed=None):
@@ -271,6 +272,9 @@ def comments(res, train, test, info):
         "Poorly identified (posterior relative se > 10%): " + (", ".join(res.ident.poorly) or "none") + ".",
         "Held at the captive-test values (datasets/fit_kvlcc2_mmg.py FIXED says why): the nonlinear hull terms, the",
         "wake (w_P0, t_P, C_1, C_2), the rudder and interaction (A_R, f_alpha, t_R, a_H, x_H), added masses.",
+        *([f"Also held at the captive values (--fix): {', '.join(n for n in FIXED if n not in BASE_FIXED)} (the rudder "
+           "inflow at a turn's drift and yaw rate, which the zigzags do not reach; docs/kvlcc2.md)."]
+          if len(FIXED) > len(BASE_FIXED) else []),
         ("delta_0 (static rudder inflow offset) fitted. " if "delta_0" in res.free else "")
         + ("Single-screw terms ([propeller_rudder], right-handed propeller) fitted with priors of sd "
            + ", ".join(f"{SINGLE_SCREW_PRIOR_SD[n]:.4g} on {n}" for n in SINGLE_SCREW["both"] if n in res.free)

@@ -20,7 +20,21 @@ Two kinds of run:
   * in-sample: fitted on all four, to see whether the structure can represent
     the four runs at once at all. A prediction is not expected to beat that.
 
-The extra asymmetry terms are an EXPERIMENT, not part of jaxship.models.mmg:
+Issue 24 (--single-screw): the model's own single-screw terms (jaxship.models.mmg
+[propeller_rudder]: swirl_delta, the loading-dependent inflow-angle offset, and
+kappa_side, the side-dependent slipstream) in leave-one-out over the four
+zigzags, with and without them, with the filed free set and with the
+rudder-inflow values that only turns see (l'_R, gamma_R) held at the captive
+values; plus the fits on all four and their 35 deg turns both sides:
+
+    .venv/bin/python -m datasets.kvlcc2_mmg_asymmetry --single-screw [--run]
+
+--run makes the fits (datasets/fit_kvlcc2_mmg.py --loo / --train all four,
+each variant's JSON under docs/img/, LOO_VARIANTS and FULL_VARIANTS say which);
+without it the committed JSONs are summarised into
+docs/img/kvlcc2_mmg_single_screw.json.
+
+The extra asymmetry terms below are an EXPERIMENT, not part of jaxship.models.mmg:
 Y_0 and N_0 (constant sway force and yaw moment, MMG prime, as a single
 screw's static side force) and k_side (the rudder normal force scaled by
 1 + k_side sign(F_N): a different rudder effectiveness to port and to
@@ -166,12 +180,94 @@ def side_and_order(measured):
     return out
 
 
+# issue 24: name -> (fit_kvlcc2_mmg options, JSON under docs/img). CAPTIVE_INFLOW: held at the captive values,
+# because a zigzag never reaches the drift and yaw rate at which they shape a 35 deg turn (issue 24's warning:
+# freed on all four zigzags, gamma_R goes to 1.45 / 1.63).
+CAPTIVE_INFLOW = "l_R,gamma_neg,gamma_pos"
+LOO_VARIANTS = {
+    "filed": ([], "kvlcc2_mmg_loo.json"),
+    "single_screw": (["--single-screw", "both"], "kvlcc2_mmg_loo_single_screw.json"),
+    "captive_inflow": (["--fix", CAPTIVE_INFLOW], "kvlcc2_mmg_loo_captive_inflow.json"),
+    "captive_inflow_single_screw": (["--single-screw", "both", "--fix", CAPTIVE_INFLOW],
+                                    "kvlcc2_mmg_loo_captive_inflow_single_screw.json"),
+}
+FULL_VARIANTS = {
+    "captive_inflow_single_screw": (["--single-screw", "both", "--fix", CAPTIVE_INFLOW],
+                                    "kvlcc2_mmg_fit4_captive_inflow_single_screw.json"),
+}
+TURN_SUMMARY = ("advance_L", "tactical_diameter_L", "steady_diameter_L", "speed_loss_frac", "steady_drift_deg")
+
+
+def _turns(turning):
+    return {side: {k: turning[side][k] for k in TURN_SUMMARY} for side in ("starboard", "port")}
+
+
+def single_screw_study(d, run=False, img=F.IMG):
+    """Leave-one-out with and without the single-screw terms (LOO_VARIANTS), the fits on all four
+    (FULL_VARIANTS) and the 35 deg turns: a summary dict (every number from the variants' JSONs)."""
+    if run:
+        for opts, name in LOO_VARIANTS.values():
+            F.main(["--data", str(d), "--loo", "--no-progress", "--loo-out", str(img / name)] + opts)
+        for key, (opts, name) in FULL_VARIANTS.items():
+            F.main(["--data", str(d), "--train", ",".join(ALL), "--no-progress", "--fit-json", str(img / name),
+                    "--out", str(Path("/tmp") / f"kvlcc2-mmg-{key}.toml"), "--img", str(Path("/tmp") / key)] + opts)
+    out = {"loo": {}, "full": {}, "turning": {}}
+    for variant, (opts, name) in LOO_VARIANTS.items():
+        path = img / name
+        if not path.exists():
+            out["loo"][variant] = {"missing": str(path)}
+            continue
+        res = json.loads(path.read_text())
+        folds = []
+        for row in res["leave_one_out"]:
+            v = row["validation_closed_loop"]["logs"][0]
+            o1, o2 = v["overshoot_1_deg"], v["overshoot_2_deg"]
+            errors = [abs(o1["error"]), abs(o2["error"])]
+            folds.append({"held_out": row["held_out"], "fit_s": row["fit_s"], "status": row["status"],
+                          "rms_psi_deg": v["rms_psi_deg"],
+                          "overshoot_1_deg": [o1["predicted"], o1["measured"]],
+                          "overshoot_2_deg": [o2["predicted"], o2["measured"]],
+                          "both_within_1_5_deg": max(errors) <= 1.5,
+                          "values": {k: x for k, x in row.get("values", {}).items()
+                                     if k in ("swirl_delta", "kappa_side", "gamma_neg", "gamma_pos", "l_R",
+                                              "epsilon", "kappa", "Y_v", "N_v", "N_r")}})
+        out["loo"][variant] = {"options": opts, "json": name, "command": res.get("command"),
+                               "folds": folds, "folds_within_1_5_deg": sum(f["both_within_1_5_deg"] for f in folds)}
+    for variant, (opts, name) in FULL_VARIANTS.items():
+        path = img / name
+        if path.exists():
+            res = json.loads(path.read_text())
+            out["full"][variant] = {"options": opts, "json": name, "values": res["values"],
+                                    "captive_check": res["captive_check"], "weighted_rms_end": res["weighted_rms_end"],
+                                    "fit_s": res["approach"]["fit_s"], "iterations": res["iterations"]}
+            out["turning"][variant] = _turns(res["turning"])
+    for ship, name, key in (("kvlcc2-mmg", "kvlcc2_mmg_published.json", "turning_kvlcc2-mmg"),
+                            ("kvlcc2-mmg-fit", "kvlcc2_mmg_fit.json", "turning")):
+        path = img / name
+        if path.exists():
+            out["turning"][ship] = _turns(json.loads(path.read_text())[key])
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default=None)
     ap.add_argument("--only", default=None, help=f"comma-separated subset of {', '.join(CONFIGS)}")
-    ap.add_argument("--out", default=str(F.IMG / "kvlcc2_mmg_asymmetry.json"))
+    ap.add_argument("--out", default=None, help="the JSON (default docs/img/kvlcc2_mmg_asymmetry.json, with "
+                                                "--single-screw docs/img/kvlcc2_mmg_single_screw.json)")
+    ap.add_argument("--single-screw", action="store_true", help="issue 24's study of the model's single-screw terms "
+                                                               "(summarises the committed JSONs; --run refits)")
+    ap.add_argument("--run", action="store_true", help="with --single-screw: make the fits (LOO_VARIANTS, FULL_VARIANTS)")
     args = ap.parse_args(argv)
+    if args.single_screw:
+        summary = single_screw_study(bj.data_dir(args.data) if args.run else None, run=args.run)
+        summary["command"] = COMMAND.replace("datasets/kvlcc2_mmg_asymmetry.py", "-m datasets.kvlcc2_mmg_asymmetry") + " " + " ".join(
+            argv if argv is not None else sys.argv[1:])
+        validation.write_json(summary, args.out or F.IMG / "kvlcc2_mmg_single_screw.json")
+        for variant, r in summary["loo"].items():
+            print(variant, r.get("folds_within_1_5_deg", r.get("missing")), "of 4 folds within 1.5 deg")
+        return 0
+    args.out = args.out or str(F.IMG / "kvlcc2_mmg_asymmetry.json")
     names = list(CONFIGS) if args.only is None else [s.strip() for s in args.only.split(",")]
     unknown = [n for n in names if n not in CONFIGS]
     if unknown:

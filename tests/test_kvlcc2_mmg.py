@@ -2,6 +2,8 @@
 logged rudder: the figures docs/kvlcc2.md reports (datasets/fit_kvlcc2_mmg.py). Needs the data
 (skips without it)."""
 
+import math
+
 import pytest
 
 import jaxship
@@ -29,3 +31,32 @@ def test_held_out_zigzag_closed_loop_against_logged_rudder(kvlcc2_dir):
     assert logged["overshoot_2_deg"]["predicted"] == pytest.approx(6.08, abs=0.05)
     su = closed["set_up"]
     assert su["first_side"] == 1.0 and su["switch_rad"] == pytest.approx(10 * 3.141592653589793 / 180)
+
+
+def test_fit_script_single_screw_priors_and_captive_check():
+    """datasets/fit_kvlcc2_mmg.py's machinery, without the data: --single-screw both frees the model's
+    single-screw terms (and --fix removes names from the free set), absolute_priors gives them their
+    physical sds only while the fit runs (the relative prior of a zero start would be 0.01), and
+    captive_check puts a fitted value in prior sds from the captive set. Catches the terms not being
+    freed, a prior override that leaks out of the fit, or a z-score on the wrong scale."""
+    from datasets import fit_kvlcc2_mmg as script
+    from identification import losses
+
+    ship = jaxship.load_ship("kvlcc2-mmg").replace(rotation=1.0)
+    saved = script.EXTRA_FREE
+    try:
+        script.EXTRA_FREE = script.SINGLE_SCREW["both"]
+        free = script.free_names(ship, script.FIXED + ("l_R",))
+    finally:
+        script.EXTRA_FREE = saved
+    assert {"swirl_delta", "kappa_side"} <= set(free) and "l_R" not in free and "gamma_neg" in free
+    params = losses.ParameterSet(ship, free)
+    plain = losses.relative_prior(params, free, 0.1)
+    assert plain["kappa_side"][1] == pytest.approx(0.01)           # 0.1 x (0.1 x rotation)
+    with script.absolute_priors(script.SINGLE_SCREW_PRIOR_SD):
+        held = losses.relative_prior(params, free, 0.1)
+    assert held["kappa_side"] == (0.0, 0.1) and held["swirl_delta"][1] == pytest.approx(math.radians(1.0))
+    assert held["Y_v"] == plain["Y_v"] and losses.relative_prior(params, free, 0.1) == plain   # restored
+    check = script.captive_check(ship.replace(gamma_pos=0.64 * 1.3))
+    assert check["gamma_pos"]["z"] == pytest.approx(3.0) and check["gamma_pos"]["outside_2sd"]
+    assert check["epsilon"]["z"] == 0.0 and not check["epsilon"]["outside_2sd"]
