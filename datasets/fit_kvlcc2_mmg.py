@@ -164,6 +164,9 @@ def start_ship(d, train, calibration="rpm"):
         ship = marin.replace(R_0=np.float64(info["R_0_balanced_marin_propeller"]))
     else:
         ship = ship.replace(rpm_excess=np.float64(info["rpm_excess_balanced"]))
+    if START:
+        ship = jaxship.load_ship(START).replace(rotation=pub.params["rotation"])
+        info["start"] = START
     return pub, ship, info
 
 
@@ -201,7 +204,14 @@ FIXED = ("w_P0", "t_P", "C_1", "C_2_pos", "C_2_neg", "X_vv", "X_vr", "X_rr", "X_
 BASE_FIXED = FIXED       # FIXED plus --fix
 
 
+NAME = "kvlcc2-mmg-fit"  # --name: the written ship's name
+START = None            # --start: a ship file to start from instead of the calibrated captive set
+FREE_ONLY = ()          # --free-only: exactly these free (none of the default set)
+
+
 def free_names(ship, fixed=None):
+    if FREE_ONLY:
+        return list(FREE_ONLY)
     fixed = FIXED if fixed is None else fixed
     return [n for n in models.default_free(ship) if n not in fixed] + list(EXTRA_FREE)
 
@@ -243,6 +253,9 @@ def captive_check(ship, prior_sd=PRIOR_SD):
 
 
 def calibration_lines(info):
+    if info.get("start"):
+        return [f"STARTED FROM {info['start']} (--start; its file says how it was made, from the captive set): only the",
+                "free terms below differ from it, with priors centred on its values."]
     if info["calibration"] == "resistance":
         p = info["marin_propeller"]
         return ["Changed from kvlcc2-mmg before the fit: the MARIN model's propeller (D_P 0.204 m x 45.7, K_T the quadratic",
@@ -372,9 +385,10 @@ def _run(start, train, train_logs, test_logs, max_iter, tol, progress, dt, prior
     return workflow.run(start, train_logs, test_logs, workflow.Options(
         free=free_names(start), priors=priors, prior_sd=prior_sd, threshold=0.1, dt=dt, max_iter=max_iter,
         tol=tol, progress=progress, out=None,
-        meta={"name": "kvlcc2-mmg-fit", "model": "mmg",
+        meta={"name": NAME, "model": "mmg",
               "description": "KVLCC2 tanker (full scale, Froude-scaled 1:45.7), MMG standard method identified from "
-                             "the MARIN SIMMAN 2008 free-running zigzags, starting from the captive-test set",
+                             "the MARIN SIMMAN 2008 free-running zigzags, starting from the captive-test set"
+                             + (" (through kvlcc2-mmg-fit), with the single-screw terms" if START else ""),
               "source": f"identified by `{COMMAND}` from MARIN {', '.join(train)} (kvlcc2-mmg as the start and prior)"}))
 
 
@@ -406,10 +420,16 @@ def main(argv=None):
     ap.add_argument("--fix", default="", help="comma-separated coefficients also held at the captive values")
     ap.add_argument("--loo-out", default=None, help="the --loo JSON (default docs/img/kvlcc2_mmg_loo.json, "
                                                     "kvlcc2_mmg_loo_closed_loop.json with --closed-loop)")
+    ap.add_argument("--start", default=None, help="start from this ship file (e.g. kvlcc2-mmg-fit) instead of the "
+                                                  "calibrated captive set; the priors are centred on it")
+    ap.add_argument("--name", default="kvlcc2-mmg-fit", help="name of the written ship (default kvlcc2-mmg-fit)")
+    ap.add_argument("--free-only", default="", help="comma-separated: exactly these coefficients free")
     ap.add_argument("--fit-json", default=None, help="the fit's JSON (default docs/img/kvlcc2_mmg_fit.json)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
-    global EXTRA_FREE, FIXED
+    global EXTRA_FREE, FIXED, START, FREE_ONLY, NAME
+    START, NAME = args.start, args.name
+    FREE_ONLY = tuple(n.strip() for n in args.free_only.split(",") if n.strip())
     EXTRA_FREE = (("delta_0",) if args.asymmetry else ()) + SINGLE_SCREW[args.single_screw]
     extra_fixed = tuple(n.strip() for n in args.fix.split(",") if n.strip())
     unknown = [n for n in extra_fixed if n not in jaxship.load_ship("kvlcc2-mmg").params]
@@ -456,8 +476,10 @@ def main(argv=None):
                   + "\n" + validation.text(vc, "zigzag closed loop"), flush=True)
         results["leave_one_out"] = rows
         results["folds_within_1_5_deg"] = sum(r["both_within_1_5_deg"] for r in rows)
-        print(f"folds with both held-out overshoots within 1.5 deg (closed loop): {results['folds_within_1_5_deg']} of 4")
-        loo_out = args.loo_out or img / ("kvlcc2_mmg_loo_closed_loop.json" if args.closed_loop else "kvlcc2_mmg_loo.json")
+        print("folds with both held-out overshoots within 1.5 deg (closed loop): "
+              f"{results['folds_within_1_5_deg']} of 4")
+        loo_out = args.loo_out or img / ("kvlcc2_mmg_loo_closed_loop.json" if args.closed_loop
+                                         else "kvlcc2_mmg_loo.json")
         validation.write_json(results, loo_out)
         return 0
     train = [s.strip() for s in args.train.split(",")]

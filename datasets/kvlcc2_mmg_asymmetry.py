@@ -194,6 +194,9 @@ LOO_VARIANTS = {
 FULL_VARIANTS = {
     "captive_inflow_single_screw": (["--single-screw", "both", "--fix", CAPTIVE_INFLOW],
                                     "kvlcc2_mmg_fit4_captive_inflow_single_screw.json"),
+    # kvlcc2-mmg-fit as it is, only the two single-screw terms fitted on all four (kvlcc2-mmg-asym)
+    "single_screw_only": (["--single-screw", "both", "--start", "kvlcc2-mmg-fit", "--name", "kvlcc2-mmg-asym",
+                           "--free-only", "swirl_delta,kappa_side"], "kvlcc2_mmg_fit4_single_screw_only.json"),
 }
 TURN_SUMMARY = ("advance_L", "tactical_diameter_L", "steady_diameter_L", "speed_loss_frac", "steady_drift_deg")
 
@@ -257,12 +260,13 @@ def main(argv=None):
                                                 "--single-screw docs/img/kvlcc2_mmg_single_screw.json)")
     ap.add_argument("--single-screw", action="store_true", help="issue 24's study of the model's single-screw terms "
                                                                "(summarises the committed JSONs; --run refits)")
-    ap.add_argument("--run", action="store_true", help="with --single-screw: make the fits (LOO_VARIANTS, FULL_VARIANTS)")
+    ap.add_argument("--run", action="store_true",
+                    help="with --single-screw: make the fits (LOO_VARIANTS, FULL_VARIANTS)")
     args = ap.parse_args(argv)
     if args.single_screw:
         summary = single_screw_study(bj.data_dir(args.data) if args.run else None, run=args.run)
-        summary["command"] = COMMAND.replace("datasets/kvlcc2_mmg_asymmetry.py", "-m datasets.kvlcc2_mmg_asymmetry") + " " + " ".join(
-            argv if argv is not None else sys.argv[1:])
+        summary["command"] = (".venv/bin/python -m datasets.kvlcc2_mmg_asymmetry "
+                              + " ".join(argv if argv is not None else sys.argv[1:]))
         validation.write_json(summary, args.out or F.IMG / "kvlcc2_mmg_single_screw.json")
         for variant, r in summary["loo"].items():
             print(variant, r.get("folds_within_1_5_deg", r.get("missing")), "of 4 folds within 1.5 deg")
