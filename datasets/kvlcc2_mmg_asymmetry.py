@@ -192,6 +192,7 @@ LOO_VARIANTS = {
                                     "kvlcc2_mmg_loo_captive_inflow_single_screw.json"),
 }
 FULL_VARIANTS = {
+    "single_screw": (["--single-screw", "both"], "kvlcc2_mmg_fit4_single_screw.json"),
     "captive_inflow_single_screw": (["--single-screw", "both", "--fix", CAPTIVE_INFLOW],
                                     "kvlcc2_mmg_fit4_captive_inflow_single_screw.json"),
     # kvlcc2-mmg-fit as it is, only the two single-screw terms fitted on all four (kvlcc2-mmg-asym)
