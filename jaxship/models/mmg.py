@@ -71,8 +71,9 @@ Rudder (Y&Y eq. 17-30):
 Single-screw asymmetry (optional section [propeller_rudder], ours; every term is 0 by default, and
 then the rudder force is the paper's to the last bit): the propeller's slipstream at the rudder
 is not symmetric for one screw. In Y&Y that asymmetry appears only as gamma_R's two values
-(beta_R < 0 and > 0, as the captive tests measured them); the terms below add the propeller-loading-dependent part, with sigma = rotation (+1 a right-handed
-propeller, turning clockwise seen from astern; -1 left-handed; 0 none) and the slipstream factor
+(beta_R < 0 and > 0, as the captive tests measured them); the terms below add a part that
+follows the propeller loading, with sigma = rotation (+1 a right-handed propeller, turning
+clockwise seen from astern; -1 left-handed; 0 none) and the slipstream factor
 s = sqrt(1 + 8 K_T/(pi J_P^2)) of the actuator disc (s = 1 unloaded; s - 1 = 4 K_T/(pi J_P^2)
 for light loading):
 
@@ -98,13 +99,13 @@ for light loading):
     alike); at the KVLCC2's approach loading (s ~ 2.8) that is kappa_side ~ 0.06.
   * Both change sign with the propeller's rotation (sigma): a left-handed ship is the mirror
     image of the right-handed one (tests/test_mmg.py).
-  Sources: the asymmetry of the flow at the rudder from the propeller's rotation, and the
-  side-dependent flow straightening, are Y&Y's (gamma_R); the dependence on the loading is the
-  actuator disc's (the same s as in Y&Y eq. 25); the single-screw asymmetry studies of Kijima
-  et al. (1990) and Khanfir, Hasegawa et al. (2011, J. Mar. Sci. Technol.) treat the rudder
-  inflow as depending on the propeller loading and the side. Those two papers were not at hand
-  (not in the reference collection); the forms above are our own, built on the MMG slipstream
-  model, and their constants are identified from free-running trials (docs/kvlcc2.md).
+  Sources: the side-dependent flow straightening is Y&Y's (gamma_R); the dependence on the
+  loading is the actuator disc's (the same s as in Y&Y's u_R). Kijima et al. (1990) and Khanfir,
+  Hasegawa et al. (2011, J. Mar. Sci. Technol.) study the single-screw rudder inflow asymmetry,
+  but neither was in the reference collection or the search corpus, so nothing here is
+  transcribed from them: the two forms are ours, built on the MMG slipstream model, and their
+  constants are meant to be identified from free-running trials. On the MARIN KVLCC2 zigzags they
+  do not hold up in leave-one-out (docs/kvlcc2.md, section 5); kvlcc2-mmg-asym carries them.
 
 Roll, the 4-DOF extension (seed eq. 14-19 with the body origin's vertical
 position at G, so z_G = 0 and the rigid body has no sway-roll coupling; G
