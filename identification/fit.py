@@ -43,6 +43,9 @@ METHODS = ("lm", "gn", "lbfgs", "adam", "optimistix-lm")
 # cap before any tolerance was met (the estimate is not a converged optimum);
 # interrupted: Ctrl-C / callback (resumable); failed: optimistix gave up.
 STATUSES = ("converged", "max_iterations", "interrupted", "failed")
+# the default iteration cap: a safety net, not a tolerance (the tolerances stop a converging fit)
+MAX_ITER = 400
+XTOL_SE = 1e-6
 MAX_ITER_MESSAGE = "stopped at the iteration cap ({}) before meeting any tolerance: NOT converged"
 
 
@@ -97,6 +100,33 @@ class FitResult:
         z_start = None if self.z_start is None else np.asarray(self.z_start)[:npar]
         return FitResult(view, z, float(view.cost(z)), self.iterations, self.status,
                          f"{self.method} ({self.problem.kind})", self.history, z_start, self.elapsed, self.message)
+
+    def bounds_hit(self) -> list:
+        """The coefficients that ended on a bound: [{"name", "value", "bound" (text),
+        "physical" (the model's declared range, or a bound the caller gave)}]."""
+        P = self.problem.params
+        lo, hi = P.z_bounds()
+        z = np.asarray(self.z)[: P.size]
+        physical = P.physical_bounds()
+        out = []
+        for i, n in enumerate(P.names):
+            for edge, side in ((lo[i], "lo"), (hi[i], "hi")):
+                if np.isfinite(edge) and abs(z[i] - edge) <= 1e-9 * (1.0 + abs(edge)):
+                    b = physical.get(n)
+                    is_physical = b is not None and getattr(b, side) is not None and (
+                        n not in P.bounds or P.bounds[n][0 if side == "lo" else 1] is None)
+                    text = b.text(n) if is_physical else f"{n} {'>=' if side == 'lo' else '<='} " \
+                        f"{float(P.ref[i] + P.scale[i] * edge):g} (bound given)"
+                    out.append({"name": n, "value": float(P.ref[i] + P.scale[i] * z[i]), "bound": text,
+                                "physical": bool(is_physical)})
+        return out
+
+    def ship_problems(self) -> list:
+        """The fitted ship's model's validate_params messages (empty: a valid ship)."""
+        check = getattr(self.problem.params.ship.model, "validate_params", None)
+        if check is None:
+            return []
+        return list(check({k: float(np.asarray(v)) for k, v in self.ship().params.items()}))
 
     def ship(self):
         """The fitted Ship (a concrete copy with float64 leaves)."""
@@ -213,8 +243,8 @@ class _Checkpoint:
         return {**state, **arrays}
 
 
-def fit(problem, method="lm", z0=None, max_iter=100, tol=1e-10, gtol=1e-8, checkpoint=None, resume=False,
-        progress=True, callback=None, learning_rate=1e-2, lam0=1e-3):
+def fit(problem, method="lm", z0=None, max_iter=MAX_ITER, tol=1e-10, gtol=1e-8, checkpoint=None, resume=False,
+        progress=True, callback=None, learning_rate=1e-2, lam0=1e-3, xtol_se=XTOL_SE):
     """Minimise 0.5 |problem.residuals(z)|^2 and return a FitResult.
 
     z0: start (default problem.z0(): the reference parameters); checkpoint:
@@ -222,20 +252,23 @@ def fit(problem, method="lm", z0=None, max_iter=100, tol=1e-10, gtol=1e-8, check
     callback(iteration, z, cost) is called each iteration (raise
     KeyboardInterrupt in it to stop, as Ctrl-C does). tol: relative cost
     change and relative step that count as converged; gtol: gradient
-    infinity-norm.
+    infinity-norm; xtol_se (lm, gn): converged when no parameter moved more
+    than this fraction of its conditional standard error in the last step
+    (further iterations would not change any estimate by a visible amount).
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
     z0 = np.asarray(problem.z0() if z0 is None else z0, dtype=float)
     check_start(problem, z0)
-    for name, v in (("max_iter", max_iter), ("tol", tol), ("gtol", gtol)):
+    for name, v in (("max_iter", max_iter), ("tol", tol), ("gtol", gtol), ("xtol_se", xtol_se)):
         if not (isinstance(v, (int, float, np.number)) and math.isfinite(v) and v >= 0):
             raise ParameterError(f"{name} = {v!r} must be a finite number >= 0")
     ck = _Checkpoint(checkpoint, problem, method, z0)
     saved = ck.load() if resume else None
     t0 = time.perf_counter()
     if method in ("lm", "gn"):
-        res = _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0)
+        res = _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0,
+                             xtol_se)
     elif method == "optimistix-lm":
         res = _optimistix(problem, z0, max_iter, tol)
     else:
@@ -257,6 +290,13 @@ def check_start(problem, z0):
     if bad or not np.all(np.isfinite(z0)):
         raise ParameterError(f"the starting value of {', '.join(bad) or 'a nuisance parameter'} is not finite; "
                              "give every free coefficient a finite start")
+    lo, hi = problem.params.z_bounds()
+    physical = problem.params.physical_bounds()
+    outside = [n for i, n in enumerate(problem.params.names) if n in physical and not lo[i] <= z0[i] <= hi[i]]
+    if outside:
+        raise ParameterError("the start is outside the physical range of " + ", ".join(
+            f"{physical[n].text(n)} (start {float(theta[problem.params.names.index(n)]):g})" for n in outside)
+            + ": the model's validate_params rejects such a ship; start from a valid one")
     res_fn = problem.compiled()[0]
     r = np.asarray(res_fn(jnp.asarray(z0)))
     if np.all(np.isfinite(r)):
@@ -307,7 +347,81 @@ def _bar(progress, total, initial, desc):
     return tqdm(total=total, initial=initial, desc=desc, unit="it", dynamic_ncols=True)
 
 
-def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0):
+def _nuisance_blocks(problem, H):
+    """Per log, the z indices of its own nuisance parameters (problem.local_nuisance:
+    initial states, switch instants) when the normal matrix H has the block-arrow
+    structure they promise (no entry couples two logs' nuisance parameters;
+    checked once, on the first H), else None (dense solves)."""
+    local = getattr(problem, "local_nuisance", None)
+    if local is None:
+        return None
+    blocks = [np.asarray(b, dtype=int) for b in local() if len(b)]
+    if not blocks:
+        return None
+    owner = np.full(H.shape[0], -1)
+    for k, b in enumerate(blocks):
+        owner[b] = k
+    cross = (owner[:, None] != owner[None, :]) & (owner[:, None] >= 0) & (owner[None, :] >= 0)
+    return blocks if not np.any(H[cross]) else None
+
+
+def _block_solve(M, b, free, blocks):
+    """x with M[F, F] x[F] = b[F] (F = free) and x = 0 elsewhere. With blocks (the
+    per-log nuisance indices, coupled only to the rest: a block-arrow matrix), each
+    log's nuisance parameters are eliminated by its Schur complement: the dense
+    solve is over the coefficients alone, plus one small solve per log, so the
+    cost grows linearly with the number of logs, not cubically with the size of z."""
+    x = np.zeros(len(b))
+    if blocks is None:
+        if free.any():
+            x[free] = _solve(M[np.ix_(free, free)], b[free])
+        return x
+    in_block = np.zeros(len(b), dtype=bool)
+    for blk in blocks:
+        in_block[blk] = True
+    c = np.flatnonzero(free & ~in_block)
+    S, rhs, parts = M[np.ix_(c, c)].copy(), b[c].copy(), []
+    for blk in blocks:
+        k = blk[free[blk]]
+        if not len(k):
+            continue
+        Mkc = M[np.ix_(k, c)]
+        sol = _solve(M[np.ix_(k, k)], np.column_stack([Mkc, b[k]]))
+        L, y = sol[:, :-1], sol[:, -1]
+        S -= Mkc.T @ L
+        rhs -= Mkc.T @ y
+        parts.append((k, L, y))
+    xc = _solve(S, rhs) if len(c) else np.zeros(0)
+    x[c] = xc
+    for k, L, y in parts:
+        x[k] = y - L @ xc
+    return x
+
+
+def _bounded_step(M, g, z, lo, hi, held, blocks):
+    """The step dz that minimises g.dz + 0.5 dz.M.dz with z + dz inside [lo, hi],
+    by an active set: a held parameter (on a bound, gradient pointing out) keeps
+    dz = 0; a parameter whose step would leave its box is put on the bound it
+    crosses, and the others are solved again with it fixed there, until every
+    step lies inside. (Clipping the step instead would leave the coupled
+    parameters' steps computed for a move the clipped one cannot make: the cost
+    then falls far less than the model predicts, the damping grows, and LM crawls.)"""
+    fixed = held.copy()
+    dz = np.zeros(len(z))
+    for _ in range(len(z) + 1):
+        free = ~fixed
+        rhs = -(g + M[:, fixed] @ dz[fixed])
+        dz[free] = _block_solve(M, rhs, free, blocks)[free]
+        target = z + dz
+        out = free & ((target < lo) | (target > hi))
+        if not out.any():
+            break
+        dz[out] = np.clip(target[out], lo[out], hi[out]) - z[out]
+        fixed |= out
+    return _project(z + dz, lo, hi) - z
+
+
+def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0, xtol_se):
     res_fn, jac_fn = problem.compiled()
     lo, hi = _z_bounds(problem)
     if saved is not None:
@@ -320,6 +434,7 @@ def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress
     J, r = jac_fn(jnp.asarray(z))
     J, r = np.asarray(J), np.asarray(r)
     cost = 0.5 * float(r @ r)
+    blocks = _nuisance_blocks(problem, J.T @ J)
     if not history:
         history.append({"iteration": 0, "cost": cost, "step": 0.0, "lambda": lam, "accepted": True})
     status, message = "max_iterations", MAX_ITER_MESSAGE.format(max_iter)
@@ -329,23 +444,18 @@ def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress
             while it < max_iter:
                 g = J.T @ r
                 # active set: a parameter on a bound whose gradient points out of the box stays there
-                # (otherwise its projected step spoils the model's predicted reduction and LM crawls)
                 held = ((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0))
                 if np.max(np.abs(np.where(held, 0.0, g))) < gtol:
                     status, message = "converged", f"gradient below {gtol:g}"
                     break
                 H = J.T @ J
-                if held.any():
-                    keep = ~held
-                    H = H * np.outer(keep, keep) + np.diag(held.astype(float))
-                    g = np.where(held, 0.0, g)
+                g = np.where(held, 0.0, g)
                 if method == "lm":
                     D = np.maximum(np.diag(H), 1e-12 * max(np.max(np.diag(H)), 1e-300))
                     accepted, tries = False, 0
                     while not accepted and tries < 30:
-                        dz = -_solve(H + lam * np.diag(D), g)
-                        z_new = _project(z + dz, lo, hi)
-                        dz = z_new - z
+                        dz = _bounded_step(H + lam * np.diag(D), g, z, lo, hi, held, blocks)
+                        z_new = z + dz
                         r_new = np.asarray(res_fn(jnp.asarray(z_new)))
                         c_new = 0.5 * float(r_new @ r_new) if np.all(np.isfinite(r_new)) else np.inf
                         pred = -(g @ dz + 0.5 * dz @ H @ dz)
@@ -362,7 +472,7 @@ def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress
                         status, message = "converged", "no damped step reduces the cost (at a minimum to precision)"
                         break
                 else:  # Gauss-Newton with a backtracking line search
-                    step = -_solve(H, g)
+                    step = _bounded_step(H, g, z, lo, hi, held, blocks)
                     a, c_new = 1.0, np.inf
                     for _ in range(30):
                         z_new = _project(z + a * step, lo, hi)
@@ -376,6 +486,10 @@ def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress
                         break
                     dz = z_new - z
                 step_norm = float(np.max(np.abs(dz)))
+                # the step in standard errors: |dz_i| sqrt(H_ii) is parameter i's move over its
+                # conditional se (residuals are weighted by 1/sigma), whatever its unit: seconds
+                # of a switch instant, metres of an initial position or a relative coefficient
+                step_se = float(np.max(np.abs(dz) * np.sqrt(np.maximum(np.diag(H), 0.0))))
                 z_old_norm = float(np.max(np.abs(z)))
                 cost_old = cost
                 z = z_new
@@ -383,7 +497,8 @@ def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress
                 J, r = jac_fn(jnp.asarray(z))
                 J, r = np.asarray(J), np.asarray(r)
                 cost = 0.5 * float(r @ r)
-                history.append({"iteration": it, "cost": cost, "step": step_norm, "lambda": lam, "accepted": True})
+                history.append({"iteration": it, "cost": cost, "step": step_norm, "step_se": step_se,
+                                "lambda": lam, "accepted": True})
                 ck.save(z=z, lam=lam, nu=nu, iteration=it, history=history, z_start=z0)
                 if bar is not None:
                     bar.update(1)
@@ -393,6 +508,9 @@ def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress
                 guard.check()
                 if abs(cost_old - cost) <= tol * max(cost, 1e-300) or step_norm <= tol * (z_old_norm + tol):
                     status, message = "converged", "relative cost change or step below tolerance"
+                    break
+                if step_se <= xtol_se:
+                    status, message = "converged", f"no parameter moved more than {xtol_se:g} of its standard error"
                     break
     except KeyboardInterrupt:
         status, message = "interrupted", "stopped by the user; resume from the checkpoint"

@@ -80,6 +80,10 @@ def free_names(ship, free=None) -> list[str]:
     return out
 
 
+# an open physical bound (C_1 > 0) is kept this fraction of the coefficient's scale inside
+OPEN_INSET = 1e-6
+
+
 @dataclass
 class ParameterSet:
     """Which parameters are free, their scaling, bounds and priors."""
@@ -125,7 +129,16 @@ class ParameterSet:
         th = np.asarray(self.theta(jnp.asarray(z)))
         return {n: float(v) for n, v in zip(self.names, th)}
 
+    def physical_bounds(self) -> dict:
+        """{name: jaxship.models.Bound} of the free coefficients whose model declares
+        a physical range (the model's BOUNDS: C_1 > 0, w_P0 in [0, 1), ...)."""
+        table = models.parameter_bounds(self.ship.model)
+        return {n: table[n] for n in self.names if n in table}
+
     def z_bounds(self):
+        """(lo, hi) of z: the bounds given, intersected with the physical ranges
+        (an open end, C_1 > 0, is kept OPEN_INSET x scale inside, so that a
+        coefficient on it still makes a valid ship)."""
         lo = np.full(self.size, -np.inf)
         hi = np.full(self.size, np.inf)
         for n, (a, b) in self.bounds.items():
@@ -133,6 +146,14 @@ class ParameterSet:
             za = -np.inf if a is None else (a - self.ref[i]) / self.scale[i]
             zb = np.inf if b is None else (b - self.ref[i]) / self.scale[i]
             lo[i], hi[i] = min(za, zb), max(za, zb)
+        for n, b in self.physical_bounds().items():
+            i = self.names.index(n)
+            if b.lo is not None:
+                inset = 0.0 if b.lo_closed else OPEN_INSET * self.scale[i]
+                lo[i] = max(lo[i], (b.lo + inset - self.ref[i]) / self.scale[i])
+            if b.hi is not None:
+                inset = 0.0 if b.hi_closed else OPEN_INSET * self.scale[i]
+                hi[i] = min(hi[i], (b.hi - inset - self.ref[i]) / self.scale[i])
         return lo, hi
 
     def prior_residuals(self, z):

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 import jaxship
-from identification.fit import fit as fit_problem
+from identification.fit import MAX_ITER, fit as fit_problem
 from identification import losses, report as report_mod, uncertainty
 from jaxship import atomic
 from identification.trials.inputs import CHOICES as RUDDER_CHOICES, choose_rudder
@@ -75,7 +75,7 @@ class Options:
     loss: str = "output-error"        # or "multiple-shooting"
     segments: int = 4
     method: str = "lm"
-    max_iter: int = 100
+    max_iter: int = MAX_ITER         # a safety net (identification.fit.MAX_ITER); the tolerances stop a fit
     tol: float = 1e-10
     dt: float = 0.5
     duration: float | None = None     # use only the first DURATION s of each training log
@@ -254,8 +254,15 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
                                   command=opts.command, initial_state=init_report)
     rep["rudder_input"] = rudder_notes
     rep["switch_times"] = switch_report(result.problem, result.z, ident)
+    rep["bounds_hit"] = result.bounds_hit()
+    bound_lines = [f"{b['name']} ended on its {'physical ' if b['physical'] else ''}bound {b['bound']} "
+                   f"({b['value']:.6g}): the data pull it out of range, so it is not estimated; check the "
+                   "model, the inputs and the free set (or --fix it)" for b in rep["bounds_hit"]]
+    warnings.extend(bound_lines)
     rep["warnings"] = warnings
     text = report_mod.report_text(rep)
+    if bound_lines:
+        text += "\n" + "\n".join("  WARNING: " + w for w in bound_lines)
     _say(opts, text)
     if rep.get("verdict") == "inadequate":
         _say(opts, "jaxship fit: WARNING: " + rep["adequacy"]["message"], file=sys.stderr)

@@ -78,7 +78,8 @@ def add_parser(sub):
     p.add_argument("--keep-redundant", action="store_true",
                    help="also free parameters that only enter as exact products with free ones "
                         "(the model's IDENTIFICATION hints, jaxship.models.redundant_terms; fixed by default)")
-    p.add_argument("--max-iter", type=int, default=100)
+    p.add_argument("--max-iter", type=int, default=400,   # identification.fit.MAX_ITER (not imported here: x64)
+                   help="iteration cap, a safety net (default 400; the tolerances stop a converging fit)")
     p.add_argument("--start-offset", type=float, default=0.0,
                    help="perturb the free starting coefficients by a seeded uniform factor in [1-a, 1+a] "
                         "(for synthetic logs made by SHIP's own values; default 0)")

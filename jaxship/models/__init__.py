@@ -21,6 +21,10 @@ Optional hooks (the accessors below give the default when a model has none)
 ---------------------------------------------------------------------------
     OPTIONAL                    {section: (names, ...)} that default to 0
     validate_params(P)          list of messages for values the model cannot use
+    BOUNDS                      {name: Bound(lo, hi, lo_closed, hi_closed)}: the box of
+                                each parameter that validate_params asks for (C_1 > 0,
+                                w_P0 in [0, 1)); a fit keeps its free coefficients inside
+                                it. Checked by register (known names, lo < hi).
     FAST                        FastForm(prepare, body_accelerations): the same
                                 accelerations rewritten for batched throughput
                                 (constants folded once per rollout, elementwise
@@ -79,6 +83,26 @@ class IdentificationHints(NamedTuple):
     redundant: dict = {}
 
 
+class Bound(NamedTuple):
+    """A parameter's physical range: lo < value < hi (None = open-ended); lo_closed /
+    hi_closed make that end <= instead of <."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_closed: bool = False
+    hi_closed: bool = False
+
+    def text(self, name) -> str:
+        """'C_1 > 0', 'w_P0 in [0, 1)', 'zeta_roll >= 0'."""
+        if self.lo is not None and self.hi is not None:
+            return f"{name} in {'[' if self.lo_closed else '('}{self.lo:g}, {self.hi:g}{']' if self.hi_closed else ')'}"
+        if self.lo is not None:
+            return f"{name} {'>=' if self.lo_closed else '>'} {self.lo:g}"
+        if self.hi is not None:
+            return f"{name} {'<=' if self.hi_closed else '<'} {self.hi:g}"
+        return f"{name} unbounded"
+
+
 MODELS: dict = {}
 
 
@@ -91,6 +115,13 @@ def check_contract(module):
     for section, names in {**module.PARAMETERS, **getattr(module, "OPTIONAL", {})}.items():
         if not isinstance(names, tuple):
             raise TypeError(f"model {module.NAME!r}: section [{section}] must list its parameter names as a tuple")
+    known = {n for table in (module.PARAMETERS, getattr(module, "OPTIONAL", {})) for names in table.values()
+             for n in names}
+    for name, b in getattr(module, "BOUNDS", {}).items():
+        if name not in known:
+            raise TypeError(f"model {module.NAME!r}: BOUNDS names {name!r}, which is not one of its parameters")
+        if not isinstance(b, Bound) or (b.lo is not None and b.hi is not None and not b.lo < b.hi):
+            raise TypeError(f"model {module.NAME!r}: BOUNDS[{name!r}] = {b!r} must be a Bound with lo < hi")
     return module
 
 
@@ -137,6 +168,11 @@ def redundant_terms(ship, names) -> dict:
     names = list(names)
     table = identification_hints(ship.model).redundant
     return {n: r.reason for n, r in table.items() if n in names and all(q in names for q in r.partners)}
+
+
+def parameter_bounds(model) -> dict:
+    """{name: Bound}: the physical ranges the model declares (BOUNDS; none by default)."""
+    return dict(getattr(model, "BOUNDS", {}))
 
 
 def has_astern_thrust(model) -> bool:

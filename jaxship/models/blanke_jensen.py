@@ -67,7 +67,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxship import prime, rigid_body
-from jaxship.models import FastForm, IdentificationHints
+from jaxship.models import Bound, FastForm, IdentificationHints
 from jaxship.numerics import solve_elementwise
 
 NAME = "blanke_jensen"
@@ -352,6 +352,10 @@ IDENTIFICATION = IdentificationHints(free_sections=("surge", "sway", "roll", "ya
 # --------------------------------------------------------------------------
 # Validation
 # --------------------------------------------------------------------------
+
+# validate_params's ranges as a box, for the fit (jaxship.models.Bound)
+BOUNDS = {k: Bound(0.0) for k in ("L", "rho", "g", "nabla", "U_norm", "n_norm", "m", "I_x", "I_z")}
+
 
 def validate_params(P):
     """Messages for a ship file whose values the structure cannot use."""

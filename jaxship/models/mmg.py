@@ -102,7 +102,7 @@ import math
 
 import jax.numpy as jnp
 
-from jaxship.models import IdentificationHints, Redundancy
+from jaxship.models import Bound, IdentificationHints, Redundancy
 
 NAME = "mmg"
 ASTERN_THRUST = False
@@ -252,6 +252,13 @@ IDENTIFICATION = IdentificationHints(
 # --------------------------------------------------------------------------
 # Validation
 # --------------------------------------------------------------------------
+
+# validate_params's ranges as a box, for the fit (jaxship.models.Bound; D_P <= H_R couples two and stays a check)
+BOUNDS = {**{k: Bound(0.0) for k in ("L", "B", "d", "rho", "g", "nabla", "k_zz", "D_P", "H_R", "A_R", "GM", "k_xx",
+                                      "C_1")},
+          **{k: Bound(0.0, 1.0, lo_closed=True) for k in ("w_P0", "t_P", "t_R")},
+          "zeta_roll": Bound(0.0, lo_closed=True)}
+
 
 def validate_params(P):
     msgs = []
