@@ -46,6 +46,9 @@ STATUSES = ("converged", "max_iterations", "interrupted", "failed")
 # the default iteration cap: a safety net, not a tolerance (the tolerances stop a converging fit)
 MAX_ITER = 400
 XTOL_SE = 1e-6
+LAM_DAMPED = 1.0     # LM lambda (relative to diag(J^T J)) above which a small step is damping, not convergence
+STALL_WINDOW = 10
+STALL_CHI2 = 0.01
 MAX_ITER_MESSAGE = "stopped at the iteration cap ({}) before meeting any tolerance: NOT converged"
 
 
@@ -111,7 +114,7 @@ class FitResult:
         out = []
         for i, n in enumerate(P.names):
             for edge, side in ((lo[i], "lo"), (hi[i], "hi")):
-                if np.isfinite(edge) and abs(z[i] - edge) <= 1e-9 * (1.0 + abs(edge)):
+                if np.isfinite(edge) and abs(z[i] - edge) <= 1e-6:    # z is relative: 1e-6 of the scale
                     b = physical.get(n)
                     is_physical = b is not None and getattr(b, side) is not None and (
                         n not in P.bounds or P.bounds[n][0 if side == "lo" else 1] is None)
@@ -132,6 +135,13 @@ class FitResult:
         """The fitted Ship (a concrete copy with float64 leaves)."""
         s = self.problem.params.ship_at(jnp.asarray(self.z[: self.problem.params.size]))
         return s.replace(params={k: np.float64(np.asarray(v)) for k, v in s.params.items()})
+
+
+def bound_warnings(hits) -> list:
+    """One line per FitResult.bounds_hit() entry, for the report and the console."""
+    return [f"{b['name']} ended on its {'physical ' if b['physical'] else ''}bound {b['bound']} "
+            f"({b['value']:.6g}): the data pull it out of range, so it is not estimated there; check the "
+            "model, the inputs and the free set (or fix it with --fix)" for b in hits]
 
 
 def _z_bounds(problem):
@@ -506,6 +516,22 @@ def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress
                 if callback is not None:
                     callback(it, z, cost)
                 guard.check()
+                # a step that the damping made small says nothing about convergence: a heavily damped
+                # step (lambda >= LAM_DAMPED, Marquardt-scaled) changes the cost by little anywhere
+                if method == "lm" and lam >= LAM_DAMPED:
+                    # ... but a crawl along an ill-conditioned valley stops once it no longer moves the
+                    # estimate by a visible amount: the cost fell by less than STALL_CHI2 x the reduced
+                    # chi-square over the last STALL_WINDOW iterations (each se scaled by the misfit)
+                    if len(history) > STALL_WINDOW:
+                        fell = history[-STALL_WINDOW - 1]["cost"] - cost
+                        chi2_red = 2.0 * cost / max(len(r) - problem.size, 1)
+                        if fell <= STALL_CHI2 * max(1.0, chi2_red):
+                            status = "converged"
+                            message = (f"stalled: the cost fell by {fell:.3g} over the last {STALL_WINDOW} heavily "
+                                       f"damped iterations (lambda {lam:.3g}), under {STALL_CHI2:g} x the reduced "
+                                       "chi-square: the estimate no longer moves by a fraction of its se")
+                            break
+                    continue
                 if abs(cost_old - cost) <= tol * max(cost, 1e-300) or step_norm <= tol * (z_old_norm + tol):
                     status, message = "converged", "relative cost change or step below tolerance"
                     break

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 import jaxship
-from identification.fit import MAX_ITER, fit as fit_problem
+from identification.fit import MAX_ITER, bound_warnings, fit as fit_problem
 from identification import losses, report as report_mod, uncertainty
 from jaxship import atomic
 from identification.trials.inputs import CHOICES as RUDDER_CHOICES, choose_rudder
@@ -255,9 +255,7 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
     rep["rudder_input"] = rudder_notes
     rep["switch_times"] = switch_report(result.problem, result.z, ident)
     rep["bounds_hit"] = result.bounds_hit()
-    bound_lines = [f"{b['name']} ended on its {'physical ' if b['physical'] else ''}bound {b['bound']} "
-                   f"({b['value']:.6g}): the data pull it out of range, so it is not estimated; check the "
-                   "model, the inputs and the free set (or --fix it)" for b in rep["bounds_hit"]]
+    bound_lines = bound_warnings(rep["bounds_hit"])
     warnings.extend(bound_lines)
     rep["warnings"] = warnings
     text = report_mod.report_text(rep)
