@@ -16,8 +16,24 @@ cross-check (no progress bar, checkpoint or resume).
 "lbfgs" and "adam" use optax on the cost 0.5 |r|^2 (jax.value_and_grad).
 
 All methods work on z, the scaled parameters (see losses.ParameterSet).
-Bounds are enforced by projecting z into its box after each step. Priors
-make the result a MAP estimate, and the result says so.
+Priors make the result a MAP estimate, and the result says so.
+
+Nuisance parameters and bounds (lm, gn). Each log's own nuisance parameters
+(its estimated initial states and rudder switch instants, the loss's
+local_nuisance) couple to the coefficients but never to another log's, so
+J^T J is block-arrow: every step eliminates them log by log (Schur
+complement), after a Jacobi scaling that puts metres, radians and seconds on
+one footing. Bounds (switch instants in their sample intervals, the model's
+physical ranges such as C_1 > 0, bounds given) are kept by an active set
+inside the step: a parameter on a bound whose gradient points out stays
+there, and one whose step would cross a bound is put on it while the others
+are solved again (_bounded_step). Stopping: the relative cost change or step
+(tol), the gradient (gtol), or no parameter moving more than xtol_se of its
+standard error; none of these counts after a heavily damped LM step (lambda
+>= LAM_DAMPED), whose smallness says nothing about convergence, but a damped
+crawl that no longer moves the estimate (the cost falls by less than
+STALL_CHI2 x the reduced chi-square in STALL_WINDOW iterations) stops, saying
+so. The iteration cap (MAX_ITER) is a safety net.
 """
 
 from __future__ import annotations
@@ -381,6 +397,14 @@ def _block_solve(M, b, free, blocks):
     log's nuisance parameters are eliminated by its Schur complement: the dense
     solve is over the coefficients alone, plus one small solve per log, so the
     cost grows linearly with the number of logs, not cubically with the size of z."""
+    # Jacobi scaling first: coefficients (relative units), initial states (metres, radians over
+    # STATE_SCALES) and switch instants (0.1 s) give diagonals orders of magnitude apart
+    d = np.sqrt(np.maximum(np.diag(M), 1e-300))
+    M, b = M / np.outer(d, d), b / d
+    return _block_solve_scaled(M, b, free, blocks) / d
+
+
+def _block_solve_scaled(M, b, free, blocks):
     x = np.zeros(len(b))
     if blocks is None:
         if free.any():
