@@ -91,10 +91,10 @@ def _rk4(f, x, u, h):
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def approach(container):
-    """container.m's steady straight run at RPM (from 8 m/s, settled over 1500 s)."""
+def approach(container, steps=3000):
+    """container.m's steady straight run at RPM (from 8 m/s, settled over steps x 0.5 s)."""
     x = np.array([8.0, 0, 0, 0, 0, 0, 0, 0, 0, RPM])
-    for _ in range(3000):
+    for _ in range(steps):
         x = _rk4(container, x, (0.0, RPM), 0.5)
     x[3:6] = 0.0
     return x

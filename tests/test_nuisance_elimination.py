@@ -93,3 +93,28 @@ def test_iteration_cap_is_a_safety_net_not_the_stopping_rule():
     assert Options().max_iter == fit_mod.MAX_ITER
     import inspect
     assert inspect.signature(fit_mod.fit).parameters["max_iter"].default == fit_mod.MAX_ITER
+
+
+def test_measured_rudder_benchmark_exports_what_the_importer_reads_back(tmp_path):
+    # catches: a unit or sign slip in benchmarks/measured_rudder_fit.py's logger export (ROT in
+    # deg/min, SOG/COG over ground, compass heading, lat/lon): the imported log must give back the
+    # generator's (MSS container.m) states within the export's noise
+    import math
+
+    from benchmarks import measured_rudder_fit as bench
+    from identification.trials.importer import import_log
+
+    container = bench._container()
+    x0 = bench.approach(container, steps=100)   # not settled: enough for a round trip
+    states = bench.simulate(container, x0, 20.0, bench.scheduled([(3.33, math.radians(10.0))]), settle_s=0.0)
+    raw = tmp_path / "raw.csv"
+    raw.write_text(bench.logger_rows(states, np.random.default_rng(0)))
+    (tmp_path / "map.toml").write_text(bench.MAP)
+    log, _ = import_log(raw, tmp_path / "map.toml")
+    assert "delta_c" not in log.columns and "p" not in log.columns
+    u, v, r, x, y, psi, p, phi, delta, n = states.T
+    for name, truth, tol in (("u", u, 0.1), ("v", v, 0.1), ("r", r, math.radians(0.05)), ("x", x - x[0], 5.0),
+                             ("y", y - y[0], 5.0), ("psi", psi, math.radians(0.5)), ("phi", phi, math.radians(0.1)),
+                             ("delta", delta, math.radians(0.5)), ("n", n, 0.5)):
+        np.testing.assert_allclose(log.columns[name], truth, atol=tol, err_msg=name)
+    assert np.ptp(r) > math.radians(0.1)        # the turn shows: a sign or unit slip would not pass above
