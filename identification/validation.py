@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 
 import jax.numpy as jnp
@@ -102,7 +103,7 @@ def zigzag_set_up(log):
     rudder_starboard_rad and rudder_port_rad (medians of the samples beyond half the rudder angle on
     each side: the angles held) and n_rpm (mean)."""
     d = describe.rudder(log)
-    zz = describe.describe_zigzag(log)
+    zz = describe.describe_zigzag(log, warn=False)   # validate() issues the warnings
     te = zz.execute_time_s
     switch = zz.switch_deg * DEG
     half = 0.5 * zz.rudder_deg * DEG
@@ -153,13 +154,14 @@ def _predict_closed_loop(ship, log, dt):
 
 
 def validate(ship, logs, *, plot=None, dt=0.5, labels=("measured", "predicted"),
-             rudder="logged") -> dict:
+             rudder="logged", warn=True) -> dict:
     """Predict each log from its own initial state and inputs; {"logs": [row per log],
     "summary": {...}, "plots": [paths]}. Rows hold the RMS errors (rms_psi_deg, rms_r_deg_s,
     rms_phi_deg, rms_u_m_s), for zigzags overshoot_1_deg / overshoot_2_deg / time_to_first_reversal_s
     as {"measured", "predicted", "error"}, for turning logs the TURNING_KEYS the same way.
     rudder: "logged" (the log's rudder prescribed) or "zigzag" (zigzag logs closed loop,
-    zigzag_replay; other logs as logged)."""
+    zigzag_replay; other logs as logged). warn: issue each zigzag's disagreement of its manoeuvre
+    field with its data (row "zigzag", summary "warnings") as a describe.ZigzagReadingWarning too."""
     if rudder not in RUDDER_INPUTS:
         raise ValueError(f"validate: rudder={rudder!r}, one of {RUDDER_INPUTS}")
     rows, pairs = [], []
@@ -187,6 +189,9 @@ def validate(ship, logs, *, plot=None, dt=0.5, labels=("measured", "predicted"),
         if errs:
             summary[f"max_abs_{key}_error"] = float(max(errs))
     summary["warnings"] = [w for r in rows for w in r.get("zigzag", {}).get("warnings", [])]
+    if warn:
+        for w in dict.fromkeys(summary["warnings"]):
+            warnings.warn(w, describe.ZigzagReadingWarning, stacklevel=2)
     out = {"summary": summary, "logs": rows, "plots": []}
     if plot is not None and pairs:
         from jaxship.plots import trajectory

@@ -292,7 +292,7 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
         # what identification.validation.validate reports (RMS, zigzag overshoots, turning figures)
         from identification import validation as validation_mod
         out.validation_report = validation_mod.validate(out.ship, validation, dt=opts.dt,
-                                                        rudder=opts.validate_rudder)
+                                                        rudder=opts.validate_rudder, warn=False)  # warned above
         rep["validation"] = out.validation_report
         heading = "validation (not fitted" + (", zigzags closed loop)" if opts.validate_rudder == "zigzag" else ")")
         lines = validation_mod.text(out.validation_report, heading).splitlines()
@@ -544,7 +544,7 @@ def predict(ship, log, dt=0.5, sim=None):
         y = np.interp(t, log.t[ok], col[ok])
         row[key] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
     if is_zigzag(log) and "psi" in log.columns:
-        zz = describe_zigzag(log)   # the zigzag as it was run (identification.trials.describe)
+        zz = describe_zigzag(log, warn=False)   # as it was run (identification.trials.describe); warnings in the row
         kw = dict(switch_deg=zz.switch_deg, first_side=zz.first_side, execute_time=zz.execute_time_s)
         row["zigzag"] = zz.as_dict()
         ms, mm = zigzag_metrics(sim, **kw), zigzag_metrics(log_trajectory(log), **kw)
@@ -571,7 +571,7 @@ def _validation_plot(out, plot_path, opts_dt=0.5, rudder="logged"):
     path = Path(plot_path)
     logs = [lg for lg, _ in out.simulations["validation"]]
     target = path.with_name(path.stem + "_validation" + path.suffix)
-    rep = validation_mod.validate(out.ship, logs, plot=target, dt=opts_dt, rudder=rudder)
+    rep = validation_mod.validate(out.ship, logs, plot=target, dt=opts_dt, rudder=rudder, warn=False)
     if out.validation_report is not None:
         out.validation_report["plots"] = [str(target.parent.parent / Path(p).name) for p in rep["plots"]]
     return rep["plots"]

@@ -112,35 +112,33 @@ def _straight():
 
 def test_four_zigzags_read_back_report_the_runners_overshoots(made, tmp_path):
     """The must-show. Each log, written and read back through the trial format, is read as its
-    zigzag (the declared angles, the data agreeing: no warning), and validation.validate reports, as
-    measured and as predicted, the first and second overshoots zigzag_metrics gives for the runner's
-    trajectory, to 0.01 deg. Catches the old switching angle (the largest rudder rounded to 10 deg:
-    20/10 read as 20/20, 35/5 as 35/40), a wrong first side or execute time."""
+    zigzag (the declared angles, the data agreeing: no warning), and validation.validate (closed
+    loop) reports, as measured and as predicted, the first and second overshoots zigzag_metrics
+    gives for the runner's trajectory, to 0.01 deg. Catches the old switching angle (the largest
+    rudder rounded to 10 deg: 20/10 read as 20/20, 35/5 as 35/40), a wrong first side or execute time."""
     ship, runs = made
     logs = []
     for r, s, side, traj, _ in runs:
         logs.append(read_trial(write_trial(trial_log(traj, r, s, side), tmp_path / f"zz_{r:g}_{s:g}.csv")))
     with warnings.catch_warnings():
         warnings.simplefilter("error", describe.ZigzagReadingWarning)    # the data agree with the field
-        rep = validation.validate(ship, logs, dt=DT)
+        # closed loop (`--validate-rudder zigzag`): the whole set-up is read from the log (switching angle,
+        # rudder per side, first side, execute time, approach rudder), and the same ship reverses where
+        # the runner did; the logged-rudder replay (the default) only adds the log's rudder prescribed
+        rep = validation.validate(ship, logs, dt=DT, rudder="zigzag")
     for (r, s, side, _, m), row, old in zip(runs, rep["logs"], OLD_RULE):
         zz = row["zigzag"]
         assert (zz["rudder_deg"], zz["switch_deg"], zz["first_side"], zz["execute_time_s"]) == (r, s, side, EXECUTE)
         assert abs(zz["measured"]["switch_deg"] - s) < 0.5 * abs(s - old) and zz["warnings"] == []
+        # catches the execute sample (a commanded log's, which holds the order) counted as approach: that
+        # moved 35/5's first overshoot by 0.34 deg on sr108
+        assert row["set_up"]["approach_rudder_rad"] == 0.0
         for k in ("overshoot_1_deg", "overshoot_2_deg"):
             assert np.isfinite(float(m[k])), (r, s, k)
             assert row[k]["measured"] == pytest.approx(float(m[k]), abs=0.01), (r, s, k)
             assert row[k]["predicted"] == pytest.approx(float(m[k]), abs=0.01), (r, s, k)
     text = validation.text(rep)
     assert "read as zigzag 20/10, first to starboard" in text and "read as zigzag 5/1, first to port" in text
-    # closed loop (`--validate-rudder zigzag`): the same ship reverses where the runner did. Catches a
-    # set-up read wrong from a commanded log (the execute sample, which holds the order, counted in
-    # the approach rudder moved 35/5's first overshoot by 0.34 deg on sr108)
-    closed = validation.validate(ship, logs, dt=DT, rudder="zigzag")
-    for (r, s, side, _, m), row in zip(runs, closed["logs"]):
-        assert row["set_up"]["approach_rudder_rad"] == 0.0
-        for k in ("overshoot_1_deg", "overshoot_2_deg"):
-            assert row[k]["predicted"] == pytest.approx(float(m[k]), abs=0.01), (r, s, k)
 
 
 def test_four_zigzags_through_the_marin_reader(made, tmp_path):
@@ -168,11 +166,15 @@ def test_field_and_data_disagree_warn_naming_both(made):
     values; the declared switching angle is used, the side the rudder took. A field without angles:
     they come from the data (heading change at the reversals, rudder plateaus), not a rounding.
     Catches a silent disagreement or a warning that does not say which values."""
-    _, runs = made
+    ship, runs = made
     r, s, side, traj, m = runs[0]                                         # the 20/10, starboard first
+    wrong = trial_log(traj, r, s, side, "zigzag 20/20, first to starboard")
     with pytest.warns(describe.ZigzagReadingWarning, match=r"zz_20_10.*switching angle 20 deg.* 10\.\d\d deg"):
-        zz = describe.describe_zigzag(trial_log(traj, r, s, side, "zigzag 20/20, first to starboard"))
+        zz = describe.describe_zigzag(wrong)
     assert zz.switch_deg == 20.0 and len(zz.warnings) == 1
+    with pytest.warns(describe.ZigzagReadingWarning, match="zz_20_10"):   # and the validation report says so
+        rep = validation.validate(ship, [wrong], dt=DT, rudder="zigzag")
+    assert rep["summary"]["warnings"] == zz.warnings and f"WARNING: {zz.warnings[0]}" in validation.text(rep)
     with pytest.warns(describe.ZigzagReadingWarning, match=r"declares rudder 10 deg.*hold 20\.00 deg"):
         describe.describe_zigzag(trial_log(traj, r, s, side, "zigzag 10/10"))
     with pytest.warns(describe.ZigzagReadingWarning, match="says first to port, but the rudder .* went first to "
@@ -211,7 +213,8 @@ def test_shipped_and_marin_logs_read_as_declared(kvlcc2_dir):
     want = {"zigzag_10_10": (10, 10, 1), "zigzag_20_20": (20, 20, -1), "zz_10": (10, 10, -1),
             "zz_-10": (10, 10, 1), "zz_20": (20, 20, -1), "zz_-20": (20, 20, 1)}
     logs = [read_trial(shipped / f"{n}.csv") for n in ("zigzag_10_10", "zigzag_20_20")]
-    logs += [read_kvlcc2_dat(kvlcc2_dir / f"MARIN_FREE_KVLCC2_{n}_m.dat") for n in ("zz_10", "zz_-10", "zz_20", "zz_-20")]
+    logs += [read_kvlcc2_dat(kvlcc2_dir / f"MARIN_FREE_KVLCC2_{n}_m.dat")
+             for n in ("zz_10", "zz_-10", "zz_20", "zz_-20")]
     with warnings.catch_warnings():
         warnings.simplefilter("error", describe.ZigzagReadingWarning)
         for log in logs:
