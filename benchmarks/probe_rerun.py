@@ -26,7 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "probe_rerun.json"
 LOG = ROOT / "datasets" / "sr108" / "turning_35_stbd.csv"
-MAP = 'time = "t"\n[columns]\npsi = "hdg [deg]"\ndelta = "rud [deg]"\nr = "rot [deg/s]"\n[constant_inputs]\nn_c = 80.0\n'
+MAP = ('time = "t"\n[columns]\npsi = "hdg [deg]"\ndelta = "rud [deg]"\nr = "rot [deg/s]"\n'
+       '[constant_inputs]\nn_c = 80.0\n')
 
 
 def rows(t, rud=None):
