@@ -16,9 +16,9 @@ channel's samples, heading wrapped):
                        model error gives p ~ 0. The verdict's p-value is a
                        permutation p-value (calibrated_p): chi2(m) is the
                        large-n law of Q only, and at n = 200, m = 20 it puts
-                       1.9x the nominal share of white series below p = 0.01
-                       and 5-6x below 5e-4 (the Bonferroni levels of the
-                       verdict): Q's variance is 47, not 2m = 40. Permuting
+                       1.87x the nominal share of white series below p = 0.01
+                       and 3.4x below 0.002 (a Bonferroni level of the
+                       verdict; benchmarks/whiteness_size.py). Permuting
                        the series' own values gives Q's exact null law for
                        exchangeable (white) residuals, whatever their
                        distribution; a sequential Monte Carlo (Besag &
