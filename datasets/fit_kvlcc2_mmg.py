@@ -269,6 +269,8 @@ def calibration_lines(info):
 
 
 def comments(res, train, test, info):
+    if info.get("start"):
+        return started_comments(res, train, test, info)
     return [
         "KVLCC2 tanker, MMG standard method (jaxship/models/mmg.py), IDENTIFIED from the MARIN SIMMAN 2008",
         "free-running zigzags by jaxship's tools (OutputError + Levenberg-Marquardt), starting from kvlcc2-mmg (the",
@@ -295,6 +297,22 @@ def comments(res, train, test, info):
         + "Exact products (jaxship.models.mmg.IDENTIFICATION) would be fixed if their partners were free.",
         *closed_loop_lines(info.get("closed_loop")),
         "Roll: GM, k_xx (HSVA), KG (assumed) fixed; lever-arm depths z_H, z_R and zeta_roll fitted. docs/kvlcc2.md.",
+    ]
+
+
+def started_comments(res, train, test, info):
+    """The header of a ship fitted from another (--start): what was fitted on what, and its status."""
+    return [
+        f"KVLCC2 tanker, MMG standard method (jaxship/models/mmg.py): {info['start']} (whose file says how it was",
+        f"made) with only {', '.join(res.free)} fitted, every other value {info['start']}'s.",
+        f"    {COMMAND} --start {info['start']} --free-only {','.join(res.free)} ...",
+        f"Fitted on: {', '.join(ZIGZAGS[k] for k in train)}. Not used (predicted): "
+        f"{', '.join(ZIGZAGS[k] for k in test) or 'none'}.",
+        f"Fit: {res.status} after {res.result.iterations} LM iterations; weighted residual RMS {res.rms_start:.3g} -> "
+        f"{res.rms_end:.3g}.",
+        "Priors (MAP): " + ", ".join(f"sd {SINGLE_SCREW_PRIOR_SD[n]:.4g} on {n} about 0" if n in SINGLE_SCREW_PRIOR_SD
+                                     else f"relative sd {info['prior_sd']:g} on {n}" for n in res.free) + ".",
+        "EXPERIMENTAL when no run is held out: docs/kvlcc2.md, section 5.",
     ]
 
 
