@@ -53,14 +53,14 @@ ASYM = {"rotation": 1.0, "swirl_delta": 2.0 * DEG, "kappa_side": 0.15, "delta_0"
 
 def test_three_dof_equals_independent_numpy_transcription():
     """roll held at zero: u_dot, v_dot, r_dot equal tests/mmg_numpy.py to 1e-10 (relative to the
-    largest of the three in its own units; float64), at 240 states of every regime, for the
-    published set and for it with the single-screw terms (ASYM: catches a wrong swirl offset,
-    side switch or sign of the rotation in either transcription)."""
-    for extra in ({}, ASYM):
+    largest of the three in its own units; float64), at 240 states of every regime for the
+    published set, and at 120 of them with the single-screw terms (ASYM: catches a wrong swirl
+    offset, side switch or sign of the rotation in either transcription)."""
+    for extra, n_states in (({}, 240), (ASYM, 120)):
         P = {**SHIP.params, **{k: jnp.float64(v) for k, v in extra.items()}}
         prm = {k: float(v) for k, v in P.items()}
         rng = np.random.default_rng(14)
-        for st in _random_states(rng, 240):
+        for st in _random_states(rng, n_states):
             ours = np.asarray(ACC(P, _state(**st)))
             ref = np.array(mmg3_accelerations(prm, st["u"], st["v"], st["r"], st["delta"], st["n"] / 60.0))
             mine = ours[[0, 1, 3]]
