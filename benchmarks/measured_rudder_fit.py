@@ -25,9 +25,11 @@ Then, as a user would: `jaxship log import RAW --map map.toml --out NAME`
 for each log (sigmas estimated by the importer), and `jaxship fit start.toml
 LOGS --free FREE --truth truth.toml --report report.json --no-progress`
 (every other option its default: rudder input auto -> rebuilt, initial state
-auto -> estimated, dt 0.5, LM). Writes benchmarks/results/measured_rudder_fit.json:
-iterations, status, the fit time (the report's elapsed_s, compilation
-included), wall time, the load average, and each coefficient's error in SE.
+auto -> estimated, dt 0.5, LM), with JAXSHIP_NO_CACHE=1. Writes
+benchmarks/results/measured_rudder_fit.json: iterations, status, the fit time
+(the report's elapsed_s, compilation included), wall time, the load average
+at the start of the fit, and each coefficient's error in SE. --code DIR runs
+another source tree's jaxship (e.g. `git archive` of main) on the same logs.
 """
 
 from __future__ import annotations
@@ -232,7 +234,9 @@ def _cli(args, env):
 def run(work, seed=0, max_iter=None, code=ROOT):
     work = Path(work)
     raws = generate(work, seed)
-    env = dict(os.environ, PYTHONPATH=str(code) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    # no persistent compilation cache: the fit time includes compilation, as on a first run (and an
+    # earlier run of the other code cannot lend this one its compiled functions)
+    env = dict(os.environ, PYTHONPATH=str(code) + os.pathsep + os.environ.get("PYTHONPATH", ""), JAXSHIP_NO_CACHE="1")
     logs = []
     for raw in raws:
         stem = work / raw.name.replace("_raw.csv", "")
