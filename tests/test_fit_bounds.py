@@ -74,3 +74,16 @@ def test_fit_that_runs_out_of_the_physical_range_ends_on_the_bound_with_a_valid_
     assert any(line.startswith("C_1 ended on its physical bound C_1 > 0") for line in lines)
     ship_out = res.ship()
     assert ship_out.model.validate_params({k: float(v) for k, v in ship_out.params.items()}) == []
+
+
+def test_a_start_outside_the_physical_range_is_refused_naming_the_bound():
+    # catches: a start outside the box silently projected onto it (the fit would start from another ship)
+    import identification as idf
+    from identification.trials import read_trial
+    from jaxship.errors import ParameterError
+
+    ship = jaxship.load_ship("kvlcc2-mmg-fit").replace(C_1=np.float64(-3.0))
+    log = read_trial(ROOT / "datasets" / "sr108" / "zigzag_20_20.csv").subset(t_max=20.0)
+    problem = idf.OutputError(ship, [log], free="C_1,w_P0", dt=0.5)
+    with pytest.raises(ParameterError, match=r"C_1 > 0 \(start -3\)"):
+        idf.fit(problem, max_iter=1, progress=False)
