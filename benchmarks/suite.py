@@ -468,6 +468,21 @@ def section_fit(cfg):
             "file_mtime": datetime.datetime.fromtimestamp(path.stat().st_mtime, datetime.timezone.utc).isoformat()}
 
 
+def section_losses(cfg):
+    """Time per LM iteration, output error against filter error, on the main job, both in one process
+    (python -m benchmarks.filter_error_study --timing: float64, so not in this process)."""
+    path = RESULTS / "loss_iteration_timing.json"
+    if cfg["with_fit"]:
+        proc = subprocess.run([sys.executable, "-m", "benchmarks.filter_error_study", "--timing"], capture_output=True,
+                              text=True, cwd=ROOT, timeout=3600)
+        if proc.returncode != 0:
+            return {"error": proc.stderr[-2000:]}
+    if not path.exists():
+        return {"note": "no benchmarks/results/loss_iteration_timing.json; run python -m "
+                        "benchmarks.filter_error_study --timing or use --with-fit"}
+    return json.loads(path.read_text())
+
+
 # ---- driver ----------------------------------------------------------------------------------------------
 
 def config(args):
@@ -515,7 +530,8 @@ def main(args):
                 ("montecarlo", lambda: section_montecarlo(cfg, ship)),
                 ("mc_memory", lambda: section_mc_memory(cfg)),
                 ("cost", lambda: section_cost(cfg, ship, bj_ship)),
-                ("fit", lambda: section_fit(cfg))]
+                ("fit", lambda: section_fit(cfg)),
+                ("losses", lambda: section_losses(cfg))]
     only = set(args.only.split(",")) if args.only else None
     t_start = time.perf_counter()
     for name, run in sections:

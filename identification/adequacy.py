@@ -80,7 +80,10 @@ def autocorrelation(e, max_lag):
 
 def residual_series(problem, z):
     """[(log name, channel, row offset, normalised residuals)] in the row order
-    of problem.data_residuals (output-error problems)."""
+    of problem.data_residuals (output-error problems; a problem with its own
+    residual_series, e.g. filter error's innovations, gives it)."""
+    if hasattr(problem, "residual_series"):
+        return problem.residual_series(z)
     preds = problem.predict(z)
     out, offset = [], 0
     for p, pred in zip(problem.prepared, preds):

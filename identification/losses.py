@@ -884,3 +884,12 @@ def _rudder_angle(log, ship):
             for _ in range(20):
                 d += h * min(max((dc[i] - d) / P["T_rudder"], -P["delta_dot_max"]), P["delta_dot_max"])
     return out
+
+
+def __getattr__(name):
+    # FilterError lives in identification/filter_error.py (it builds on OutputError); lazily, so
+    # either module may be imported first
+    if name == "FilterError":
+        from identification.filter_error import FilterError
+        return FilterError
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

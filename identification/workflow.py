@@ -51,7 +51,7 @@ from jaxship.state import STATE_FIELDS, Control, State, Trajectory
 
 DEG = math.pi / 180.0
 PRIORS = ("none", "relative", "minimal")
-LOSSES = ("output-error", "multiple-shooting")
+LOSSES = ("output-error", "multiple-shooting", "filter-error")
 INITIAL_STATES = ("auto", "estimate", "given")
 VALIDATE_RUDDER = ("logged", "zigzag")     # identification.validation.validate's rudder=
 # channels compared in a prediction, and the unit each error is reported in
@@ -98,6 +98,7 @@ class Options:
     rudder_input: str = "auto"        # "auto" | "command" | "measured" | "retimed" | "estimated" (trials.inputs)
     validate_rudder: str = "logged"   # validation logs: "logged" rudder prescribed, or "zigzag" (zigzag logs
                                       # closed loop, identification.validation.zigzag_replay)
+    process_noise: object = "u,v,r,p"  # filter-error: the state fields with a fitted process-noise intensity
 
 
 @dataclass
@@ -234,6 +235,10 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
     if opts.loss == "multiple-shooting":
         problem = losses.MultipleShooting(ship, logs, free=free, segments=opts.segments, dt=opts.dt, priors=priors)
         z0 = problem.z0(z0[: problem.params.size])
+    elif opts.loss == "filter-error":
+        from identification import filter_error
+        problem = filter_error.from_options(oe, opts)
+        z0 = np.concatenate([z0, np.zeros(problem.n_noise)])
     else:
         problem = oe
     _say(opts, f"jaxship fit: {ship.name}, {len(free)} free coefficients, {len(logs)} log(s), {problem.n_data} "
@@ -256,6 +261,9 @@ def run(ship, logs, validation=(), options=None, **overrides) -> WorkflowResult:
     rep["switch_times"] = switch_report(result.problem, result.z, ident)
     rep["warnings"] = warnings
     text = report_mod.report_text(rep)
+    if opts.loss == "filter-error":
+        from identification import filter_error
+        text = "\n".join([text, *filter_error.add_to_report(result, ident, rep, opts.report)])
     _say(opts, text)
     if rep.get("verdict") == "inadequate":
         _say(opts, "jaxship fit: WARNING: " + rep["adequacy"]["message"], file=sys.stderr)

@@ -68,7 +68,14 @@ def add_parser(sub):
                         "(default: the model's hydrodynamic coefficients, e.g. hull,rudder for son_nomoto)")
     p.add_argument("--fix", default="", help="comma list of parameters to hold fixed (removed from --free)")
     p.add_argument("--method", choices=("lm", "gn", "lbfgs", "adam", "optimistix-lm"), default="lm")
-    p.add_argument("--loss", choices=("output-error", "multiple-shooting"), default="output-error")
+    p.add_argument("--loss", choices=("output-error", "multiple-shooting", "filter-error"), default="output-error",
+                   help="output-error (default: the model exact between samples); multiple-shooting; filter-error "
+                        "(an extended Kalman filter in the likelihood: unmodelled forcing such as gusts and waves is "
+                        "fitted process noise, the residuals are innovations; writes STEM_smoothed.csv with "
+                        "--report; identification/filter_error.py)")
+    p.add_argument("--process-noise", default="u,v,r,p",
+                   help="filter-error: comma list of the state fields with a fitted process-noise intensity "
+                        "(default u,v,r,p)")
     p.add_argument("--segments", type=int, default=4, help="multiple shooting: segments per log (default 4)")
     p.add_argument("--initial-guess", action="store_true",
                    help="start from an equation-error regression (needs u v r p phi measured)")
@@ -162,7 +169,7 @@ def run(args):
         resume=args.resume, progress=not args.no_progress, out=args.out, report=args.report, plot=args.plot,
         command=command, meta={"description": f"{name} fitted by jaxship fit"}, echo=print,
         rudder_input=args.rudder_input, initial_state=args.initial_state,
-        validate_rudder=args.validate_rudder)
+        validate_rudder=args.validate_rudder, process_noise=args.process_noise)
     workflow.check_options(opts)    # clear errors (--dt 0, --duration -5) before reading or compiling anything
     res = workflow.run(ship, [read_any(p) for p in paths], [read_any(p) for p in args.validate], opts)
     if res.report.get("verdict") == "inadequate":

@@ -1,0 +1,287 @@
+"""Output error against filter error on logs with unmodelled forcing (issue 22,
+"process noise, synthetic"): per model family, logs generated WITH wind gusts
+and waves (jaxship.environment, in the generator only), fitted WITHOUT them,
+by output error and by filter error (identification/filter_error.py), over
+many seeds; the verdict, the whiteness of the residuals, the coverage of the
+95% intervals of the free coefficients and their bias.
+
+    python -m benchmarks.filter_error_study [--seeds 20] [--families sn,bj,mmg] [--duration 200]
+        [--out benchmarks/results/filter_error_study.json]
+    python -m benchmarks.filter_error_study --timing   # time per LM iteration, OE vs FE, README main job
+
+Each seed is a new environment realisation (gust and wave phases) and new
+measurement noise. The fitted problems are compiled once per family (the
+logs of every seed share one layout: with_data). The start is the truth
+(coverage is a property of the estimator at its optimum; a start offset only
+costs iterations), the initial state is given (the generator's), the rudder
+commands are a +-10 deg square wave (the log carries them), the sigmas are
+the injected ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import identification  # noqa: E402,F401  (float64)
+import jax.numpy as jnp  # noqa: E402
+
+import jaxship  # noqa: E402
+from identification import adequacy, fit as fit_mod, uncertainty  # noqa: E402
+from identification.filter_error import FilterError  # noqa: E402
+from identification.losses import OutputError  # noqa: E402
+from identification.trials import from_trajectory  # noqa: E402
+from jaxship import atomic, environment  # noqa: E402
+from jaxship.state import Control  # noqa: E402
+
+DEG = math.pi / 180.0
+OUT = ROOT / "benchmarks" / "results" / "filter_error_study.json"
+COMMAND = "python -m benchmarks.filter_error_study"
+# family: (ship, free coefficients, approach (u m/s, n rpm))
+FAMILIES = {
+    "sn": ("sr108", ("Y_v", "N_v", "N_r"), (8.0, 80.0)),
+    "bj": ("sr108-bj", ("Y_v", "N_v", "N_r"), None),
+    "mmg": ("kvlcc2-mmg", ("Y_v", "N_v", "N_r"), None),
+}
+SIGMAS = {"psi": 0.1 * DEG, "r": 0.02 * DEG, "u": 0.02}
+WIND = (15.0, 45.0)         # mean speed m/s, from deg (NORSOK gusts on it)
+SEA = (2.5, 8.0, 30.0)      # Hs m, Tp s, from deg (JONSWAP)
+GEN_DT, FIT_DT, SAMPLE_DT = 0.1, 1.0, 1.0
+
+
+def approach(ship, given):
+    if given is not None:
+        return given
+    P = ship.params
+    if "U_norm" in P:
+        return float(P["U_norm"]), float(P["n_norm"])
+    return 8.0, 80.0
+
+
+def generate(ship, seed, duration, approach_point):
+    """A log of `ship` in gusts and waves (seeded), sampled at SAMPLE_DT with SIGMAS noise."""
+    u0, n0 = approach_point
+    steps = int(round(duration / GEN_DT))
+    t = np.arange(steps) * GEN_DT
+    rudder = np.where((t // 40.0) % 2 == 0, 10.0, -10.0) * DEG
+    rudder[t < 10.0] = 0.0
+    env = environment.from_options(wind=WIND, sea=SEA, seed=seed, gusts=True)
+    x0 = ship.initial_state(u=u0, n=n0)
+    traj = jaxship.simulate(ship, x0, Control(jnp.asarray(rudder), jnp.full(steps, n0)), dt=GEN_DT, steps=steps,
+                            env=env)
+    every = int(round(SAMPLE_DT / GEN_DT))
+    init = {f: float(getattr(x0, f)) for f in ("u", "v", "r", "p", "phi", "psi", "x", "y")}
+    return from_trajectory(traj, tuple(SIGMAS), every=every, sigmas=SIGMAS, seed=10_000 + seed,
+                           meta={"name": f"seed{seed}", "initial_state": init})
+
+
+def summarise(problem, res, truth, names):
+    """Verdict, whiteness, coverage and errors of one fit."""
+    ident = uncertainty.analyse(problem, res.z)
+    ad = adequacy.assess(problem, res.z)
+    est = res.values
+    rows = {}
+    for k, n in enumerate(names):
+        tv = float(truth.params[n])
+        se = float(ident.se[k])
+        rows[n] = {"estimate": est[n], "true": tv, "se": se, "error_over_se": (est[n] - tv) / se,
+                   "covered": bool(abs(est[n] - tv) <= 1.959964 * se)}
+    white = all(r["white"] for ch in ad["channels"].values() for r in ch.values())
+    return {"verdict": ad["verdict"], "white": bool(white), "reduced_chi2": ad["reduced_chi2"],
+            "status": res.status, "iterations": res.iterations, "fit_s": res.elapsed,
+            "ljung_box_p": {c: r["ljung_box_p"] for ch in ad["channels"].values() for c, r in ch.items()},
+            "coefficients": rows}
+
+
+def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=True)):
+    name, free, ap = FAMILIES[key]
+    truth = jaxship.load_ship(name)
+    ap = approach(truth, ap)
+    t0 = time.perf_counter()
+    logs = [generate(truth, s, duration, ap) for s in range(seeds)]
+    gen_s = time.perf_counter() - t0
+    oe = OutputError(truth, [logs[0]], free=list(free), dt=FIT_DT)
+    fe = FilterError(oe)
+    out = {"ship": name, "model": truth.model.NAME, "free": list(free), "seeds": seeds, "generate_s": gen_s,
+           "output_error": [], "filter_error": []}
+    for s, lg in enumerate(logs):
+        for kind, base in (("output_error", oe), ("filter_error", fe)):
+            problem = base.with_data([lg])
+            try:
+                res = fit_mod.fit(problem, max_iter=max_iter, progress=False)
+                row = summarise(problem, res, truth, free)
+            except Exception as exc:  # noqa: BLE001 (a failed fit is a result of the study, recorded)
+                row = {"verdict": "failed", "white": False, "error": repr(exc)[:300], "coefficients": {},
+                       "iterations": 0, "fit_s": 0.0}
+                res = None
+            if kind == "filter_error" and res is not None:
+                row["process_noise"] = problem.intensities(res.z)
+            out[kind].append(row)
+        echo(f"{key} seed {s} ({time.perf_counter() - t0:.0f} s): OE {out['output_error'][-1]['verdict']} "
+             f"FE {out['filter_error'][-1]['verdict']} ({out['filter_error'][-1]['iterations']} it)")
+    out["total_s"] = time.perf_counter() - t0
+    out["summary"] = {k: table_row(out[k]) for k in ("output_error", "filter_error")}
+    return out
+
+
+def table_row(rows):
+    cov = [c["covered"] for r in rows for c in r["coefficients"].values()]
+    err = np.array([c["error_over_se"] for r in rows for c in r["coefficients"].values()])
+    by_coef = {}
+    for r in rows:
+        for n, c in r["coefficients"].items():
+            by_coef.setdefault(n, []).append(c["error_over_se"])
+    return {"fits": len(rows), "adequate_frac": float(np.mean([r["verdict"] == "adequate" for r in rows])),
+            "inadequate_frac": float(np.mean([r["verdict"] == "inadequate" for r in rows])),
+            "white_frac": float(np.mean([r["white"] for r in rows])),
+            "coverage_95": float(np.mean(cov)), "intervals": len(cov),
+            "mean_error_over_se": {n: float(np.mean(v)) for n, v in by_coef.items()},
+            "rms_error_over_se": float(np.sqrt(np.mean(err**2))),
+            "failed": int(sum(r["verdict"] == "failed" for r in rows)),
+            "median_iterations": float(np.median([r["iterations"] for r in rows])),
+            "median_fit_s": float(np.median([r["fit_s"] for r in rows]))}
+
+
+def marin(every=4, max_iter=60, train=("zz_10", "zz_20")):
+    """kvlcc2-mmg fitted to MARIN zigzags (JAXSHIP_KVLCC2_DIR) by output error and by filter error, with
+    datasets/fit_kvlcc2_mmg.py's start, free set, priors and dt, on the logs thinned to every `every`-th
+    sample (the same data for both); the other zigzags predicted (identification.validation, logged rudder)."""
+    from datasets import fit_kvlcc2 as bj
+    from datasets import fit_kvlcc2_mmg as mm
+    from identification import validation, workflow
+    from identification.trials import TrialLog
+
+    def thin(lg):
+        # the measured channels thinned; the prescribed rudder and shaft speed kept at the full rate
+        fine = {k: (np.asarray(lg.t), np.asarray(lg.columns[k])) for k in ("delta", "n") if k in lg.columns}
+        return TrialLog(lg.t[::every], {k: np.asarray(v)[::every] for k, v in lg.columns.items()}, dict(lg.meta),
+                        lg.path, {**fine, **dict(getattr(lg, "fine_inputs", {}))})
+
+    d = bj.data_dir(None)
+    test = [k for k in mm.ZIGZAGS if k not in train]
+    train_logs, test_logs = mm.read_logs(d, list(train)), mm.read_logs(d, test)
+    pub, start, info = mm.start_ship(d, train_logs)
+    fit_logs = [thin(lg) for lg in train_logs]
+    out = {"train": list(train), "held_out": test, "every": every,
+           "sample_interval_s": float(np.median(np.diff(fit_logs[0].t))), "free": mm.free_names(start)}
+    for loss in ("output-error", "filter-error"):
+        t0 = time.perf_counter()
+        res = workflow.run(start, fit_logs, [], workflow.Options(
+            free=mm.free_names(start), priors="relative", prior_sd=mm.PRIOR_SD, threshold=0.1, dt=0.5,
+            max_iter=max_iter, tol=1e-7, progress=False, loss=loss))
+        row = {"status": res.status, "iterations": res.result.iterations, "wall_s": time.perf_counter() - t0,
+               "verdict": res.report["verdict"], "reduced_chi2": res.report["adequacy"]["reduced_chi2"],
+               "non_white": res.report["adequacy"]["non_white"],
+               "values": {n: float(res.ship.params[n]) for n in res.free},
+               "predicted": validation.validate(res.ship, test_logs),
+               "fitted": validation.validate(res.ship, train_logs)}
+        if loss == "filter-error":
+            row["process_noise"] = res.report["process_noise"]
+        out[loss] = row
+        print(loss, json.dumps({k: row[k] for k in ("status", "iterations", "wall_s", "verdict", "reduced_chi2")}),
+              flush=True)
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--families", default="sn,bj,mmg")
+    ap.add_argument("--duration", type=float, default=200.0)
+    ap.add_argument("--max-iter", type=int, default=40)
+    ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--timing", action="store_true",
+                    help="only the time per LM iteration, output error vs filter error, on the README main job "
+                         "(writes benchmarks/results/loss_iteration_timing.json)")
+    ap.add_argument("--merge", nargs="+", default=None,
+                    help="merge the JSONs of runs of single families (run in parallel) into --out")
+    ap.add_argument("--marin", action="store_true",
+                    help="the real-data case: kvlcc2-mmg on the MARIN zigzags (JAXSHIP_KVLCC2_DIR), output error "
+                         "vs filter error (writes benchmarks/results/filter_error_marin.json)")
+    args = ap.parse_args(argv)
+    if args.marin:
+        res = {"command": COMMAND + " --marin", **marin()}
+        path = ROOT / "benchmarks" / "results" / "filter_error_marin.json"
+        atomic.write_text(path, json.dumps(res, indent=1, default=float) + "\n")
+        print(f"wrote {path}")
+        return res
+    if args.merge:
+        parts = [json.loads(Path(p).read_text()) for p in args.merge]
+        merged = {**parts[0], "families": {}, "runs": [p["command"] for p in parts]}
+        for p in parts:
+            merged["families"].update(p["families"])
+        merged["command"] = " ; ".join(merged["runs"])
+        atomic.write_text(args.out, json.dumps(merged, indent=1, default=float) + "\n")
+        print(json.dumps({k: v["summary"] for k, v in merged["families"].items()}, indent=1, default=float))
+        return merged
+    if args.timing:
+        res = {"command": COMMAND + " --timing", **iteration_timing()}
+        path = ROOT / "benchmarks" / "results" / "loss_iteration_timing.json"
+        atomic.write_text(path, json.dumps(res, indent=1) + "\n")
+        print(json.dumps(res, indent=1))
+        return res
+    keys = [k.strip() for k in args.families.split(",") if k.strip()]
+    result = {"command": COMMAND + " " + " ".join(argv if argv is not None else sys.argv[1:]),
+              "environment": {"wind_m_s_from_deg": WIND, "gusts": "NORSOK", "sea_Hs_Tp_from": SEA},
+              "sigmas": SIGMAS, "duration_s": args.duration, "fit_dt": FIT_DT, "sample_dt": SAMPLE_DT,
+              "families": {}}
+    for k in keys:
+        result["families"][k] = run_family(k, args.seeds, args.duration, args.max_iter)
+        atomic.write_text(args.out, json.dumps(result, indent=1, default=float) + "\n")
+        print(json.dumps({k: result["families"][k]["summary"]}, indent=1, default=float), flush=True)
+    print(f"wrote {args.out}")
+    return result
+
+
+if __name__ == "__main__":
+    main()
+
+
+def iteration_timing(reps=3):
+    """Time per LM iteration (one jacobian and one residual evaluation, after
+    compilation) of output error and filter error on the README main job's
+    problem (sr108, the four shipped logs, hull free less the redundant terms,
+    start +-30% seed 0, dt 0.5, initial states as workflow.run sets them), in
+    the same process. benchmarks/suite.py's "losses" section."""
+    from identification import workflow
+    from identification.trials import read_trial
+    from jaxship.cli.fit import default_logs
+
+    ship = jaxship.load_ship("sr108")
+    opts = workflow.Options(free="hull", start_offset=0.3, dt=0.5)
+    free, _ = workflow.free_set(ship, opts)
+    start = workflow.perturbed_start(ship, free, opts.start_offset, opts.seed)
+    logs, _ = workflow._choose_inputs([read_trial(p) for p in default_logs()], opts, start, [], [])
+    oe = OutputError(start, logs, free=free, dt=opts.dt, estimate_initial="auto")
+    out = {"problem": f"sr108, {len(logs)} shipped logs, {len(free)} hull coefficients, dt {opts.dt}",
+           "load_average_start": list(os.getloadavg())}
+    for name, problem in (("output_error", oe), ("filter_error", FilterError(oe))):
+        res, jac = problem.compiled()
+        z = jnp.asarray(problem.z0())
+        t0 = time.perf_counter()
+        jac(z)[0].block_until_ready()
+        res(z).block_until_ready()
+        first = time.perf_counter() - t0
+        times = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            jac(z)[0].block_until_ready()
+            res(z).block_until_ready()
+            times.append(time.perf_counter() - t0)
+        out[name] = {"size_z": int(problem.size), "rows": int(problem.n_data),
+                     "compile_plus_first_s": first, "per_iteration_s": float(np.median(times)),
+                     "per_iteration_all_s": times}
+    out["ratio_filter_over_output"] = out["filter_error"]["per_iteration_s"] / out["output_error"]["per_iteration_s"]
+    out["load_average_end"] = list(os.getloadavg())
+    return out

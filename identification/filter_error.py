@@ -1,0 +1,647 @@
+"""The filter-error method: output error with an extended Kalman filter in
+the likelihood, so that unmodelled forcing (gusts, waves, current) is process
+noise and the residuals are the filter's innovations (Jategaonkar, Flight
+Vehicle System Identification, 2nd ed., ch. 5; Maine & Iliff 1985).
+
+    problem = FilterError(ship, logs, free=..., process_noise=("u", "v", "r", "p"))
+    res = identification.fit(problem)            # the same LM as output error
+    smoothed = problem.smooth(res.z)            # RTS: states with their sd
+
+Model (per log, on the simulation grid t_k = t0 + k dt):
+
+    x_{k+1} = phi(x_k, c_k) + w_k,   w_k ~ N(0, Q dt),   Q = diag(q_f)
+    y_s     = (1 - w_s) x_k[f] + w_s x_{k+1}[f] + v_s,   v_s ~ N(0, sigma_f^2)
+
+phi is the problem's own discrete step (the integrator `method` over dt, the
+model through the chosen backend, prescribed inputs as output error has them);
+its jacobian F = jax.jacfwd(phi) is the filter's linearisation. A sample s of
+channel f at t_k + w_s dt (0 <= w_s < 1) is the interpolation output error
+uses, so the filter sees exactly output error's samples; all samples of
+[t_k, t_k+1) update at node k (H = (1 - w) e_f + w e_f F). The process-noise
+intensities q_f (continuous, per state field; SI units^2 / s) are free
+parameters, log-parametrised: q_f = q0_f exp(z_f), z_f in [-30, 30].
+
+Residuals (the least-squares form of the negative log-likelihood): at each
+node the innovation nu = y - y_hat, S = H P H^T + R = L L^T (Cholesky), and
+
+    e = L^-1 nu                       (normalised innovations: one per sample,
+                                       in output error's row order)
+    rho_j = sqrt(1 + 2 log(L_jj / sigma_j))   (one per sample, after all e)
+
+so that 0.5 |r|^2 = 0.5 sum (e^2 + log det S - log det R) + n/2: the
+negative log-likelihood up to a constant. L_jj^2 is the conditional variance
+of sample j given the earlier ones of its node, which is >= sigma_j^2, so the
+root is real. Why 1 + ...: the Gauss-Newton matrix J^T J of these rows is
+then, to first order in the log terms, the Fisher information of the
+innovations' likelihood (dnu^T S^-1 dnu + 0.5 tr(S^-1 dS S^-1 dS)): e's rows
+give sum_ij M_ij^2 of M = L^-1 dL and rho's rows sum_j M_jj^2. So the CRLB,
+`analyse` and the report's covariance of the coefficients keep their meaning
+(and the process-noise intensities get theirs). n_data counts the innovations
+only; the adequacy check (whiteness, chi-square) is applied to e.
+
+R comes from the logs' sigmas (TrialLog.sigma). To use other sigmas (an
+estimate of R, e.g. a relaxation step between Gauss-Newton iterations),
+`with_sigmas({channel: sigma})` or `with_sigmas([{...} per log])` returns a
+copy whose R is replaced; R enters the compiled residuals as data, so the copy
+shares the compilation.
+
+The smoother (smooth): Rauch-Tung-Striebel over the filter's nodes, giving
+the smoothed state and its sd at every node of every log.
+
+Held against dynamax's linear-Gaussian Kalman filter and RTS smoother
+(tests/test_filter_error.py): log-likelihood and smoothed moments to 1e-8.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxship import backends
+from jaxship.integrate import get_stepper
+from jaxship.state import STATE_FIELDS, Control
+
+from identification.losses import STATE_SCALES, OutputError, _Loss
+from identification.trials.prepare import PrescribedInputs
+
+# The fields forcing enters (body velocities): the default process-noise set.
+DEFAULT_PROCESS_NOISE = ("u", "v", "r", "p")
+NOISE_FIELDS = ("u", "v", "r", "p", "phi", "psi", "x", "y")
+# Starting intensities q0 (SI^2/s): (STATE_SCALES)^2 x 1e-2 per second.
+Q0_FACTOR = 1e-2
+Z_Q_BOUND = 30.0
+KIND = "filter-error"
+LINEARISATIONS = ("step", "continuous")
+
+
+def polynomial_jacobian(f, stepper, method, dt):
+    """jacobian(x, c) -> (F, step(x, c)) with F the integrator's amplification
+    polynomial of A = df/dx at x: I + dt A (euler), sum_{j<=4} (dt A)^j / j! (rk4)."""
+    order = {"euler": 1, "rk4": 4}[method]
+
+    def jacobian(v, c):
+        cc = Control(c[0], c[1])
+        A = jax.jacfwd(lambda u: f(u, cc))(v)
+        eye = jnp.eye(v.shape[0], dtype=v.dtype)
+        F = eye
+        for j in range(order, 0, -1):      # Horner: I + hA/1 (I + hA/2 (I + ...))
+            F = eye + (dt / j) * A @ F
+        return F, stepper(f, v, cc, dt)
+    return jacobian
+
+
+def reference_intensity(field):
+    """q0 of a state field (SI^2 / s): the start and scale of its process-noise intensity."""
+    return STATE_SCALES[field] ** 2 * Q0_FACTOR
+
+
+# --- the filter, generic over a discrete step ---------------------------------
+
+def filter_scan(step, x0, P0, ctrl, Y, field, w, sigma, valid, wrap, Qd, keep=False, interpolate=True,
+                jacobian=None):
+    """The extended Kalman filter over one log, in one lax.scan.
+
+    step(x, c) -> x_next (the discrete model); x0, P0: prior of node 0;
+    ctrl (steps, nc): the input over [t_k, t_k+1); per node k and slot j
+    (steps, M): Y the sample, field its state index, w its position in the
+    interval, sigma its noise sd, valid whether the slot holds a sample, wrap
+    whether its innovation is an angle (wrapped to (-pi, pi]); Qd (n, n) the
+    discrete process-noise covariance. interpolate=False when every w is 0
+    (the prior's jacobian is then not needed). jacobian(x, c) -> (F, step(x, c)):
+    default jax.jacfwd of step.
+
+    Returns (e, rho, nu) of shape (steps, M): normalised innovations, log-det
+    rows, raw innovations (0 in empty slots); with keep, also the filtered
+    and predicted moments and F per node for the smoother."""
+    n = x0.shape[0]
+    eye = jnp.eye(n)
+
+    def jac(x, c):
+        if jacobian is not None:
+            return jacobian(x, c)
+        return jax.jacfwd(lambda v: (step(v, c),) * 2, has_aux=True)(x)
+
+    def node(carry, inp):
+        x, P = carry
+        c, y, f, wk, sk, ok, wr = inp
+        sel = jax.nn.one_hot(f, n, dtype=x.dtype)                      # (M, n)
+        if interpolate:
+            F_prior, phi_prior = jac(x, c)
+            H = (1.0 - wk)[:, None] * sel + wk[:, None] * (sel @ F_prior)
+            y_hat = (1.0 - wk) * x[f] + wk * phi_prior[f]
+        else:
+            H, y_hat = sel, x[f]
+        H = H * ok[:, None]
+        nu = y - y_hat
+        nu = jnp.where(wr, jnp.arctan2(jnp.sin(nu), jnp.cos(nu)), nu)
+        nu = jnp.where(ok, nu, 0.0)
+        r_diag = jnp.where(ok, sk**2, 1.0)
+        S = H @ P @ H.T + jnp.diag(r_diag)
+        S = 0.5 * (S + S.T)
+        L = jnp.linalg.cholesky(S)
+        e = jax.scipy.linalg.solve_triangular(L, nu, lower=True)
+        ell = 2.0 * (jnp.log(jnp.diagonal(L)) - 0.5 * jnp.log(r_diag))
+        rho = jnp.sqrt(1.0 + ell)
+        K = jax.scipy.linalg.cho_solve((L, True), H @ P).T           # P H^T S^-1
+        x_post = x + K @ nu
+        A = eye - K @ H                                                 # Joseph form
+        P_post = A @ P @ A.T + (K * r_diag) @ K.T
+        F, x_next = jac(x_post, c)
+        P_next = F @ P_post @ F.T + Qd
+        P_next = 0.5 * (P_next + P_next.T)
+        out = (e, rho, nu)
+        if keep:
+            out = out + (x_post, P_post, x_next, P_next, F)
+        return (x_next, P_next), out
+
+    _, outs = jax.lax.scan(node, (x0, P0), (ctrl, Y, field, w, sigma, valid, wrap))
+    return outs
+
+
+def rts_smoother(x_post, P_post, x_next, P_next, F):
+    """Rauch-Tung-Striebel smoother over filter_scan's kept moments (steps
+    nodes with an update, then the last predicted node): the smoothed means
+    (steps + 1, n) and covariances (steps + 1, n, n)."""
+    def back(carry, inp):
+        xs, Ps = carry
+        xf, Pf, xp, Pp, Fk = inp
+        # G = Pf F^T Pp^-1; Pp may be singular in fields with no variance at all (pinv)
+        G = Pf @ Fk.T @ jnp.linalg.pinv(Pp, rtol=1e-13, hermitian=True)
+        x_s = xf + G @ (xs - xp)
+        P_s = Pf + G @ (Ps - Pp) @ G.T
+        P_s = 0.5 * (P_s + P_s.T)
+        return (x_s, P_s), (x_s, P_s)
+
+    last = (x_next[-1], P_next[-1])
+    _, (xs, Ps) = jax.lax.scan(back, last, (x_post, P_post, x_next, P_next, F), reverse=True)
+    return jnp.concatenate([xs, last[0][None]]), jnp.concatenate([Ps, last[1][None]])
+
+
+def log_likelihood(e, rho, sigma, valid):
+    """The Gaussian log-likelihood of a log's samples from filter_scan's rows:
+    -0.5 sum (e^2 + log det S + log 2 pi) with log det S = sum (rho^2 - 1 + log sigma^2)."""
+    ok = np.asarray(valid)
+    e, rho = jnp.asarray(e)[ok], jnp.asarray(rho)[ok]
+    logdet = jnp.sum(rho**2 - 1.0) + np.sum(np.log(np.asarray(sigma)[ok] ** 2))
+    return -0.5 * (jnp.sum(e**2) + logdet + ok.sum() * math.log(2 * math.pi))
+
+
+# --- the loss ------------------------------------------------------------------
+
+class FilterError(_Loss):
+    """Filter-error loss over one or more trial logs (see the module docstring).
+
+    Arguments as OutputError's (ship, logs, free, dt, method, channels,
+    priors, bounds, estimate_initial, estimate_switches), or an OutputError
+    problem as `ship` (its logs, free set, priors, nuisance parameters),
+    and:
+      process_noise   state fields with a fitted process-noise intensity
+                      (default u, v, r, p: where unmodelled forces enter)
+      initial_sd      {field: sd} of the initial state's prior (SI); default:
+                      the channel's sigma for measured fields, 0 for fields
+                      estimated as nuisance parameters or not measured
+      backend         the model's backend for the step (jaxship.backends)
+      linearisation   "step" (default): F = jax.jacfwd of the discrete step
+                      (the exact EKF of the discretised model); "continuous":
+                      F = the integrator's polynomial in dt A, A = df/dx at the
+                      node (exact for a linear model; about half the compile
+                      and run time, the linearisation error O(dt^2 f''))
+      sigmas          replace the logs' sigmas (see with_sigmas)
+    z = [coefficients, output error's nuisance parameters, log(q / q0) per
+    process-noise field]."""
+
+    kind = KIND
+
+    def __init__(self, ship, logs=None, free=None, dt=0.1, method="rk4", channels=None, priors=None, bounds=None,
+                 estimate_initial=None, estimate_switches="auto", process_noise=DEFAULT_PROCESS_NOISE,
+                 initial_sd=None, backend="auto", sigmas=None, linearisation="step"):
+        if isinstance(ship, OutputError):
+            base = ship
+        else:
+            if logs is None:
+                raise ValueError("FilterError needs logs (or an OutputError problem as its first argument)")
+            base = OutputError(ship, logs, free, dt, method, channels, priors, bounds,
+                               estimate_initial=estimate_initial, estimate_switches=estimate_switches)
+        self.base = base
+        self.params = base.params
+        self.dt, self.method = base.dt, base.method
+        self.backend = backend
+        if linearisation not in LINEARISATIONS:
+            raise ValueError(f"linearisation {linearisation!r}: one of {LINEARISATIONS}")
+        self.linearisation = linearisation
+        noise = tuple(process_noise or ())
+        bad = [f for f in noise if f not in NOISE_FIELDS]
+        if bad or len(set(noise)) != len(noise):
+            raise ValueError(f"process_noise {list(noise)!r}: state fields, each once, among {NOISE_FIELDS}")
+        self.noise_fields = noise
+        self.q0 = np.array([reference_intensity(f) for f in noise])
+        self.n_data = base.n_data
+        self._initial_sd = dict(initial_sd) if isinstance(initial_sd, dict) else initial_sd
+        self._layouts = [self._layout(b) for b in base._batches]
+        self.interpolate = any(bool(np.any(lay["w"][lay["valid"]] > 0)) for lay in self._layouts)
+        self.logs, self.prepared = base.logs, base.prepared
+        # the measurements and R enter the compiled residuals as data (with_data, with_sigmas share it)
+        self.data = {"y": base.data, "sigma": self._sigma_arrays(sigmas or {})}
+
+    # the output-error problem's attributes (layout, nuisance parameters)
+    init_fields = property(lambda self: self.base.init_fields)
+    switch_plans = property(lambda self: self.base.switch_plans)
+    n_init = property(lambda self: self.base.n_init)
+    n_switch = property(lambda self: self.base.n_switch)
+
+    def switch_offsets(self):
+        return self.base.switch_offsets()
+
+    def switch_times(self, z):
+        return self.base.switch_times(z)
+
+    def initial_states(self, z):
+        return self.base.initial_states(z)
+
+    def initial_state_report(self, z=None):
+        return self.base.initial_state_report(None if z is None else np.asarray(z)[: self.base.size])
+
+    @property
+    def n_noise(self):
+        return len(self.noise_fields)
+
+    @property
+    def size(self):
+        return self.base.size + self.n_noise
+
+    def z0(self):
+        return np.concatenate([self.base.z0(), np.zeros(self.n_noise)])
+
+    def z_bounds(self):
+        lo, hi = self.base.z_bounds()
+        return (np.concatenate([lo, np.full(self.n_noise, -Z_Q_BOUND)]),
+                np.concatenate([hi, np.full(self.n_noise, Z_Q_BOUND)]))
+
+    def output_error_view(self):
+        """The filter-error problem itself: its report, adequacy check and
+        covariance are of the innovations (the output-error view of the same
+        coefficients would be inadequate by construction under process noise).
+        Its open-loop simulation is `self.base`."""
+        return self
+
+    def intensities(self, z):
+        """{field: q (SI^2/s)} at z."""
+        zq = np.asarray(z, dtype=float)[self.base.size:]
+        return {f: float(q * math.exp(v)) for f, q, v in zip(self.noise_fields, self.q0, zq)}
+
+    # --- layout: the samples on the filter's nodes ---
+    def _layout(self, batch):
+        """Per log of a batch, the slots (steps, M) of its samples: the state
+        field, position w in the interval, sigma, validity and angle flag, and
+        for each sample (in output error's row order) its node and slot."""
+        idx, pd, pn, steps = batch[:4]
+        per_log = []
+        for i in idx:
+            p = self.base.prepared[i]
+            slots, off = [], 0
+            node_of, slot_of = [], []
+            for c in p.channels:
+                count = np.bincount(c["idx"], minlength=steps)
+                m = int(count.max()) if len(c["idx"]) else 0
+                order = np.argsort(c["idx"], kind="stable")
+                rank = np.empty(len(order), dtype=int)
+                # rank of each sample among those of its node (samples come in time order)
+                first = np.searchsorted(c["idx"][order], c["idx"][order], side="left")
+                rank[order] = np.arange(len(order)) - first
+                node_of.append(c["idx"])
+                slot_of.append(off + rank)
+                slots.append((c, off, m))
+                off += m
+            per_log.append((node_of, slot_of, slots, off))
+        M = max(1, max(m for *_, m in per_log))
+        B = len(idx)
+        lay = {"field": np.zeros((B, steps, M), dtype=int), "w": np.zeros((B, steps, M)),
+               "sigma": np.ones((B, steps, M)), "valid": np.zeros((B, steps, M), dtype=bool),
+               "wrap": np.zeros((B, steps, M), dtype=bool), "node": [], "slot": [], "P0": []}
+        for b, (i, (node_of, slot_of, slots, _)) in enumerate(zip(idx, per_log)):
+            for (c, _, _), nodes, sl in zip(slots, node_of, slot_of):
+                lay["field"][b, nodes, sl] = c["field"]
+                lay["w"][b, nodes, sl] = c["w"]
+                lay["sigma"][b, nodes, sl] = c["sigma"]
+                lay["valid"][b, nodes, sl] = True
+                lay["wrap"][b, nodes, sl] = c["name"] == "psi"
+            lay["node"].append(np.concatenate(node_of) if node_of else np.zeros(0, int))
+            lay["slot"].append(np.concatenate(slot_of) if slot_of else np.zeros(0, int))
+            lay["P0"].append(self._prior_cov(i))
+        lay["P0"] = np.stack(lay["P0"])
+        return lay
+
+    def _prior_cov(self, i):
+        p = self.base.prepared[i]
+        sd = np.zeros(len(STATE_FIELDS))
+        estimated = set(self.base.init_fields[i])
+        if isinstance(self._initial_sd, dict):
+            for f, v in self._initial_sd.items():
+                sd[STATE_FIELDS.index(f)] = float(v)
+        elif self._initial_sd is None:
+            for c in p.channels:
+                if c["name"] not in estimated:
+                    sd[c["field"]] = c["sigma"]
+        else:
+            sd[:] = float(self._initial_sd)
+        return np.diag(sd**2)
+
+    def _sigma_arrays(self, sigmas):
+        """Per batch, the sigma slots for other sigmas ({channel: sd}, or one dict per log)."""
+        per_log = sigmas if isinstance(sigmas, (list, tuple)) else [sigmas] * len(self.base.prepared)
+        if len(per_log) != len(self.base.prepared):
+            raise ValueError(f"with_sigmas: {len(per_log)} dicts for {len(self.base.prepared)} logs")
+        out = []
+        for batch, lay in zip(self.base._batches, self._layouts):
+            s = lay["sigma"].copy()
+            for b, i in enumerate(batch[0]):
+                p = self.base.prepared[i]
+                for c in p.channels:
+                    if c["name"] in per_log[i]:
+                        v = float(per_log[i][c["name"]])
+                        if not (math.isfinite(v) and v > 0):
+                            raise ValueError(f"with_sigmas: sigma of {p.log.name}:{c['name']} = {v!r}, "
+                                             "must be a finite number > 0")
+                        hit = lay["valid"][b] & (lay["field"][b] == c["field"])
+                        s[b][hit] = v
+            out.append(jnp.asarray(s))
+        return out
+
+    def with_sigmas(self, sigmas):
+        """A copy whose measurement noise R uses these sigmas ({channel: sd SI},
+        or a list of such dicts, one per log; channels not named keep theirs).
+        The copy shares the compiled residuals (R is data, not a constant)."""
+        self.compiled()
+        new = copy.copy(self)
+        new.data = {"y": self.data["y"], "sigma": self._sigma_arrays(sigmas)}
+        return new
+
+    def with_data(self, logs):
+        """A copy whose measurements come from other logs of the same layout
+        (as OutputError.with_data; the sigmas in use are kept)."""
+        self.compiled()
+        new = copy.copy(self)
+        new.data = self.data["y"]
+        new = _Loss.with_data(new, logs)
+        new.data = {"y": new.data, "sigma": self.data["sigma"]}
+        return new
+
+    def sigmas(self):
+        """Per log, {channel: sigma} in use (the logs' or with_sigmas')."""
+        out = []
+        arrays = self.data["sigma"]
+        found = {}
+        for batch, lay, s in zip(self.base._batches, self._layouts, arrays):
+            s = np.asarray(s)
+            for b, i in enumerate(batch[0]):
+                p = self.base.prepared[i]
+                found[i] = {c["name"]: float(s[b][lay["valid"][b] & (lay["field"][b] == c["field"])][0])
+                            for c in p.channels if len(c["y"])}
+        for i in range(len(self.base.prepared)):
+            out.append(found[i])
+        return out
+
+    # --- residuals ---
+    def compiled(self):
+        """_Loss.compiled's (residuals, jacobian), with one more row per
+        process-noise intensity: w (z_q - lower bound), w = 1 when z_q is on
+        its lower bound, else 0. The row is 0 either way (the cost is
+        unchanged); at the bound it holds that direction in J^T J, as the LM
+        active set holds the parameter: an intensity driven to ~0 has a ~0
+        jacobian column, which would otherwise make the covariance of the
+        coefficients (analyse, the report) ill-conditioned."""
+        res, jac = super().compiled()
+        k, lo = self.base.size, -Z_Q_BOUND
+
+        def anchor(z):
+            zq = np.asarray(z, dtype=float)[k:]
+            w = (zq <= lo + 1e-6).astype(float)
+            rows = np.zeros((self.n_noise, self.size))
+            rows[np.arange(self.n_noise), k + np.arange(self.n_noise)] = w
+            return rows, w * (zq - lo)
+
+        def residuals(z):
+            return jnp.concatenate([res(z), jnp.asarray(anchor(z)[1])])
+
+        def jacobian(z):
+            J, r = jac(z)
+            rows, vals = anchor(z)
+            return jnp.concatenate([J, jnp.asarray(rows)]), jnp.concatenate([r, jnp.asarray(vals)])
+
+        return residuals, jacobian
+
+    def _filter_all(self, z, data, keep=False):
+        """Per batch, filter_scan's outputs (vmapped over the batch's logs)."""
+        base = self.base
+        ship = self.params.ship_at(z[: self.params.size])
+        qvec = jnp.zeros(len(STATE_FIELDS))
+        if self.n_noise:
+            zq = z[base.size:]
+            qvec = qvec.at[np.array([STATE_FIELDS.index(f) for f in self.noise_fields])].set(
+                jnp.asarray(self.q0) * jnp.exp(zq))
+        Qd = jnp.diag(qvec) * self.dt
+        ys_all, sig_arrays = data["y"], data["sigma"]
+        stepper = get_stepper(self.method)
+        outs = []
+        for k, (batch, lay) in enumerate(zip(base._batches, self._layouts)):
+            idx, pd, pn, steps, ctrl, x0, scatter, switched = batch
+            model = PrescribedInputs(ship, pd, pn) if (pd or pn) else ship
+            f = backends.get(self.backend, model).derivative(model)
+            dt = self.dt
+
+            def step(v, c, f=f):
+                return stepper(f, v, Control(c[0], c[1]), dt)
+
+            x0 = base._x0(x0, scatter, z)
+            ctrl = base._controls(ctrl, switched, ship, z)
+            Y = jnp.zeros(lay["w"].shape, dtype=x0.dtype)
+            for b, i in enumerate(idx):
+                ys = jnp.concatenate(list(ys_all[i])) if len(ys_all[i]) else jnp.zeros(0)
+                Y = Y.at[b, lay["node"][b], lay["slot"][b]].set(ys)
+            sigma = sig_arrays[k]
+            interp = self.interpolate
+
+            jacobian = (polynomial_jacobian(f, stepper, self.method, dt) if self.linearisation == "continuous"
+                        else None)
+
+            def run(x0v, P0, c, y, fld, w, s, ok, wr, step=step, jacobian=jacobian):
+                return filter_scan(step, x0v, P0, c, y, fld, w, s, ok, wr, Qd, keep=keep, interpolate=interp,
+                                   jacobian=jacobian)
+
+            outs.append(jax.vmap(run)(x0, jnp.asarray(lay["P0"]), ctrl, Y, jnp.asarray(lay["field"]),
+                                      jnp.asarray(lay["w"]), sigma, jnp.asarray(lay["valid"]),
+                                      jnp.asarray(lay["wrap"])))
+        return outs
+
+    def _gather(self, outs, which):
+        """Per log (index order), output `which` of filter_scan at its samples, in output error's row order."""
+        parts = {}
+        for batch, lay, out in zip(self.base._batches, self._layouts, outs):
+            for b, i in enumerate(batch[0]):
+                parts[i] = out[which][b][lay["node"][b], lay["slot"][b]]
+        return [parts[i] for i in range(len(self.base.prepared))]
+
+    def data_residuals(self, z, data=None):
+        data = self.data if data is None else data
+        outs = self._filter_all(z, data)
+        e = self._gather(outs, 0)
+        rho = self._gather(outs, 1)
+        return jnp.concatenate(e + rho)
+
+    def _outputs(self, z):
+        """(normalised innovations, raw innovations) per log at z: one compiled function for both."""
+        fn = self.__dict__.get("_out_fn")
+        if fn is None:
+            def outputs(z, d):
+                outs = self._filter_all(z, d)
+                return self._gather(outs, 0), self._gather(outs, 2)
+            fn = self._out_fn = jax.jit(outputs)
+        e, nu = fn(jnp.asarray(z), self.data)
+        return [np.asarray(a) for a in e], [np.asarray(a) for a in nu]
+
+    def innovations(self, z):
+        """Per log, the normalised innovations at its samples (output error's row order)."""
+        return self._outputs(z)[0]
+
+    def residual_series(self, z):
+        """[(log name, channel, row offset, normalised innovations)] in the row
+        order of data_residuals, for identification.adequacy."""
+        out, offset = [], 0
+        for p, e in zip(self.base.prepared, self.innovations(z)):
+            k = 0
+            for c in p.channels:
+                n = len(c["y"])
+                out.append((p.log.name, c["name"], offset, e[k: k + n]))
+                offset += n
+                k += n
+        return out
+
+    def predict(self, z):
+        """The filter's one-step-ahead predictions at every sample: per log, {channel: array}."""
+        nus = self._outputs(z)[1]
+        out = []
+        for p, nu in zip(self.base.prepared, nus):
+            nu, k, row = np.asarray(nu), 0, {}
+            for c in p.channels:
+                n = len(c["y"])
+                row[c["name"]] = np.asarray(c["y"]) - nu[k: k + n]
+                k += n
+            out.append(row)
+        return out
+
+    def log_likelihood(self, z):
+        """The innovations' Gaussian log-likelihood of all logs at z."""
+        r = np.asarray(self.compiled()[0](jnp.asarray(z)))[: 2 * self.n_data]
+        e, rho = r[: self.n_data], r[self.n_data:]
+        sig = np.concatenate([np.full(len(c["y"]), self.sigmas()[i][c["name"]])
+                              for i, p in enumerate(self.base.prepared) for c in p.channels])
+        return float(-0.5 * (e @ e + np.sum(rho**2 - 1.0) + np.sum(np.log(sig**2))
+                             + self.n_data * math.log(2 * math.pi)))
+
+    def smooth(self, z):
+        """RTS-smoothed states: per log {"t": grid (steps + 1,), "mean": (steps + 1, 10),
+        "sd": (steps + 1, 10)} in STATE_FIELDS order."""
+        fn = self.__dict__.get("_smooth")
+        if fn is None:
+            def smooth_all(z, d):
+                res = []
+                for out in self._filter_all(z, d, keep=True):
+                    res.append(jax.vmap(rts_smoother)(*out[3:]))
+                return res
+            fn = self._smooth = jax.jit(smooth_all)
+        res = fn(jnp.asarray(z), self.data)
+        logs = {}
+        for batch, (xs, Ps) in zip(self.base._batches, res):
+            for b, i in enumerate(batch[0]):
+                p = self.base.prepared[i]
+                n = p.steps + 1
+                sd = np.sqrt(np.maximum(np.diagonal(np.asarray(Ps[b]), axis1=-2, axis2=-1), 0.0))
+                logs[i] = {"t": np.asarray(p.grid), "mean": np.asarray(xs[b])[:n], "sd": sd[:n]}
+        return [logs[i] for i in range(len(self.base.prepared))]
+
+    def process_noise_report(self, z, ident=None):
+        """{field: {"q", "q_se", "sd_per_sqrt_s", "unit"}}: the fitted intensities
+        (se from the full covariance by the delta method, when ident is given)."""
+        q = self.intensities(z)
+        sd = getattr(ident, "nuisance_sd_z", None)
+        units = {"u": "m/s", "v": "m/s", "r": "rad/s", "p": "rad/s", "phi": "rad", "psi": "rad", "x": "m", "y": "m"}
+        out = {}
+        for j, (f, v) in enumerate(q.items()):
+            k = self.base.size - self.params.size + j
+            at_bound = bool(abs(math.log(v / reference_intensity(f))) > Z_Q_BOUND - 1e-6)
+            se = None if sd is None or k >= len(sd) or at_bound else float(v * sd[k])
+            out[f] = {"q": v, "q_se": se, "sd_per_sqrt_s": math.sqrt(v), "unit": f"({units[f]})^2/s",
+                      "at_bound": at_bound}
+        return out
+
+    def with_params(self, ship=None, free=None, logs=None, priors=None):
+        return FilterError(self.base.with_params(ship, free, logs, priors), process_noise=self.noise_fields,
+                           initial_sd=self._initial_sd, backend=self.backend, linearisation=self.linearisation)
+
+
+def smoothed_csv(problem, z, path):
+    """Write the RTS-smoothed states and their sd of every log (one CSV:
+    log, t, then each state field and field_sd), atomically."""
+    from jaxship import atomic
+
+    cols = ["log", "t"] + [x for f in STATE_FIELDS for x in (f, f + "_sd")]
+    lines = [",".join(cols)]
+    for lg, sm in zip(problem.logs, problem.smooth(z)):
+        for k, t in enumerate(sm["t"]):
+            vals = [f"{v:.10g}" for f in range(len(STATE_FIELDS)) for v in (sm["mean"][k, f], sm["sd"][k, f])]
+            lines.append(",".join([lg.name, f"{t:.6g}"] + vals))
+    atomic.write_text(path, "\n".join(lines) + "\n")
+    return path
+
+
+def report_lines(rep_noise) -> list:
+    """Text lines for the report's process_noise section."""
+    lines = ["process noise (filter error: fitted intensities q, continuous white noise per state field):"]
+    for f, row in rep_noise.items():
+        se = "" if row["q_se"] is None else f" +- {row['q_se']:.3g}"
+        lines.append(f"  {f}: q = {row['q']:.4g}{se} {row['unit']} (sd {row['sd_per_sqrt_s']:.3g} per sqrt(s))"
+                     + (" at its lower bound: no process noise found in this field" if row["at_bound"] else ""))
+    return lines
+
+
+# --- the fit workflow's hooks (identification.workflow, `jaxship fit --loss filter-error`) ---
+
+def from_options(oe, opts):
+    """The FilterError of workflow.run: over its output-error problem (logs, free set,
+    priors, nuisance parameters), with opts.process_noise (comma string or list)."""
+    spec = opts.process_noise
+    fields = [s.strip() for s in spec.split(",") if s.strip()] if isinstance(spec, str) else list(spec or ())
+    bad = [f for f in fields if f not in NOISE_FIELDS]
+    if bad:
+        from jaxship.errors import ParameterError
+        raise ParameterError(f"process_noise (--process-noise) {','.join(bad)}: not state fields with process noise; "
+                             f"choose among {','.join(NOISE_FIELDS)}")
+    return FilterError(oe, process_noise=tuple(fields))
+
+
+def smoothed_path(report_path):
+    """STEM_smoothed.csv beside the JSON report."""
+    from pathlib import Path
+
+    from identification.workflow import report_paths
+    json_path, _ = report_paths(report_path)
+    return Path(json_path).with_name(Path(json_path).stem + "_smoothed.csv")
+
+
+def add_to_report(result, ident, rep, report_path=None):
+    """Put the process-noise estimates (rep["process_noise"]) and, with a report
+    path, the RTS-smoothed states (STEM_smoothed.csv, rep["smoothed_states"])
+    into a workflow report; returns the text lines."""
+    problem = result.problem
+    rep["process_noise"] = problem.process_noise_report(result.z, ident)
+    rep["sigmas_used"] = {lg.name: s for lg, s in zip(problem.logs, problem.sigmas())}
+    lines = report_lines(rep["process_noise"])
+    if report_path:
+        path = smoothed_csv(problem, result.z, smoothed_path(report_path))
+        rep["smoothed_states"] = str(path)
+        lines.append(f"  RTS-smoothed states with their sd: {path}")
+    return lines

@@ -1,0 +1,160 @@
+"""The filter-error loss (identification/filter_error.py): its Kalman filter
+and RTS smoother held to dynamax's on a linear-Gaussian model, its samples
+and steps held to output error's for every model, R replaceable, the CLI
+choice, and the study script's machinery on a tiny case."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import identification as idf  # noqa: F401  (float64)
+import jaxship
+from identification import filter_error as fe
+from identification.losses import FilterError, OutputError
+from identification.trials import from_trajectory
+from jaxship.state import Control
+from tests.helpers import ONE_SHIP_PER_MODEL, approach, ship_by_name
+
+DEG = math.pi / 180.0
+
+
+def _linear_case(T=40, seed=0):
+    """A 4-state linear-Gaussian model with a bias, fields 0 and 2 measured, simulated with noise."""
+    rng = np.random.default_rng(seed)
+    A = 0.9 * np.eye(4) + 0.05 * rng.normal(size=(4, 4))
+    b = rng.normal(size=4) * 0.1
+    Q = np.diag([0.02, 0.01, 0.03, 0.005])
+    fields = np.array([0, 2])
+    sig = np.array([0.3, 0.2])
+    m0, P0 = rng.normal(size=4), np.diag([0.5, 0.4, 0.3, 0.2])
+    x = rng.multivariate_normal(m0, P0)
+    ys = []
+    for _ in range(T):
+        ys.append(x[fields] + sig * rng.normal(size=2))
+        x = A @ x + b + rng.multivariate_normal(np.zeros(4), Q)
+    return A, b, Q, fields, sig, m0, P0, np.array(ys)
+
+
+@pytest.mark.parametrize("interpolate", [False, True])
+def test_kalman_filter_and_smoother_match_dynamax(interpolate):
+    """Catches any error in the filter's update (gain, Joseph form), its log-det
+    rows, the node timing (update then predict) or the smoother's gain: the
+    log-likelihood, filtered means and smoothed moments must equal dynamax's
+    (lgssm_filter / lgssm_smoother) to 1e-8. interpolate=True runs the code path
+    for samples between nodes (here at w = 0, so the answer is the same)."""
+    dyn = pytest.importorskip("dynamax.linear_gaussian_ssm")
+    from dynamax.linear_gaussian_ssm.inference import (ParamsLGSSM, ParamsLGSSMDynamics, ParamsLGSSMEmissions,
+                                                       ParamsLGSSMInitial)
+
+    A, b, Q, fields, sig, m0, P0, ys = _linear_case()
+    T = len(ys)
+    H = np.eye(4)[fields]
+    params = ParamsLGSSM(
+        initial=ParamsLGSSMInitial(mean=jnp.asarray(m0), cov=jnp.asarray(P0)),
+        dynamics=ParamsLGSSMDynamics(weights=jnp.asarray(A), bias=jnp.asarray(b), input_weights=jnp.zeros((4, 0)),
+                                     cov=jnp.asarray(Q)),
+        emissions=ParamsLGSSMEmissions(weights=jnp.asarray(H), bias=jnp.zeros(2), input_weights=jnp.zeros((2, 0)),
+                                       cov=jnp.diag(jnp.asarray(sig**2))))
+    ref_f = dyn.lgssm_filter(params, jnp.asarray(ys))
+    ref_s = dyn.lgssm_smoother(params, jnp.asarray(ys))
+
+    def step(x, c):
+        return jnp.asarray(A) @ x + jnp.asarray(b)
+
+    slot = np.ones((T, 2))
+    e, rho, nu, x_post, P_post, x_next, P_next, F = fe.filter_scan(
+        step, jnp.asarray(m0), jnp.asarray(P0), jnp.zeros((T, 2)), jnp.asarray(ys), jnp.asarray(np.tile(fields, (T, 1))),
+        jnp.zeros((T, 2)), jnp.asarray(slot * sig), jnp.ones((T, 2), bool), jnp.zeros((T, 2), bool),
+        jnp.asarray(Q), keep=True, interpolate=interpolate)
+    ll = fe.log_likelihood(e, rho, slot * sig, np.ones((T, 2), bool))
+    np.testing.assert_allclose(float(ll), float(ref_f.marginal_loglik), rtol=1e-8)
+    np.testing.assert_allclose(np.asarray(x_post), np.asarray(ref_f.filtered_means), rtol=1e-8, atol=1e-10)
+    xs, Ps = fe.rts_smoother(x_post, P_post, x_next, P_next, F)
+    np.testing.assert_allclose(np.asarray(xs[:T]), np.asarray(ref_s.smoothed_means), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(np.asarray(Ps[:T]), np.asarray(ref_s.smoothed_covariances), rtol=1e-8, atol=1e-10)
+
+
+def _log(ship, seconds=12.0, dt=1.0, every=1):
+    u, n = approach(ship)
+    steps = int(round(seconds / dt))
+    ctrl = Control(jnp.where(jnp.arange(steps) < steps // 2, 10 * DEG, -10 * DEG), jnp.full(steps, n))
+    traj = jaxship.simulate(ship, ship.initial_state(u=u, n=n), ctrl, dt=dt, steps=steps)
+    sig = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "u": 0.02}
+    return from_trajectory(traj, tuple(sig), every=every, sigmas=sig, seed=3, meta={"name": "zz"})
+
+
+# the first ship of each model (Son & Nomoto, Blanke & Jensen, MMG, linear), the fast backend;
+# one model also through the readable backend and the continuous linearisation
+CASES = [(name, "auto", "step") for name in ONE_SHIP_PER_MODEL] + [("sr108-bj", "readable", "continuous")]
+
+
+@pytest.mark.parametrize("name,backend,linearisation", CASES)
+def test_without_process_noise_the_innovations_are_output_errors(name, backend, linearisation):
+    """Catches samples put on the wrong node or slot, controls or initial state
+    misaligned with output error's, a model or backend the filter's step does
+    not run: with no process noise and an exact initial state (P = 0) the
+    normalised innovations are -(output-error residuals) (to 1e-9) and every
+    log-det row is 1; with process noise they differ and stay finite. The log
+    is sampled at 2 Hz on a 1 s grid, so half the samples sit between nodes."""
+    ship = ship_by_name(name)
+    oe = OutputError(ship, [_log(ship, dt=0.5, every=1)], free=None, dt=1.0)
+    r_oe = np.asarray(oe.compiled()[0](jnp.zeros(oe.size)))
+    quiet = FilterError(oe, process_noise=(), initial_sd=0.0, backend=backend, linearisation=linearisation)
+    r = np.asarray(quiet.residuals(jnp.zeros(quiet.size)))
+    n = oe.n_data
+    assert r.shape == (2 * n,)
+    np.testing.assert_allclose(r[:n], -r_oe, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(r_oe))))
+    np.testing.assert_allclose(r[n:], 1.0, atol=1e-12)
+    noisy = FilterError(oe, backend=backend, linearisation=linearisation)
+    r2 = np.asarray(noisy.residuals(jnp.asarray(noisy.z0() + 8.0 * np.r_[np.zeros(oe.size), np.ones(4)])))
+    assert np.all(np.isfinite(r2)) and np.max(np.abs(r2[:n] + r_oe)) > 1e-3 and np.all(r2[n:] > 1.0)
+
+
+def test_with_sigmas_replaces_R_and_shares_the_compilation():
+    """Catches sigmas baked into the compiled residuals as constants (the
+    estimate of R, --sigmas estimate, must reach them) and with_sigmas
+    leaving the log's sigma in place: doubling every sigma with no process
+    noise halves the innovations and leaves the log-det rows at 1; the copy
+    reuses the compiled functions."""
+    ship = ship_by_name("sr108")
+    quiet = FilterError(ship, [_log(ship)], free="N_r", dt=1.0, process_noise=(), initial_sd=0.0)
+    res, _ = quiet.compiled()
+    z = jnp.zeros(quiet.size)
+    r = np.asarray(res(z))
+    doubled = quiet.with_sigmas({k: 2 * v for k, v in quiet.sigmas()[0].items()})
+    r2 = np.asarray(doubled.compiled()[0](z))
+    assert doubled.compiled()[0].__closure__ is not None and doubled._family is quiet._family
+    n = quiet.n_data
+    np.testing.assert_allclose(r2[:n], r[:n] / 2, rtol=1e-12)
+    np.testing.assert_allclose(r2[n:], 1.0, atol=1e-12)
+    assert doubled.sigmas()[0]["psi"] == pytest.approx(2 * quiet.sigmas()[0]["psi"])
+    with pytest.raises(ValueError, match="zz:psi"):
+        quiet.with_sigmas({"psi": -1.0})
+
+
+def test_cli_loss_filter_error_reaches_the_workflow(monkeypatch, tmp_path):
+    """Catches --loss filter-error or --process-noise not reaching
+    workflow.Options (workflow.run stubbed: no fit), and a bad field accepted."""
+    from identification import workflow
+    from jaxship.cli import main
+
+    seen = {}
+
+    class Done(Exception):
+        pass
+
+    def fake_run(ship, logs, validation, opts):
+        seen["opts"] = opts
+        raise Done
+
+    monkeypatch.setattr(workflow, "run", fake_run)
+    with pytest.raises(Done):
+        main(["fit", "sr108", "--default", "--loss", "filter-error", "--process-noise", "r,v", "--no-progress"])
+    assert seen["opts"].loss == "filter-error" and seen["opts"].process_noise == "r,v"
+    assert "filter-error" in workflow.LOSSES
+    oe = OutputError(ship_by_name("sr108"), [_log(ship_by_name("sr108"))], free="N_r", dt=1.0)
+    with pytest.raises(jaxship.errors.ParameterError, match="--process-noise"):
+        fe.from_options(oe, workflow.Options(process_noise="r,delta"))
