@@ -104,7 +104,7 @@ def summarise(problem, res, truth, names):
             "coefficients": rows}
 
 
-def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=True)):
+def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=True), partial=None):
     name, free, ap = FAMILIES[key]
     truth = jaxship.load_ship(name)
     ap = approach(truth, ap)
@@ -128,6 +128,10 @@ def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=T
             if kind == "filter_error" and res is not None:
                 row["process_noise"] = problem.intensities(res.z)
             out[kind].append(row)
+        out["seeds_run"] = s + 1
+        out["summary"] = {k: table_row(out[k]) for k in ("output_error", "filter_error")}
+        if partial is not None:
+            partial(out)
         echo(f"{key} seed {s} ({time.perf_counter() - t0:.0f} s): OE {out['output_error'][-1]['verdict']} "
              f"FE {out['filter_error'][-1]['verdict']} ({out['filter_error'][-1]['iterations']} it)")
     out["total_s"] = time.perf_counter() - t0
@@ -153,10 +157,14 @@ def table_row(rows):
             "median_fit_s": float(np.median([r["fit_s"] for r in rows]))}
 
 
-def marin(every=4, max_iter=60, train=("zz_10", "zz_20")):
+MARIN_FREE = ("Y_v", "Y_r", "N_v", "N_r", "l_R")
+
+
+def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
     """kvlcc2-mmg fitted to MARIN zigzags (JAXSHIP_KVLCC2_DIR) by output error and by filter error, with
-    datasets/fit_kvlcc2_mmg.py's start, free set, priors and dt, on the logs thinned to every `every`-th
-    sample (the same data for both); the other zigzags predicted (identification.validation, logged rudder)."""
+    datasets/fit_kvlcc2_mmg.py's start, priors (relative, sd PRIOR_SD) and dt, a short free set (CPU),
+    on the training log thinned to every `every`-th sample (the same data for both); the other zigzags
+    predicted (identification.validation, logged rudder, full rate)."""
     from datasets import fit_kvlcc2 as bj
     from datasets import fit_kvlcc2_mmg as mm
     from identification import validation, workflow
@@ -174,11 +182,11 @@ def marin(every=4, max_iter=60, train=("zz_10", "zz_20")):
     pub, start, info = mm.start_ship(d, train_logs)
     fit_logs = [thin(lg) for lg in train_logs]
     out = {"train": list(train), "held_out": test, "every": every,
-           "sample_interval_s": float(np.median(np.diff(fit_logs[0].t))), "free": mm.free_names(start)}
+           "sample_interval_s": float(np.median(np.diff(fit_logs[0].t))), "free": list(free)}
     for loss in ("output-error", "filter-error"):
         t0 = time.perf_counter()
         res = workflow.run(start, fit_logs, [], workflow.Options(
-            free=mm.free_names(start), priors="relative", prior_sd=mm.PRIOR_SD, threshold=0.1, dt=0.5,
+            free=list(free), priors="relative", prior_sd=mm.PRIOR_SD, threshold=0.1, dt=0.5,
             max_iter=max_iter, tol=1e-7, progress=False, loss=loss))
         row = {"status": res.status, "iterations": res.result.iterations, "wall_s": time.perf_counter() - t0,
                "verdict": res.report["verdict"], "reduced_chi2": res.report["adequacy"]["reduced_chi2"],
@@ -236,8 +244,14 @@ def main(argv=None):
               "environment": {"wind_m_s_from_deg": WIND, "gusts": "NORSOK", "sea_Hs_Tp_from": SEA},
               "sigmas": SIGMAS, "duration_s": args.duration, "fit_dt": FIT_DT, "sample_dt": SAMPLE_DT,
               "families": {}}
+    def partial(k):
+        def write(fam):
+            result["families"][k] = fam
+            atomic.write_text(args.out, json.dumps(result, indent=1, default=float) + "\n")
+        return write
+
     for k in keys:
-        result["families"][k] = run_family(k, args.seeds, args.duration, args.max_iter)
+        result["families"][k] = run_family(k, args.seeds, args.duration, args.max_iter, partial=partial(k))
         atomic.write_text(args.out, json.dumps(result, indent=1, default=float) + "\n")
         print(json.dumps({k: result["families"][k]["summary"]}, indent=1, default=float), flush=True)
     print(f"wrote {args.out}")

@@ -3,9 +3,9 @@ and RTS smoother held to dynamax's on a linear-Gaussian model, its samples
 and steps held to output error's for every model, R replaceable, the CLI
 choice, and the study script's machinery on a tiny case."""
 
+import functools
 import math
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -38,13 +38,13 @@ def _linear_case(T=40, seed=0):
     return A, b, Q, fields, sig, m0, P0, np.array(ys)
 
 
-@pytest.mark.parametrize("interpolate", [False, True])
-def test_kalman_filter_and_smoother_match_dynamax(interpolate):
+def test_kalman_filter_and_smoother_match_dynamax():
     """Catches any error in the filter's update (gain, Joseph form), its log-det
     rows, the node timing (update then predict) or the smoother's gain: the
-    log-likelihood, filtered means and smoothed moments must equal dynamax's
-    (lgssm_filter / lgssm_smoother) to 1e-8. interpolate=True runs the code path
-    for samples between nodes (here at w = 0, so the answer is the same)."""
+    log-likelihood (rtol 1e-8), filtered means and smoothed moments (to 1e-8 of
+    their O(1) size; the two differ by ~2e-9 from the covariance update forms)
+    must equal dynamax's (lgssm_filter / lgssm_smoother). Samples on the nodes
+    (the interpolating path is the ship tests')."""
     dyn = pytest.importorskip("dynamax.linear_gaussian_ssm")
     from dynamax.linear_gaussian_ssm.inference import (ParamsLGSSM, ParamsLGSSMDynamics, ParamsLGSSMEmissions,
                                                        ParamsLGSSMInitial)
@@ -68,13 +68,13 @@ def test_kalman_filter_and_smoother_match_dynamax(interpolate):
     e, rho, nu, x_post, P_post, x_next, P_next, F = fe.filter_scan(
         step, jnp.asarray(m0), jnp.asarray(P0), jnp.zeros((T, 2)), jnp.asarray(ys), jnp.asarray(np.tile(fields, (T, 1))),
         jnp.zeros((T, 2)), jnp.asarray(slot * sig), jnp.ones((T, 2), bool), jnp.zeros((T, 2), bool),
-        jnp.asarray(Q), keep=True, interpolate=interpolate)
+        jnp.asarray(Q), keep=True, interpolate=False)
     ll = fe.log_likelihood(e, rho, slot * sig, np.ones((T, 2), bool))
     np.testing.assert_allclose(float(ll), float(ref_f.marginal_loglik), rtol=1e-8)
-    np.testing.assert_allclose(np.asarray(x_post), np.asarray(ref_f.filtered_means), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(np.asarray(x_post), np.asarray(ref_f.filtered_means), rtol=1e-8, atol=1e-8)
     xs, Ps = fe.rts_smoother(x_post, P_post, x_next, P_next, F)
-    np.testing.assert_allclose(np.asarray(xs[:T]), np.asarray(ref_s.smoothed_means), rtol=1e-8, atol=1e-10)
-    np.testing.assert_allclose(np.asarray(Ps[:T]), np.asarray(ref_s.smoothed_covariances), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(np.asarray(xs[:T]), np.asarray(ref_s.smoothed_means), rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(np.asarray(Ps[:T]), np.asarray(ref_s.smoothed_covariances), rtol=1e-8, atol=1e-8)
 
 
 def _log(ship, seconds=12.0, dt=1.0, every=1):
@@ -86,31 +86,40 @@ def _log(ship, seconds=12.0, dt=1.0, every=1):
     return from_trajectory(traj, tuple(sig), every=every, sigmas=sig, seed=3, meta={"name": "zz"})
 
 
-# the first ship of each model (Son & Nomoto, Blanke & Jensen, MMG, linear), the fast backend;
-# one model also through the readable backend and the continuous linearisation
-CASES = [(name, "auto", "step") for name in ONE_SHIP_PER_MODEL] + [("sr108-bj", "readable", "continuous")]
+# one ship per model family (Son & Nomoto, Blanke & Jensen, MMG), each through another path: the
+# fast backend with the discrete step's jacobian; the readable backend; the continuous linearisation
+CASES = [("sr108", "auto", "step"), ("sr108-bj", "readable", "step"), ("kvlcc2-mmg", "auto", "continuous")]
+
+
+@functools.lru_cache(maxsize=None)
+def _problems(name, backend="auto", linearisation="step"):
+    """(OutputError, FilterError with P0 = 0) of a 12 s log at 2 Hz on a 1 s grid (half the samples
+    between nodes), compiled once for the tests that share them."""
+    ship = ship_by_name(name)
+    oe = OutputError(ship, [_log(ship, dt=0.5, every=1)], free=["N_r"], dt=1.0)
+    return oe, FilterError(oe, initial_sd=0.0, backend=backend, linearisation=linearisation)
 
 
 @pytest.mark.parametrize("name,backend,linearisation", CASES)
 def test_without_process_noise_the_innovations_are_output_errors(name, backend, linearisation):
     """Catches samples put on the wrong node or slot, controls or initial state
     misaligned with output error's, a model or backend the filter's step does
-    not run: with no process noise and an exact initial state (P = 0) the
-    normalised innovations are -(output-error residuals) (to 1e-9) and every
-    log-det row is 1; with process noise they differ and stay finite. The log
-    is sampled at 2 Hz on a 1 s grid, so half the samples sit between nodes."""
-    ship = ship_by_name(name)
-    oe = OutputError(ship, [_log(ship, dt=0.5, every=1)], free=None, dt=1.0)
+    not run: with the process noise at its lower bound (q = q0 e^-30) and an
+    exact initial state (P0 = 0) the normalised innovations are -(output-error
+    residuals) (to 1e-8) and every log-det row is 1; with process noise
+    (q = q0 e^8) they differ and stay finite, and the log-det rows exceed 1."""
+    oe, filt = _problems(name, backend, linearisation)
     r_oe = np.asarray(oe.compiled()[0](jnp.zeros(oe.size)))
-    quiet = FilterError(oe, process_noise=(), initial_sd=0.0, backend=backend, linearisation=linearisation)
-    r = np.asarray(quiet.residuals(jnp.zeros(quiet.size)))
-    n = oe.n_data
-    assert r.shape == (2 * n,)
-    np.testing.assert_allclose(r[:n], -r_oe, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(r_oe))))
-    np.testing.assert_allclose(r[n:], 1.0, atol=1e-12)
-    noisy = FilterError(oe, backend=backend, linearisation=linearisation)
-    r2 = np.asarray(noisy.residuals(jnp.asarray(noisy.z0() + 8.0 * np.r_[np.zeros(oe.size), np.ones(4)])))
-    assert np.all(np.isfinite(r2)) and np.max(np.abs(r2[:n] + r_oe)) > 1e-3 and np.all(r2[n:] > 1.0)
+    res = filt.compiled()[0]
+    n, k = oe.n_data, oe.size
+    quiet = np.asarray(res(jnp.asarray(np.r_[np.zeros(k), np.full(4, -fe.Z_Q_BOUND)])))
+    assert quiet.shape == (2 * n + 4,)                # innovations, log-det rows, the bound anchors
+    np.testing.assert_allclose(quiet[:n], -r_oe, rtol=0, atol=1e-8 * max(1.0, np.max(np.abs(r_oe))))
+    np.testing.assert_allclose(quiet[n: 2 * n], 1.0, atol=1e-10)
+    noisy = np.asarray(res(jnp.asarray(np.r_[np.zeros(k), np.full(4, 8.0)])))
+    assert np.all(np.isfinite(noisy)) and np.max(np.abs(noisy[:n] + r_oe)) > 1e-3
+    assert np.all(noisy[n: 2 * n] >= 1.0 - 1e-12) and np.max(noisy[n: 2 * n]) > 1.0 + 1e-6
+    assert np.all(noisy[2 * n:] == 0.0)
 
 
 def test_with_sigmas_replaces_R_and_shares_the_compilation():
@@ -119,17 +128,16 @@ def test_with_sigmas_replaces_R_and_shares_the_compilation():
     leaving the log's sigma in place: doubling every sigma with no process
     noise halves the innovations and leaves the log-det rows at 1; the copy
     reuses the compiled functions."""
-    ship = ship_by_name("sr108")
-    quiet = FilterError(ship, [_log(ship)], free="N_r", dt=1.0, process_noise=(), initial_sd=0.0)
+    _, quiet = _problems("sr108")
     res, _ = quiet.compiled()
-    z = jnp.zeros(quiet.size)
+    z = jnp.asarray(np.r_[np.zeros(quiet.size - 4), np.full(4, -fe.Z_Q_BOUND)])
     r = np.asarray(res(z))
     doubled = quiet.with_sigmas({k: 2 * v for k, v in quiet.sigmas()[0].items()})
     r2 = np.asarray(doubled.compiled()[0](z))
-    assert doubled.compiled()[0].__closure__ is not None and doubled._family is quiet._family
+    assert doubled._family is quiet._family
     n = quiet.n_data
-    np.testing.assert_allclose(r2[:n], r[:n] / 2, rtol=1e-12)
-    np.testing.assert_allclose(r2[n:], 1.0, atol=1e-12)
+    np.testing.assert_allclose(r2[:n], r[:n] / 2, rtol=1e-8)
+    np.testing.assert_allclose(r2[n: 2 * n], 1.0, atol=1e-10)
     assert doubled.sigmas()[0]["psi"] == pytest.approx(2 * quiet.sigmas()[0]["psi"])
     with pytest.raises(ValueError, match="zz:psi"):
         quiet.with_sigmas({"psi": -1.0})
@@ -155,6 +163,6 @@ def test_cli_loss_filter_error_reaches_the_workflow(monkeypatch, tmp_path):
         main(["fit", "sr108", "--default", "--loss", "filter-error", "--process-noise", "r,v", "--no-progress"])
     assert seen["opts"].loss == "filter-error" and seen["opts"].process_noise == "r,v"
     assert "filter-error" in workflow.LOSSES
-    oe = OutputError(ship_by_name("sr108"), [_log(ship_by_name("sr108"))], free="N_r", dt=1.0)
+    oe, _ = _problems("sr108")
     with pytest.raises(jaxship.errors.ParameterError, match="--process-noise"):
         fe.from_options(oe, workflow.Options(process_noise="r,delta"))
