@@ -38,7 +38,8 @@ import identification  # noqa: E402,F401  (float64)
 import jax.numpy as jnp  # noqa: E402
 
 import jaxship  # noqa: E402
-from identification import adequacy, fit as fit_mod, uncertainty  # noqa: E402
+from identification import adequacy, uncertainty  # noqa: E402
+from identification.fit import fit as fit_problem  # noqa: E402
 from identification.filter_error import FilterError  # noqa: E402
 from identification.losses import OutputError  # noqa: E402
 from identification.trials import from_trajectory  # noqa: E402
@@ -69,6 +70,23 @@ def approach(ship, given):
     return 8.0, 80.0
 
 
+_ROLLOUTS = {}
+
+
+def _rollout(ship, steps):
+    """jaxship.simulate in an environment, jitted once per ship and length (the environment is an
+    argument: every seed reuses the compilation)."""
+    import jax
+
+    key = (ship.name, steps)
+    if key not in _ROLLOUTS:
+        def run(x0, rudder, n0, env):
+            return jaxship.simulate(ship, x0, Control(rudder, jnp.full(steps, n0)), dt=GEN_DT, steps=steps, env=env,
+                                    check=False)
+        _ROLLOUTS[key] = jax.jit(run)
+    return _ROLLOUTS[key]
+
+
 def generate(ship, seed, duration, approach_point):
     """A log of `ship` in gusts and waves (seeded), sampled at SAMPLE_DT with SIGMAS noise."""
     u0, n0 = approach_point
@@ -78,8 +96,7 @@ def generate(ship, seed, duration, approach_point):
     rudder[t < 10.0] = 0.0
     env = environment.from_options(wind=WIND, sea=SEA, seed=seed, gusts=True)
     x0 = ship.initial_state(u=u0, n=n0)
-    traj = jaxship.simulate(ship, x0, Control(jnp.asarray(rudder), jnp.full(steps, n0)), dt=GEN_DT, steps=steps,
-                            env=env)
+    traj = _rollout(ship, steps)(x0, jnp.asarray(rudder), n0, env)
     every = int(round(SAMPLE_DT / GEN_DT))
     init = {f: float(getattr(x0, f)) for f in ("u", "v", "r", "p", "phi", "psi", "x", "y")}
     return from_trajectory(traj, tuple(SIGMAS), every=every, sigmas=SIGMAS, seed=10_000 + seed,
@@ -104,12 +121,28 @@ def summarise(problem, res, truth, names):
             "coefficients": rows}
 
 
-def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=True), partial=None):
+def cached(folder, name, make):
+    """make(), pickled in folder/name.pkl when a folder is given (a rerun skips the generation)."""
+    import pickle
+
+    if folder is None:
+        return make()
+    path = Path(folder) / f"{name}.pkl"
+    if path.is_file():
+        return pickle.loads(path.read_bytes())
+    obj = make()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic.write_bytes(path, pickle.dumps(obj)) if hasattr(atomic, "write_bytes") else path.write_bytes(pickle.dumps(obj))
+    return obj
+
+
+def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=True), partial=None, cache=None):
     name, free, ap = FAMILIES[key]
     truth = jaxship.load_ship(name)
     ap = approach(truth, ap)
     t0 = time.perf_counter()
-    logs = [generate(truth, s, duration, ap) for s in range(seeds)]
+    logs = [cached(cache, f"{key}_{s}_{duration:g}", lambda s=s: generate(truth, s, duration, ap))
+            for s in range(seeds)]
     gen_s = time.perf_counter() - t0
     oe = OutputError(truth, [logs[0]], free=list(free), dt=FIT_DT)
     fe = FilterError(oe)
@@ -119,7 +152,7 @@ def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=T
         for kind, base in (("output_error", oe), ("filter_error", fe)):
             problem = base.with_data([lg])
             try:
-                res = fit_mod.fit(problem, max_iter=max_iter, progress=False)
+                res = fit_problem(problem, max_iter=max_iter, progress=False)
                 row = summarise(problem, res, truth, free)
             except Exception as exc:  # noqa: BLE001 (a failed fit is a result of the study, recorded)
                 row = {"verdict": "failed", "white": False, "error": repr(exc)[:300], "coefficients": {},
@@ -202,6 +235,22 @@ def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
     return out
 
 
+def markdown_table(result):
+    """The docs table (docs/identification.md, "Which loss") from a study JSON."""
+    names = {"sn": "Son & Nomoto (sr108)", "bj": "Blanke & Jensen (sr108-bj)", "mmg": "MMG (kvlcc2-mmg)"}
+    lines = ["| family | loss | seeds | adequate | innovations/residuals white | 95% coverage | "
+             "mean (estimate - true) / se per coefficient | median iterations |",
+             "|---|---|---|---|---|---|---|---|"]
+    for key, fam in result["families"].items():
+        for kind, label in (("output_error", "output error"), ("filter_error", "filter error")):
+            t = fam["summary"][kind]
+            bias = ", ".join(f"{n} {v:+.2f}" for n, v in t["mean_error_over_se"].items())
+            lines.append(f"| {names.get(key, key)} | {label} | {t['fits']} | {t['adequate_frac']:.0%} | "
+                         f"{t['white_frac']:.0%} | {t['coverage_95']:.0%} of {t['intervals']} | {bias} | "
+                         f"{t['median_iterations']:g} |")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=20)
@@ -209,6 +258,8 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=200.0)
     ap.add_argument("--max-iter", type=int, default=40)
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--table", action="store_true", help="print the docs table of --out's JSON")
+    ap.add_argument("--cache", default=None, help="folder for the generated logs (pickles; a rerun reuses them)")
     ap.add_argument("--timing", action="store_true",
                     help="only the time per LM iteration, output error vs filter error, on the README main job "
                          "(writes benchmarks/results/loss_iteration_timing.json)")
@@ -224,6 +275,9 @@ def main(argv=None):
         atomic.write_text(path, json.dumps(res, indent=1, default=float) + "\n")
         print(f"wrote {path}")
         return res
+    if args.table:
+        print(markdown_table(json.loads(Path(args.out).read_text())))
+        return None
     if args.merge:
         parts = [json.loads(Path(p).read_text()) for p in args.merge]
         merged = {**parts[0], "families": {}, "runs": [p["command"] for p in parts]}
@@ -251,15 +305,13 @@ def main(argv=None):
         return write
 
     for k in keys:
-        result["families"][k] = run_family(k, args.seeds, args.duration, args.max_iter, partial=partial(k))
+        result["families"][k] = run_family(k, args.seeds, args.duration, args.max_iter, partial=partial(k),
+                                           cache=args.cache)
         atomic.write_text(args.out, json.dumps(result, indent=1, default=float) + "\n")
         print(json.dumps({k: result["families"][k]["summary"]}, indent=1, default=float), flush=True)
     print(f"wrote {args.out}")
     return result
 
-
-if __name__ == "__main__":
-    main()
 
 
 def iteration_timing(reps=3):
@@ -299,3 +351,7 @@ def iteration_timing(reps=3):
     out["ratio_filter_over_output"] = out["filter_error"]["per_iteration_s"] / out["output_error"]["per_iteration_s"]
     out["load_average_end"] = list(os.getloadavg())
     return out
+
+
+if __name__ == "__main__":
+    main()

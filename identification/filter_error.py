@@ -17,7 +17,9 @@ model through the chosen backend, prescribed inputs as output error has them);
 its jacobian F = jax.jacfwd(phi) is the filter's linearisation. A sample s of
 channel f at t_k + w_s dt (0 <= w_s < 1) is the interpolation output error
 uses, so the filter sees exactly output error's samples; all samples of
-[t_k, t_k+1) update at node k (H = (1 - w) e_f + w e_f F). The process-noise
+[t_k, t_k+1) update at node k (H = (1 - w) e_f + w e_f F), and every node
+k = 0 .. steps has its update (a log sampled on the grid needs only the
+jacobian of the posterior's step). The process-noise
 intensities q_f (continuous, per state field; SI units^2 / s) are free
 parameters, log-parametrised: q_f = q0_f exp(z_f), z_f in [-30, 30].
 
@@ -163,9 +165,9 @@ def filter_scan(step, x0, P0, ctrl, Y, field, w, sigma, valid, wrap, Qd, keep=Fa
 
 
 def rts_smoother(x_post, P_post, x_next, P_next, F):
-    """Rauch-Tung-Striebel smoother over filter_scan's kept moments (steps
-    nodes with an update, then the last predicted node): the smoothed means
-    (steps + 1, n) and covariances (steps + 1, n, n)."""
+    """Rauch-Tung-Striebel smoother over filter_scan's kept moments (N nodes,
+    each with its update; the prediction after the last is not used): the
+    smoothed means (N, n) and covariances (N, n, n)."""
     def back(carry, inp):
         xs, Ps = carry
         xf, Pf, xp, Pp, Fk = inp
@@ -176,8 +178,9 @@ def rts_smoother(x_post, P_post, x_next, P_next, F):
         P_s = 0.5 * (P_s + P_s.T)
         return (x_s, P_s), (x_s, P_s)
 
-    last = (x_next[-1], P_next[-1])
-    _, (xs, Ps) = jax.lax.scan(back, last, (x_post, P_post, x_next, P_next, F), reverse=True)
+    last = (x_post[-1], P_post[-1])
+    _, (xs, Ps) = jax.lax.scan(back, last, (x_post[:-1], P_post[:-1], x_next[:-1], P_next[:-1], F[:-1]),
+                               reverse=True)
     return jnp.concatenate([xs, last[0][None]]), jnp.concatenate([Ps, last[1][None]])
 
 
@@ -299,33 +302,37 @@ class FilterError(_Loss):
         field, position w in the interval, sigma, validity and angle flag, and
         for each sample (in output error's row order) its node and slot."""
         idx, pd, pn, steps = batch[:4]
+        nodes_n = steps + 1                  # the grid's nodes t_0 .. t_steps, each with an update
         per_log = []
         for i in idx:
             p = self.base.prepared[i]
             slots, off = [], 0
-            node_of, slot_of = [], []
+            node_of, slot_of, w_of = [], [], []
             for c in p.channels:
-                count = np.bincount(c["idx"], minlength=steps)
-                m = int(count.max()) if len(c["idx"]) else 0
-                order = np.argsort(c["idx"], kind="stable")
-                rank = np.empty(len(order), dtype=int)
+                # output error puts the sample at t_end on (steps - 1, w = 1): the filter on node steps
+                at_end = c["w"] >= 1.0 - 1e-9
+                node = c["idx"] + at_end
+                w = np.where(at_end, 0.0, c["w"])
+                count = np.bincount(node, minlength=nodes_n)
+                m = int(count.max()) if len(node) else 0
                 # rank of each sample among those of its node (samples come in time order)
-                first = np.searchsorted(c["idx"][order], c["idx"][order], side="left")
-                rank[order] = np.arange(len(order)) - first
-                node_of.append(c["idx"])
-                slot_of.append(off + rank)
+                first = np.searchsorted(node, node, side="left")
+                node_of.append(node)
+                slot_of.append(off + np.arange(len(node)) - first)
+                w_of.append(w)
                 slots.append((c, off, m))
                 off += m
-            per_log.append((node_of, slot_of, slots, off))
+            per_log.append((node_of, slot_of, w_of, slots, off))
         M = max(1, max(m for *_, m in per_log))
         B = len(idx)
-        lay = {"field": np.zeros((B, steps, M), dtype=int), "w": np.zeros((B, steps, M)),
-               "sigma": np.ones((B, steps, M)), "valid": np.zeros((B, steps, M), dtype=bool),
-               "wrap": np.zeros((B, steps, M), dtype=bool), "node": [], "slot": [], "P0": []}
-        for b, (i, (node_of, slot_of, slots, _)) in enumerate(zip(idx, per_log)):
-            for (c, _, _), nodes, sl in zip(slots, node_of, slot_of):
+        shape = (B, nodes_n, M)
+        lay = {"field": np.zeros(shape, dtype=int), "w": np.zeros(shape), "sigma": np.ones(shape),
+               "valid": np.zeros(shape, dtype=bool), "wrap": np.zeros(shape, dtype=bool),
+               "node": [], "slot": [], "P0": []}
+        for b, (i, (node_of, slot_of, w_of, slots, _)) in enumerate(zip(idx, per_log)):
+            for (c, _, _), nodes, sl, w in zip(slots, node_of, slot_of, w_of):
                 lay["field"][b, nodes, sl] = c["field"]
-                lay["w"][b, nodes, sl] = c["w"]
+                lay["w"][b, nodes, sl] = w
                 lay["sigma"][b, nodes, sl] = c["sigma"]
                 lay["valid"][b, nodes, sl] = True
                 lay["wrap"][b, nodes, sl] = c["name"] == "psi"
@@ -458,6 +465,7 @@ class FilterError(_Loss):
 
             x0 = base._x0(x0, scatter, z)
             ctrl = base._controls(ctrl, switched, ship, z)
+            ctrl = jnp.concatenate([ctrl, ctrl[:, -1:]], axis=1)   # node `steps`: its prediction is not used
             Y = jnp.zeros(lay["w"].shape, dtype=x0.dtype)
             for b, i in enumerate(idx):
                 ys = jnp.concatenate(list(ys_all[i])) if len(ys_all[i]) else jnp.zeros(0)
