@@ -86,13 +86,15 @@ def _log(ship, seconds=12.0, dt=1.0, every=1):
     return from_trajectory(traj, tuple(sig), every=every, sigmas=sig, seed=3, meta={"name": "zz"})
 
 
-# one ship per model family (Son & Nomoto, Blanke & Jensen, MMG), each through another path: the
-# fast backend with the discrete step's jacobian; the readable backend; the continuous linearisation
-CASES = [("sr108", "auto", "step"), ("sr108-bj", "readable", "step"), ("kvlcc2-mmg", "auto", "continuous")]
+# one ship per model family (Son & Nomoto, Blanke & Jensen, MMG), the fast backend and, for one, the
+# readable one. The continuous linearisation: it compiles in about half the time of the discrete step's
+# jacobian (the default), which the dynamax test runs (jax.jacfwd of its linear step) and the study uses.
+CASES = [("sr108", "auto", "continuous"), ("sr108-bj", "readable", "continuous"),
+         ("kvlcc2-mmg", "auto", "continuous")]
 
 
 @functools.lru_cache(maxsize=None)
-def _problems(name, backend="auto", linearisation="step"):
+def _problems(name, backend="auto", linearisation="continuous"):
     """(OutputError, FilterError with P0 = 0) of a 12 s log at 2 Hz on a 1 s grid (half the samples
     between nodes), compiled once for the tests that share them."""
     ship = ship_by_name(name)
