@@ -130,7 +130,7 @@ def test_with_sigmas_replaces_R_and_shares_the_compilation():
     leaving the log's sigma in place: doubling every sigma with no process
     noise halves the innovations and leaves the log-det rows at 1; the copy
     reuses the compiled functions."""
-    _, quiet = _problems("sr108")
+    _, quiet = _problems(*CASES[0])
     res, _ = quiet.compiled()
     z = jnp.asarray(np.r_[np.zeros(quiet.size - 4), np.full(4, -fe.Z_Q_BOUND)])
     r = np.asarray(res(z))
@@ -165,6 +165,6 @@ def test_cli_loss_filter_error_reaches_the_workflow(monkeypatch, tmp_path):
         main(["fit", "sr108", "--default", "--loss", "filter-error", "--process-noise", "r,v", "--no-progress"])
     assert seen["opts"].loss == "filter-error" and seen["opts"].process_noise == "r,v"
     assert "filter-error" in workflow.LOSSES
-    oe, _ = _problems("sr108")
+    oe, _ = _problems(*CASES[0])
     with pytest.raises(jaxship.errors.ParameterError, match="--process-noise"):
         fe.from_options(oe, workflow.Options(process_noise="r,delta"))
