@@ -142,9 +142,12 @@ def residual_series(problem, z):
     """[(log name, channel, row offset, normalised residuals)] in the row order
     of problem.data_residuals (output-error problems): the rows of the
     problem's compiled residuals (heading wrapped, weighted by the sigmas in
-    use), so a report compiles nothing more than the fit did."""
+    use), so a report compiles nothing more than the fit did. A problem with its own
+    residual_series (filter error: its innovations) gives it."""
     import jax.numpy as jnp
 
+    if hasattr(problem, "residual_series"):
+        return problem.residual_series(z)
     if not hasattr(problem, "compiled"):
         return _predicted_series(problem, z)
     r = np.asarray(problem.compiled()[0](jnp.asarray(np.asarray(z, dtype=float))))

@@ -73,9 +73,14 @@ def add_parser(sub):
     p.add_argument("--method", choices=("lm", "gn", "lbfgs", "adam", "optimistix-lm"), default="lm",
                    help="optimiser: lm = Levenberg-Marquardt (default), gn = Gauss-Newton, lbfgs / adam (optax), "
                         "optimistix-lm (a cross-check of lm)")
-    p.add_argument("--loss", choices=("output-error", "multiple-shooting"), default="output-error",
+    p.add_argument("--loss", choices=("output-error", "multiple-shooting", "filter-error"), default="output-error",
                    help="output-error (default): each log simulated from its start; multiple-shooting: each log "
-                        "cut into --segments pieces whose start states are fitted too (for unstable or long logs)")
+                        "cut into --segments pieces whose start states are fitted too (for unstable or long logs); filter-error: "
+                        "an extended Kalman filter in the likelihood, unmodelled forcing (gusts, waves) fitted as "
+                        "process noise, the residuals are innovations; writes STEM_smoothed.csv with --report")
+    p.add_argument("--process-noise", default="u,v,r,p",
+                   help="filter-error: comma list of the state fields with a fitted process-noise intensity "
+                        "(default u,v,r,p)")
     p.add_argument("--segments", type=int, default=4, help="multiple shooting: segments per log (default 4)")
     p.add_argument("--initial-guess", action="store_true",
                    help="start from an equation-error regression (needs u v r p phi measured)")
@@ -193,7 +198,7 @@ def run(args):
         resume=args.resume, progress=not args.no_progress, out=args.out, report=args.report, plot=args.plot,
         command=command, meta={"description": f"{name} fitted by jaxship fit"}, echo=print,
         rudder_input=args.rudder_input, initial_state=args.initial_state,
-        validate_rudder=args.validate_rudder, sigmas=args.sigmas)
+        validate_rudder=args.validate_rudder, sigmas=args.sigmas, process_noise=args.process_noise)
     workflow.check_options(opts)    # clear errors (--dt 0, --duration -5) before reading or compiling anything
     logs, validation = [read_any(p) for p in paths], [read_any(p) for p in args.validate]
     for path, lg in zip(list(paths) + list(args.validate), logs + validation):
