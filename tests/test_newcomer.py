@@ -50,7 +50,7 @@ def test_fit_help_explains_method_loss_and_max_iter():
     sub = next(a for a in cli.build_parser()._actions if a.dest == "command")
     fit = sub.choices["fit"]
     helps = {a.dest: a.help or "" for a in fit._actions}
-    for dest, default in (("method", "lm"), ("loss", "output-error"), ("max_iter", "100")):
+    for dest, default in (("method", "lm"), ("loss", "output-error"), ("max_iter", "400")):
         assert "default" in helps[dest] and default in helps[dest], (dest, helps[dest])
 
 
