@@ -82,10 +82,11 @@ def _rudder_normal_force_before_the_option(P, U, u_P, n2KT, beta, r_prime, delta
     return 0.5 * P["rho"] * P["A_R"] * (u_R**2 + v_R**2) * P["f_alpha"] * jnp.sin(alpha_R)
 
 
-def test_zero_single_screw_terms_are_the_symmetric_model_bit_for_bit():
+def test_zero_single_screw_terms_are_the_symmetric_model():
     """With swirl_delta = kappa_side = 0 the rudder force is the one before the option existed,
-    to the last bit, for rotation 0, +1 and -1 (the default ships' results cannot change), in the
-    same process (no stored floats). Catches an asymmetry term that leaks when its coefficient is 0
+    for rotation 0, +1 and -1 (the default ships' results cannot change), within rtol 1e-14: two
+    compiled programs, which XLA may fuse differently on another CPU, so not bit for bit; a leaking
+    term moves the force by far more. Catches an asymmetry term that leaks when its coefficient is 0
     (e.g. an offset not multiplied by swirl_delta, or kappa scaled by 1 + sigma)."""
     P = SHIP.params
     args = jax.jit(lambda P, s: _force_args(P, s))
@@ -97,7 +98,8 @@ def test_zero_single_screw_terms_are_the_symmetric_model_bit_for_bit():
         ref = np.asarray(old(P, a))
         for rotation in (0.0, 1.0, -1.0):
             Q = {**P, "rotation": jnp.float64(rotation)}
-            assert np.asarray(new(Q, a)) == ref, (rotation, st)
+            np.testing.assert_allclose(np.asarray(new(Q, a)), ref, rtol=1e-14, atol=1e-14 * abs(float(ref)),
+                                       err_msg=f"{rotation} {st}")
     assert float(P["rotation"]) == 0.0 and float(P["swirl_delta"]) == 0.0 and float(P["kappa_side"]) == 0.0
 
 
