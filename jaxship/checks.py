@@ -13,6 +13,13 @@ run's start (its speed and shaft speed, the rudder at rest: the hull modes,
 the steering-machine lag 1/T_rudder, the shaft lag), and gives the largest dt
 at which every decaying mode stays decaying; `check_step` warns above it.
 
+The one time-step check. `time_step(ship, x0, dt, method, name=...)` is what
+every rollout runs where it is prepared (simulate, the manoeuvre runners,
+Monte-Carlo, the identification losses and the fit workflow): `valid_dt`
+refuses a dt that is not a finite number of seconds > 0 (ParameterError naming
+the option), then, for a concrete ship and state near the limit, `check_step`
+warns above the stability limit.
+
 Envelope. `check_rpm` warns when a shaft speed is above the ship's n_max (the
 actuator caps the command there, so a straight-running point that needs more
 cannot be reached: `linearize --froude 2` on sr108 needs about 791 rpm
@@ -27,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jaxship.errors import EnvelopeWarning, StabilityWarning
+from jaxship.errors import EnvelopeWarning, ParameterError, StabilityWarning
 
 # Stability polynomials, coefficients of z^0 .. z^k.
 POLYNOMIALS = {"euler": (1.0, 1.0), "rk4": (1.0, 1.0, 1 / 2, 1 / 6, 1 / 24)}
@@ -167,6 +174,39 @@ def check_step(ship, x0, dt, method="rk4", n_c=None, stacklevel=3):
             f"dt <= {st.dt_max:.3g} s ({st.limit}); the result will be wrong. Use dt <= {st.dt_max:.3g} s.",
             StabilityWarning, stacklevel=stacklevel)
     return st
+
+
+def valid_dt(dt, name="dt"):
+    """dt as a float (an array for a batch), or a ParameterError naming `name` when it is not a
+    finite number of seconds > 0. A traced dt (under jit/grad) is the caller's business: it is
+    returned as it is."""
+    if _traced(dt):
+        return dt
+    try:
+        a = np.asarray(dt, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a time step in seconds, got {dt!r}") from None
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"{name} must be finite, got {dt!r}")
+    if not np.all(a > 0):
+        raise ParameterError(f"{name} must be > 0 s (a positive time step), got {dt!r}"
+                             + ("; dt = 0 would give a constant trajectory" if np.any(a == 0) else
+                                "; a negative dt would run backwards in time"))
+    return float(a) if a.ndim == 0 else a
+
+
+def time_step(ship, x0, dt, method="rk4", n_c=None, name="dt", stacklevel=4):
+    """THE time-step check, run where a rollout is prepared: `valid_dt` (raises), then, when the
+    ship and x0 are concrete and dt is near the ship's fastest plausible mode, `check_step`
+    (warns). x0=None checks only the value of dt (a loss built before any initial state is known)."""
+    dt = valid_dt(dt, name)
+    if x0 is None or _traced(dt) or not hasattr(ship, "params"):
+        return dt
+    if any(_traced(a) for a in x0) or any(_traced(a) for a in ship.params.values()):
+        return dt
+    if needs_check(ship, dt):
+        check_step(ship, x0, dt, method, n_c=n_c, stacklevel=stacklevel)
+    return dt
 
 
 def check_rpm(ship, n, what="shaft speed", stacklevel=2) -> bool:

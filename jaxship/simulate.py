@@ -38,7 +38,7 @@ env       None (calm water: this module's own rollout, unchanged), a
           jaxship.Environment (current, wind, waves; a pytree, so it traces,
           batches and differentiates), or a function (t, state, env_state) ->
           (Environment, env_state) with env_state its initial state, for an
-          environment that varies in time (jaxship.environment.rollout).
+          environment that varies in time (jaxship.environment.step).
 
 Everything traces under jit, vmap and grad; steps, method, save, adjoint,
 backend and the controller are static (one compilation each). With check=True
@@ -50,14 +50,15 @@ the first bad step and field.
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING, Any, Callable, NamedTuple
+from typing import TYPE_CHECKING, Any, Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxship import backends, checks
-from jaxship.adjoint import parallel_rows
+from jaxship import backends, batching, checks, scan
+from jaxship.environment import core as env_core
+from jaxship.environment import step as env_step
 from jaxship.errors import NonFiniteRolloutError, ParameterError
 from jaxship.integrate import get_stepper
 from jaxship.state import STATE_FIELDS, Control, State, Trajectory, as_state
@@ -85,7 +86,6 @@ def simulate(ship: Ship, x0: State | ArrayLike, controls: Control | Callable | A
         ship.check_state(x0)
     get_stepper(method)  # fail early, with the valid names
     steps = _check_steps(steps)
-    _check_dt(dt)
     if adjoint is None:
         adjoint = "scan" if checkpoint is False else "checkpoint"
     if adjoint not in ADJOINTS:
@@ -97,25 +97,25 @@ def simulate(ship: Ship, x0: State | ArrayLike, controls: Control | Callable | A
     if check and given is not None:
         _check_given(ship, given)
     if save == "trajectory":
-        _check_memory(steps, _batch_shape(x0, given), dtype)
-    if check and _concrete(dt) and all(_concrete(a) for a in x0) and checks.needs_check(ship, dt):
-        n_c = None if given is None or not _concrete(given.n_c) else float(np.ravel(np.asarray(given.n_c))[0])
-        checks.check_step(ship, x0, dt, method, n_c=n_c, stacklevel=3)   # warns above the stability limit
+        _check_memory(steps, batching.rollout_batch(x0, given), dtype)
+    n_c = None
+    if check and given is not None and _concrete(given.n_c):
+        n_c = float(np.ravel(np.asarray(given.n_c))[0])
+    # the one time-step check: dt valid always, the stability warning with check=True
+    checks.time_step(ship, x0 if check else None, dt, method, n_c=n_c, stacklevel=4)
     if adjoint == "parallel" and controller is not None:
         raise ValueError("adjoint='parallel' needs given controls (held or series), not a controller; "
                          "use adjoint='scan' or 'checkpoint'")
     dt = jnp.asarray(dt, dtype=dtype)
-    statics = dict(steps=steps, method=method, controller=controller, save=save, adjoint=adjoint, backend=be.name)
+    loads_on, sd = (False, None) if env is None else env_step.prepare(ship, x0, env, env_state, adjoint)
+    statics = dict(steps=steps, method=method, controller=controller, save=save, adjoint=adjoint, backend=be.name,
+                   loads_on=loads_on)
     try:
-        hash(controller), hash(save)
-        run = _rollout_jit
-    except TypeError:  # an unhashable controller object cannot be a static argument
+        hash(controller), hash(save), (hash(env) if callable(env) else None)
+        run = _rollout_jit_env_fn if callable(env) else _rollout_jit
+    except TypeError:  # an unhashable controller (or env function) cannot be a static argument
         run = _rollout
-    if env is None:
-        out = run(ship, x0, given, dt, controller_state, **statics)
-    else:   # current, wind, waves: jaxship.environment.rollout (env=None never goes there)
-        from jaxship.environment.rollout import simulate_in
-        out = simulate_in(ship, x0, given, dt, controller_state, env, env_state, **statics)
+    out = run(ship, x0, given, dt, controller_state, env, env_state, sd, **statics)
     if check and save == "trajectory":
         check_finite(out, dt, ship=ship)
     elif check and save == "final":
@@ -141,22 +141,6 @@ def _check_steps(steps) -> int:
     if value < 1:
         raise ParameterError(f"steps must be >= 1 (the number of time steps of length dt), got {int(value)}")
     return int(value)
-
-
-def _check_dt(dt):
-    """dt must be finite and > 0 (concrete values; a traced dt is the caller's business)."""
-    if not _concrete(dt):
-        return
-    try:
-        a = np.asarray(dt, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"dt must be a time step in seconds, got {dt!r}") from None
-    if not np.all(np.isfinite(a)):
-        raise ParameterError(f"dt must be finite, got {dt!r}")
-    if not np.all(a > 0):
-        raise ParameterError(f"dt must be > 0 s (a positive time step), got {dt!r}"
-                             + ("; dt = 0 would give a constant trajectory" if np.any(a == 0) else
-                                "; a negative dt would run backwards in time"))
 
 
 # A trajectory larger than this fraction of the machine's memory is refused before allocating it.
@@ -214,160 +198,62 @@ def _given(controls, dtype):
     return Control(*(jnp.asarray(a, dtype=dtype) for a in c))
 
 
-def _batch_shape(x0, given):
-    shapes = [jnp.shape(f) for f in x0]
-    nb = max(len(s) for s in shapes)
-    if given is not None:
-        # a control field with one axis more than the state's batch is a series (time last)
-        shapes += [a.shape[:-1] if a.ndim > nb else a.shape for a in given]
-    try:
-        return tuple(np.broadcast_shapes(*shapes))
-    except ValueError:
-        raise ValueError(f"the batch shapes of x0 and the controls do not broadcast: {sorted(set(shapes))}") from None
-
-
 def _params_batched(ship):
     params = getattr(ship, "params", None)
     return isinstance(params, dict) and any(jnp.ndim(a) > 0 for a in params.values())
 
 
-def _rollout(ship, x0, given, dt, cs0, *, steps, method, controller, save, adjoint, backend):
+def _rollout(ship, x0, given, dt, cs0, env, es0, sd, *, steps, method, controller, save, adjoint, backend,
+             loads_on):
+    """Batch and run the one scan (jaxship.scan.run). A batch the backend runs natively (one
+    parameter set, no environment) is one wide scan; otherwise (the readable backend, a batch of
+    parameter sets, an environment, whose sampling is per ship) the scan is vmapped over the
+    flattened batch (jaxship.batching)."""
     be = backends.BACKENDS[backend]
     nb_x = max(jnp.ndim(f) for f in x0)
-    batch = _batch_shape(x0, given)
-    if not batch or (be.native_batch and not _params_batched(ship)):
-        return _single(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, be)
-    # vmap over the flattened batch: the readable backend, or a batch of parameter sets
-    size = int(np.prod(batch))
+    if env is None:
+        batch = batching.rollout_batch(x0, given)
+        if not batch or (be.native_batch and not _params_batched(ship)):
+            return scan.run(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, be)
+    else:   # the parameters and the Environment's leaves batch too
+        extra = [jnp.shape(a) for a in getattr(ship, "params", {}).values()]
+        if not callable(env):
+            extra.append(env_core.batch_shape(env))
+        batch = batching.rollout_batch(x0, given, extra)
+    size = batching.size_of(batch)
+    fx0 = State(*(batching.flatten(f, batch) for f in x0))
+    fgiven = None if given is None else Control(*(batching.flatten(a, batch, 1 if a.ndim > nb_x else 0)
+                                                  for a in given))
+    fship = batching.flatten_tree(ship, batch)
+    if env is None:
+        def one(s, x, g):
+            return scan.run(s, x, g, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=False)
 
-    def flat(a, extra=0):
-        a = jnp.asarray(a)
-        return jnp.broadcast_to(a, batch + a.shape[a.ndim - extra:]).reshape((size,) + a.shape[a.ndim - extra:])
+        out = batching.vmap_flat(one, batch, fship, fx0, fgiven)
+    else:
+        def one(s, x, g, e, d):   # the one scan, with the environment as its step hook
+            s = backends.cast_params(s, x.u.dtype)
+            hook = env_step.hook(s, e, es0, d, loads_on)
+            return scan.run(s, x, g, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=False,
+                            hook=hook)
 
-    fx0 = State(*(flat(f) for f in x0))
-    fgiven = None if given is None else Control(*(flat(a, 1 if a.ndim > nb_x else 0) for a in given))
-    fship = jax.tree.map(flat, ship)
-
-    def one(s, x, g):
-        return _single(s, x, g, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=False)
-
-    out = jax.vmap(one)(fship, fx0, fgiven)
-    out = jax.tree.map(lambda a: a.reshape(batch + a.shape[1:]), out)
+        fsd = env_core.flatten_batch(sd, batch, size)
+        if callable(env):   # a function is not vmapped: every ship calls it
+            out = batching.vmap_flat(lambda s, x, g, d: one(s, x, g, env, d), batch, fship, fx0, fgiven, fsd)
+        else:
+            out = batching.vmap_flat(one, batch, fship, fx0, fgiven, env_core.flatten_batch(env, batch, size),
+                                     fsd)
     if save == "trajectory":
         return Trajectory(t=jnp.arange(steps + 1) * dt, state=out[0], control=out[1])
     return out
 
 
-class StepHook(NamedTuple):
-    """What an environment adds to the one rollout (jaxship.environment.rollout builds it):
-    `sample(t, state, hook_state) -> (sample, hook_state)` is taken at each step's start and
-    held over the step, as a controller's command is; `derivative(f) -> g` wraps the model's
-    derivative f(v, control) into g(v, (control, sample))."""
-    derivative: Callable
-    sample: Callable
-    state0: object = ()
-
-
-def _single(ship, x0, given, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=True, hook=None):
-    """A natively batched (or unbatched) rollout; batch axes first in the result. With a hook
-    (an environment) the step also takes the hook's held sample (unbatched: callers vmap)."""
-    dtype = x0.u.dtype
-    batch = _batch_shape(x0, given)
-    nb = len(batch)
-    ship = backends.cast_params(ship, dtype)
-    stepper = get_stepper(method)
-    f = be.derivative(ship) if hook is None else hook.derivative(be.derivative(ship))
-    v0 = jnp.stack([jnp.broadcast_to(a, batch) for a in x0])
-    remat = (lambda g: jax.checkpoint(g, prevent_cse=False)) if adjoint == "checkpoint" else (lambda g: g)
-    record = save == "trajectory"
-
-    def observe(v, c):
-        if save == "trajectory":
-            return v
-        if save == "final":
-            return None
-        return save(State(*v), c)
-
-    def as_control(c):
-        return Control(*(jnp.broadcast_to(jnp.asarray(a, dtype=dtype), batch) for a in c))
-
-    series = [] if given is None else [a.ndim > nb for a in given]
-    xs = () if given is None else tuple(jnp.moveaxis(a, -1, 0)[:steps] for a, s in zip(given, series) if s)
-    if given is not None:
-        for name, a, s in zip(Control._fields, given, series):
-            if s and a.shape[-1] not in (steps, steps + 1):
-                raise ValueError(f"control {name}: a series needs {steps} or {steps + 1} samples on its last "
-                                 f"(time) axis, got shape {a.shape}")
-
-    def control_at(xk):
-        it = iter(xk)
-        return Control(*(next(it) if s else a for a, s in zip(given, series)))
-
-    if controller is not None or hook is not None:
-        # the state-dependent step: a controller's command and/or a hook's sample at the step's start
-        def body(carry, inp):
-            v, cs, hs = carry
-            k, xk = inp
-            t, s = k * dt, State(*v)
-            c, cs = controller(t, s, cs) if controller is not None else (control_at(xk), cs)
-            c = as_control(c)
-            u = c
-            if hook is not None:
-                sample, hs = hook.sample(t, s, hs)
-                u = (c, sample)
-            y = observe(v, c)
-            return (stepper(f, v, u, dt), cs, hs), ((y, c) if record else y)
-
-        hs0 = () if hook is None else hook.state0
-        (v_end, cs_end, _), ys = jax.lax.scan(remat(body), (v0, cs0, hs0), (jnp.arange(steps), xs), length=steps)
-        if controller is not None:
-            c_end = as_control(controller(steps * dt, State(*v_end), cs_end)[0])
-        else:
-            c_end = as_control(Control(*(a[..., -1] if s else a for a, s in zip(given, series))))
-        if record:
-            ys, c_hist = ys
-            c_hist = Control(*(jnp.concatenate([h, e[None]]) for h, e in zip(c_hist, c_end)))
-    else:
-        c_end = as_control(Control(*(a[..., -1] if s else a for a, s in zip(given, series))))
-        if adjoint == "parallel":
-            full = Control(*(jnp.broadcast_to(a, (steps,) + batch) for a in control_at(xs)))
-
-            def one_step(ship_dt, v, c):   # dt rides with the ship: a custom_vjp must not close over tracers
-                shp, h = ship_dt
-                return stepper(be.derivative(shp), v, c, h)
-
-            # no model reads the position: x, y are passive (test_backends checks the gradient)
-            passive = (STATE_FIELDS.index("x"), STATE_FIELDS.index("y"))
-            rows = parallel_rows(one_step, (ship, dt), v0, full, passive=passive)
-            v_end = rows[-1]
-            ys = None if save == "final" else (rows[:-1] if record else jax.vmap(observe)(rows[:-1], full))
-        else:
-            def body(v, xk):
-                c = control_at(xk)
-                return stepper(f, v, c, dt), observe(v, c)
-
-            v_end, ys = jax.lax.scan(remat(body), v0, xs, length=steps)
-        if record:
-            c_hist = Control(*(jnp.broadcast_to(
-                jnp.concatenate([jnp.moveaxis(a, -1, 0), jnp.moveaxis(a, -1, 0)[-1:]])[: steps + 1] if s
-                else a, (steps + 1,) + batch) for a, s in zip(given, series)))
-
-    if save == "final":
-        return State(*v_end)
-    if record:
-        rows = jnp.concatenate([ys, v_end[None]])                       # (steps + 1, 10, *batch)
-        states = State(*(jnp.moveaxis(rows[:, i], 0, -1) for i in range(len(STATE_FIELDS))))
-        control = Control(*(jnp.moveaxis(a, 0, -1) for a in c_hist))
-        if not t_axis:
-            return states, control
-        return Trajectory(t=jnp.arange(steps + 1) * dt, state=states, control=control)
-    last = observe(v_end, c_end)
-    return jax.tree.map(lambda h, e: jnp.moveaxis(jnp.concatenate([h, e[None]]), 0, nb), ys, last)
-
-
-# Compiled once per (ship structure, shapes, steps, method, controller, save, adjoint, backend);
-# inlined when called under an outer transform.
-_rollout_jit = jax.jit(_rollout, static_argnames=("steps", "method", "controller", "save", "adjoint", "backend"))
+# Compiled once per (ship structure, shapes, steps, method, controller, save, adjoint, backend,
+# which environment loads act); inlined when called under an outer transform. An environment
+# given as a function is static too (one compilation per function).
+_STATICS = ("steps", "method", "controller", "save", "adjoint", "backend", "loads_on")
+_rollout_jit = jax.jit(_rollout, static_argnames=_STATICS)
+_rollout_jit_env_fn = jax.jit(_rollout, static_argnames=_STATICS + ("env",))
 
 
 def _check_final(state: State, ship=None, given=None):

@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from hypothesis.configuration import set_hypothesis_home_dir
 
 import jaxship
-from jaxship import csvio, ships
+from jaxship import checks, csvio, ships
 from jaxship.errors import JaxshipError, ParameterError, ShipFileError
 from tests import fuzz_readers
 
@@ -126,7 +126,7 @@ def test_any_ship_name_resolves_or_raises_ship_file_error(folder, name):
 def test_dt_check_accepts_exactly_finite_positive_steps(dt):
     ok = math.isfinite(float(dt)) and float(dt) > 0
     try:
-        simulate_module._check_dt(dt)
+        checks.valid_dt(dt)
         accepted = True
     except ParameterError as exc:
         accepted = False

@@ -11,7 +11,7 @@
   waves.py     mean drift (wall asymptote or a user table), first-order roll / sway / yaw excitation
   shipdata.py  windage and hull defaults for the built-in ships (stated assumptions)
   loads.py     tau_E -> accelerations through the model's mass matrix
-  rollout.py   simulate(..., env=...) (held per step; the current in the kinematics)
+  step.py      the environment as a step hook of the one rollout (held per step; the current in the kinematics)
 
 docs/environment.md has the conventions, equations, sources and limits.
 """

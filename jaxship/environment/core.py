@@ -15,7 +15,7 @@ trailing axis more (the components). A part that is None is absent: it costs
 nothing and its loads are not applied (the pytree structure is static), so
 `Environment(current=Current(...))` changes the kinematics only.
 
-Which parts act (jaxship.environment.rollout):
+Which parts act (jaxship.environment.step):
 
     current   the hydrodynamics see the velocity through the water (the state's
               u, v, r, p are relative to the water, as a speed log measures),

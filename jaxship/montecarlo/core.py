@@ -333,8 +333,7 @@ def _check_time_step(fn, sampler):
     from jaxship import checks
 
     dt, method = float.fromhex(spec["dt"]), spec.get("method", "rk4")
-    if checks.needs_check(sampler.ship, dt):
-        checks.check_step(sampler.ship, sampler.x0, dt, method, stacklevel=4)
+    checks.time_step(sampler.ship, sampler.x0, dt, method, stacklevel=5)
 
 
 def run(fn, sampler, n, chunk_size=10_000, out_dir=None, devices=None, on_chunk=None, max_chunks=None,

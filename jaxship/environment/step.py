@@ -1,7 +1,7 @@
-"""The rollout under an environment: jaxship.simulate(..., env=...) lands here.
+"""The environment as a step of the one rollout: jaxship.simulate(..., env=...) uses this module.
 
-env=None never reaches this module. The scan is simulate's own (jaxship.simulate._single,
-the one rollout); this module gives it the environment as a StepHook and batches. Here:
+env=None never reaches it. simulate batches and runs the one scan (jaxship.scan); this
+module turns an Environment into the scan's StepHook. Here:
 
 * the environment is sampled once per step, at the step's start, from the
   Environment (or from a function env(t, state, env_state) -> (Environment,
@@ -20,23 +20,28 @@ the one rollout); this module gives it the environment as a StepHook and batches
   pressure gradient and added-mass forces accelerate a neutrally buoyant body
   with the water; Fossen (2011), section 10.3, for the steady case.)
 * a batch (in x0, the controls, the ship's params or the Environment's leaves)
-  runs as jax.vmap of the single-ship rollout.
+  runs as jax.vmap of the single-ship rollout (jaxship.simulate, jaxship.batching).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
-import jax
 import jax.numpy as jnp
-import numpy as np
 
-from jaxship import backends
 from jaxship.environment import core, loads, waves, wind
 from jaxship.environment.shipdata import for_ship
-from jaxship.simulate import StepHook
-from jaxship.simulate import _single as single_rollout
-from jaxship.state import Control, State, Trajectory
+from jaxship.state import State
+
+
+class StepHook(NamedTuple):
+    """What an environment adds to the one rollout (`hook` below builds it; jaxship.scan.run takes it):
+    `sample(t, state, hook_state) -> (sample, hook_state)` is taken at each step's start and
+    held over the step, as a controller's command is; `derivative(f) -> g` wraps the model's
+    derivative f(v, control) into g(v, (control, sample))."""
+    derivative: Callable
+    sample: Callable
+    state0: object = ()
 
 
 class Sample(NamedTuple):
@@ -84,9 +89,9 @@ def _derivative(f, minv, sd):
     return f_env
 
 
-def _hook(ship, env, es0, sd, dtype, loads_on):
-    """The environment as simulate's StepHook: sampled at each step's start, held over the step."""
-    ship = backends.cast_params(ship, dtype)
+def hook(ship, env, es0, sd, loads_on):
+    """The environment as the scan's StepHook: sampled at each step's start, held over the step
+    (ship: one ship, its params already in the rollout's dtype)."""
     P = ship.params
     minv = loads.inverse_mass_si(ship) if loads_on else None
     env_fn = env if callable(env) else None
@@ -98,58 +103,9 @@ def _hook(ship, env, es0, sd, dtype, loads_on):
     return StepHook(derivative=lambda f: _derivative(f, minv, sd), sample=sample, state0=es0)
 
 
-def _rollout(ship, x0, given, dt, cs0, env, es0, sd, *, steps, method, controller, save, adjoint, backend,
-             loads_on):
-    be = backends.BACKENDS[backend]
-    nb_x = max(jnp.ndim(f) for f in x0)
-    shapes = [jnp.shape(f) for f in x0]
-    if given is not None:
-        shapes += [a.shape[:-1] if a.ndim > nb_x else a.shape for a in given]
-    if not callable(env):
-        shapes.append(core.batch_shape(env))
-    params = getattr(ship, "params", {})
-    shapes += [jnp.shape(a) for a in params.values()]
-    batch = tuple(np.broadcast_shapes(*shapes))
-    size = int(np.prod(batch)) if batch else 1
-
-    def flat(a, extra=0):
-        a = jnp.asarray(a)
-        tail = a.shape[a.ndim - extra:] if extra else ()
-        return jnp.broadcast_to(a, batch + tail).reshape((size,) + tail)
-
-    fx0 = State(*(flat(f) for f in x0))
-    fgiven = None if given is None else Control(*(flat(a, 1 if a.ndim > nb_x else 0) for a in given))
-    fship = jax.tree.map(flat, ship)
-    fenv = env if callable(env) else core.flatten_batch(env, batch, size)
-    fsd = core.flatten_batch(sd, batch, size)
-
-    def one(s, x, g, e, d):   # the one rollout (jaxship.simulate), with the environment as its step hook
-        hook = _hook(s, e, es0, d, x.u.dtype, loads_on)
-        return single_rollout(s, x, g, dt, cs0, steps, method, controller, save, adjoint, be, t_axis=False,
-                              hook=hook)
-
-    if callable(env):
-        out = jax.vmap(lambda s, x, g, d: one(s, x, g, env, d))(fship, fx0, fgiven, fsd)
-    else:
-        out = jax.vmap(one)(fship, fx0, fgiven, fenv, fsd)
-    # vmapped outputs: (size, T, ...) -> batch + (...) with time last, as simulate's
-    if save == "final":
-        return State(*(a.reshape(batch) for a in out))
-    if save == "trajectory":
-        states, control = out
-        states = State(*(jnp.moveaxis(a, 1, -1).reshape(batch + (steps + 1,)) for a in states))
-        control = Control(*(jnp.moveaxis(a, 1, -1).reshape(batch + (steps + 1,)) for a in control))
-        return Trajectory(t=jnp.arange(steps + 1) * dt, state=states, control=control)
-    return jax.tree.map(lambda a: a.reshape(batch + a.shape[1:]), out)   # time after the batch axes
-
-
-_STATICS = ("steps", "method", "controller", "save", "adjoint", "backend", "loads_on")
-_rollout_jit = jax.jit(_rollout, static_argnames=_STATICS)
-_rollout_jit_env_fn = jax.jit(_rollout, static_argnames=_STATICS + ("env",))   # env a function: static
-
-
-def simulate_in(ship, x0, given, dt, cs0, env, env_state, *, steps, method, controller, save, adjoint, backend):
-    """simulate's body when env is not None (checked arguments from simulate)."""
+def prepare(ship, x0, env, env_state, adjoint):
+    """Checks for simulate(..., env=env): returns (loads_on, ship_data), ship_data being the
+    Environment's own ShipData, the ship's (shipdata.for_ship) when loads act, or a placeholder."""
     if adjoint == "parallel":
         raise ValueError("adjoint='parallel' does not take an environment (env); use adjoint='scan' or "
                          "'checkpoint'")
@@ -166,14 +122,7 @@ def simulate_in(ship, x0, given, dt, cs0, env, env_state, *, steps, method, cont
     if loads_on and (getattr(ship, "model", None) is None or not hasattr(ship, "params")):
         raise ValueError("environmental loads need a jaxship.Ship (a model and its params)")
     sd = explicit if explicit is not None else (for_ship(ship) if loads_on else _placeholder())
-    statics = dict(steps=steps, method=method, controller=controller, save=save, adjoint=adjoint,
-                   backend=backend, loads_on=loads_on)
-    try:
-        hash(controller), hash(save), (hash(env) if callable(env) else None)
-        run = _rollout_jit_env_fn if callable(env) else _rollout_jit
-    except TypeError:   # an unhashable controller or env object cannot be a static argument
-        run = _rollout
-    return run(ship, x0, given, dt, cs0, env, env_state, sd, **statics)
+    return loads_on, sd
 
 
 def _placeholder():

@@ -1,0 +1,70 @@
+"""Batch shapes, and the flatten / vmap / reshape around the one scan: written once.
+
+A rollout's batch is the broadcast of the leading shapes of its inputs: the
+State fields of x0, the given controls (a control field with one axis more
+than the state's batch is a series, time last, so its batch is all but its
+last axis), and, where they are vmapped, the ship's parameters and the
+Environment's leaves. A batch that the backend cannot run natively is
+flattened to one axis of `size` entries, vmapped, and reshaped back, batch
+axes first. `jaxship.simulate` (calm water and environments) and the
+manoeuvre runners use these helpers; nothing else reshapes a batch.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+def broadcast(shapes, what="batched arguments") -> tuple:
+    """np.broadcast_shapes of `shapes`, or a ValueError naming `what` and the shapes that clash."""
+    shapes = [tuple(s) for s in shapes]
+    try:
+        return tuple(np.broadcast_shapes(*shapes)) if shapes else ()
+    except ValueError:
+        raise ValueError(f"the batch shapes of {what} do not broadcast: {sorted(set(shapes))}") from None
+
+
+def rollout_batch(x0, given=None, extra=()) -> tuple:
+    """The batch shape of a rollout: x0's fields, the given controls (a series' last axis is time)
+    and any `extra` shapes (parameters, an Environment)."""
+    shapes = [jnp.shape(f) for f in x0]
+    nb = max(len(s) for s in shapes)
+    if given is not None:
+        shapes += [a.shape[:-1] if a.ndim > nb else a.shape for a in given]
+    what = "x0 and the controls" if not extra else "x0, the controls, the parameters and the environment"
+    return broadcast(list(shapes) + [tuple(s) for s in extra], what)
+
+
+def size_of(batch) -> int:
+    return int(np.prod(batch)) if batch else 1
+
+
+def _xp(a):
+    """NumPy for concrete NumPy/Python values (an eager jnp reshape is a compilation of its own:
+    CLI start-up time), jnp for JAX arrays and tracers."""
+    return jnp if isinstance(a, (jax.Array, jax.core.Tracer)) else np
+
+
+def flatten(a, batch, extra=0):
+    """a broadcast to batch + its own `extra` trailing axes, flattened to (size, *trailing)."""
+    xp = _xp(a)
+    a = xp.asarray(a)
+    tail = tuple(a.shape[a.ndim - extra:]) if extra else ()
+    return xp.reshape(xp.broadcast_to(a, tuple(batch) + tail), (size_of(batch),) + tail)
+
+
+def flatten_tree(tree, batch):
+    """Every leaf of tree flattened over the batch (no trailing axes)."""
+    return jax.tree.map(lambda a: flatten(a, batch), tree)
+
+
+def unflatten(tree, batch):
+    """Every leaf's leading (size,) axis back to the batch shape."""
+    return jax.tree.map(lambda a: jnp.reshape(a, tuple(batch) + a.shape[1:]), tree)
+
+
+def vmap_flat(fn, batch, *args):
+    """fn vmapped over the flattened batch of args (already flattened), reshaped back to batch."""
+    return unflatten(jax.vmap(fn)(*args), batch)
