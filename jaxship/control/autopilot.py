@@ -121,10 +121,10 @@ def steering_limits(ship):
 
 
 def _autopilot_rollout(ship, x0, gains, psi_ref, n_c, delta_max, delta_dot_max, env, *, dt, steps, save):
-    import jaxship
+    from jaxship.simulate import simulate
 
     ctl, cs = heading_autopilot(gains, psi_ref, n_c, dt, delta_max, delta_dot_max, psi0=x0.psi)
-    return jaxship.simulate(ship, x0, ctl, dt=dt, steps=steps, controller_state=cs, env=env, save=save,
+    return simulate(ship, x0, ctl, dt=dt, steps=steps, controller_state=cs, env=env, save=save,
                             check=False)
 
 

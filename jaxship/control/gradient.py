@@ -27,7 +27,7 @@ _DEG = math.pi / 180.0
 def course_keeping_cost(ship, gains: AutopilotGains, env, x0, n_c, dt, steps, psi_ref=0.0, rudder_weight=1.0,
                         roll_weight=0.0, delta_max=None, delta_dot_max=None):
     """J (see the module docstring) of gains on a (batched) Environment; differentiable in gains and env."""
-    import jaxship
+    from jaxship.simulate import simulate
 
     dm = ship.params["delta_max"] if delta_max is None else delta_max
     ddm = ship.params["delta_dot_max"] if delta_dot_max is None else delta_dot_max
@@ -37,7 +37,7 @@ def course_keeping_cost(ship, gains: AutopilotGains, env, x0, n_c, dt, steps, ps
         return ((ssa(s.psi - psi_ref) / _DEG) ** 2 + rudder_weight * (s.delta / _DEG) ** 2
                 + roll_weight * (s.phi / _DEG) ** 2)
 
-    per_sample = jaxship.simulate(ship, x0, ctl, dt=dt, steps=steps, controller_state=cs, env=env, save=observe,
+    per_sample = simulate(ship, x0, ctl, dt=dt, steps=steps, controller_state=cs, env=env, save=observe,
                                   check=False)
     return jnp.mean(per_sample)
 

@@ -117,9 +117,7 @@ def versions() -> dict:
 
         own = version("jaxship")
     except Exception:  # noqa: BLE001 - not installed: the source tree's own version, if any
-        import jaxship
-
-        own = getattr(jaxship, "__version__", "unknown")
+        from jaxship._version import __version__ as own
     return {"jaxship": own, "jax": jax.__version__}
 
 
