@@ -2,7 +2,12 @@
 
     python -m benchmarks.compare_revisions [REV] [--reps N] [--old-deps] [--out PATH]
 
-REV (default 066a18a, the last revision with jaxship/fast.py). The old fast.py is read with
+REV (default 066a18a, the last revision with jaxship/fast.py). A REV without jaxship/fast.py (any
+later revision, e.g. the commit before an architecture change) is loaded whole: `git archive REV
+jaxship` into a temporary folder as the package `jaxship_<rev>`, its imports renamed, so that its
+`simulate` runs against today's in the same process, with the same calls on both sides (the ship,
+states and controls are rebuilt as the old package's types inside the jitted functions).
+Otherwise the old fast.py is read with
 `git show REV:jaxship/fast.py` into a temporary module. It imports `get_stepper` (jaxship.integrate),
 `son_nomoto` (only NAME and mass_matrix) and `Control, State, Trajectory, as_state` (jaxship.state);
 by default those come from the working tree (they still provide what it needs); with --old-deps, or
@@ -69,6 +74,31 @@ def _module_from_source(name, source, tmp):
     return mod
 
 
+def has_fast_py(rev):
+    return subprocess.run(["git", "cat-file", "-e", f"{rev}:jaxship/fast.py"], cwd=ROOT,
+                          capture_output=True).returncode == 0
+
+
+def load_package(rev):
+    """The whole jaxship package at rev, imported as jaxship_<rev> (imports renamed)."""
+    import io
+    import re
+    import tarfile
+
+    name = f"jaxship_{rev}".replace("-", "_").replace("~", "_").replace("^", "_")
+    tmp = Path(tempfile.mkdtemp(prefix="jaxship_rev_"))
+    blob = subprocess.run(["git", "archive", "--format=tar", rev, "jaxship"], cwd=ROOT, capture_output=True,
+                          check=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(blob)) as tar:
+        tar.extractall(tmp, filter="data")
+    (tmp / "jaxship").rename(tmp / name)
+    word = re.compile(r"\bjaxship(?=[. ])")
+    for path in (tmp / name).rglob("*.py"):
+        path.write_text(word.sub(name, path.read_text()))
+    sys.path.insert(0, str(tmp))
+    return importlib.import_module(name)
+
+
 def load_revision(rev, old_deps=False):
     """(the old fast module, where its dependencies came from)."""
     tmp = tempfile.mkdtemp(prefix="jaxship_rev_")
@@ -97,10 +127,30 @@ def new_trajectory(s, x, c, steps, adjoint=None):
     return jaxship.simulate(s, x, c, DT, steps, check=False, backend="fast", adjoint=adjoint)
 
 
+def package_sides(pkg):
+    """The old package's simulate, called exactly as today's (new_final, new_trajectory), on its own types."""
+    old_ship = pkg.load_ship(SHIP)
+
+    def conv(s, x, c):
+        return old_ship.replace(params=dict(s.params)), pkg.State(*x), pkg.Control(*c)
+
+    def final(s, x, c, steps):
+        s, x, c = conv(s, x, c)
+        return pkg.simulate(s, x, c, DT, steps, save="final", check=False, backend="fast", adjoint="checkpoint")
+
+    def trajectory(s, x, c, steps, adjoint=None):
+        s, x, c = conv(s, x, c)
+        return pkg.simulate(s, x, c, DT, steps, check=False, backend="fast", adjoint=adjoint)
+
+    return {"old": {"final": final, "trajectory": trajectory},
+            "new": {"final": new_final, "trajectory": new_trajectory}}
+
+
 def sides(old):
     return {
         "old": {"final": lambda s, x, c, n: old.final_state(s, x, c, DT, n),
-                "trajectory": lambda s, x, c, n, adjoint="scan": old.simulate(s, x, c, DT, n, adjoint=adjoint)},
+                "trajectory": lambda s, x, c, n, adjoint="scan": old.simulate(s, x, c, DT, n, adjoint=adjoint),
+                "forward_adjoint": "scan"},
         "new": {"final": new_final, "trajectory": new_trajectory},
     }
 
@@ -191,7 +241,7 @@ def gradient(sd, ship, reps):
             return 0.5 * jnp.sum(r ** 2)
         return loss
 
-    fwd_adj = {"old": "scan", "new": None}
+    fwd_adj = {side: sd[side].get("forward_adjoint") for side in ("old", "new")}
     cases = {}
     for side in ("old", "new"):
         cases[("forward", side)] = (jax.jit(loss_of(sd[side]["trajectory"], fwd_adj[side])), (z,))
@@ -211,7 +261,7 @@ def gradient(sd, ship, reps):
 
 
 def table(res):
-    L = [f"revision {res['revision']} (old jaxship/fast.py, dependencies from {res['old_dependencies']}) "
+    L = [f"revision {res['revision']} ({res['old_dependencies']}) "
          f"against the working tree; medians of {res['reps']['latency']} (latency), {res['reps']['throughput']} "
          f"(throughput), {res['reps']['gradient']} (gradient) interleaved runs; load average "
          f"{res['load_average_start'][0]:.1f} -> {res['load_average_end'][0]:.1f}", "",
@@ -245,8 +295,14 @@ def main(argv=None):
     ap.add_argument("--old-deps", action="store_true", help="read integrate.py and son_nomoto.py from REV as well")
     ap.add_argument("--out", default=str(RESULTS / "compare_revisions.json"))
     args = ap.parse_args(argv)
-    old, deps = load_revision(args.rev, args.old_deps)
-    sd = sides(old)
+    if has_fast_py(args.rev):
+        old, deps = load_revision(args.rev, args.old_deps)
+        deps = f"old jaxship/fast.py, dependencies from {deps}"
+        sd = sides(old)
+    else:
+        pkg = load_package(args.rev)
+        deps = f"the whole package at {args.rev}: its jaxship.simulate, imported as {pkg.__name__}"
+        sd = package_sides(pkg)
     ship = jaxship.load_ship(SHIP)
     reps = {"latency": args.reps, "throughput": max(5, args.reps // 4), "gradient": max(7, args.reps // 3)}
     res = {"command": "python -m benchmarks.compare_revisions " + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -254,7 +310,7 @@ def main(argv=None):
            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
            "jax": jax.__version__, "devices": [str(d) for d in jax.local_devices()],
            "load_average_start": list(os.getloadavg())}
-    print(f"[latency] old fast.py from {args.rev} (dependencies: {deps})", flush=True)
+    print(f"[latency] old side from {args.rev} ({deps})", flush=True)
     res["latency"] = latency(sd, ship, reps["latency"])
     print("[throughput]", flush=True)
     res["throughput"] = throughput(sd, ship, reps["throughput"])
