@@ -1,6 +1,10 @@
-"""Shim: the manoeuvre metrics live in jaxship.manoeuvres.metrics (turning
-circle, zigzag, pull-out, spirals, initial turning, stopping; key names carry
-their unit). `from jaxship import metrics` keeps working."""
+"""Deprecated: jaxship.metrics moved to jaxship.manoeuvres.metrics. Importing this name still works and warns
+(DeprecationWarning); the library and the docs use jaxship.manoeuvres.metrics. It will be removed in a later
+release."""
+
+import warnings
+
+warnings.warn("jaxship.metrics is deprecated: import jaxship.manoeuvres.metrics instead", DeprecationWarning, stacklevel=2)
 
 from jaxship.manoeuvres.metrics import *  # noqa: F401,F403
 from jaxship.manoeuvres.metrics import __all__  # noqa: F401
