@@ -17,6 +17,16 @@ Required hooks
     validate_state(P, s)        list of messages naming the fields that make the
                                 model singular (concrete scalar values)
 
+Shared sections
+---------------
+    SHARED_SECTIONS             {"steering": (...), "shaft": (...)}: the actuators'
+                                parameters (jaxship.actuators, which jaxship.dynamics
+                                adds to every model). A model takes them over with
+                                `PARAMETERS = {...its own sections..., **SHARED_SECTIONS}`;
+                                check_contract requires them as declared there, and the
+                                ship loader checks their values once for every model
+                                (jaxship.ships.PHYSICAL).
+
 Optional hooks (the accessors below give the default when a model has none)
 ---------------------------------------------------------------------------
     OPTIONAL                    {section: (names, ...)} that default to 0
@@ -40,11 +50,30 @@ Optional hooks (the accessors below give the default when a model has none)
     ASTERN_THRUST, ASTERN_REASON
                                 whether a crash stop can be simulated, and if not
                                 why (a str with {model} for the model's name)
+    inverse_mass_si(P)          the 4x4 SI matrix taking an external load tau_E =
+                                [X N, Y N, K N m, N N m] (seed eq. 7) to the body
+                                accelerations [u_dot, v_dot, p_dot, r_dot] it adds
+                                (the model's mass matrix, inverted; prime_inverse_mass_si
+                                converts a prime one). Used by jaxship.environment for
+                                wind and waves; without it only a current applies
+                                (accessor inverse_mass_si raises a ValueError naming the model)
+    MANOEUVRE_HINTS             {parameter: advice}: which trial excites a parameter whose
+                                name is not a monomial of the motion (Y_vvr is read from its
+                                name; a rudder or propeller factor is not); used by
+                                identification.uncertainty.suggest_manoeuvre. Default {}
+
+Ship data that no equation reads (the windage and hull data of the
+environmental loads: projected areas, lever arms) is not a model hook: it is
+the ship file's [windage] table (jaxship.ships), carried in Ship.meta.
 """
 
 from __future__ import annotations
 
 from typing import Callable, NamedTuple
+
+import jax.numpy as jnp
+
+from jaxship.actuators import SHARED_SECTIONS
 
 REQUIRED = ("NAME", "PARAMETERS", "body_accelerations", "validate_state")
 
@@ -115,8 +144,23 @@ def check_contract(module):
     for section, names in {**module.PARAMETERS, **getattr(module, "OPTIONAL", {})}.items():
         if not isinstance(names, tuple):
             raise TypeError(f"model {module.NAME!r}: section [{section}] must list its parameter names as a tuple")
+    for section, names in SHARED_SECTIONS.items():   # jaxship.dynamics runs the actuators for every model
+        if module.PARAMETERS.get(section) != names:
+            raise TypeError(f"model {module.NAME!r}: PARAMETERS must take the shared section [{section}] "
+                            f"{names} as declared (PARAMETERS = {{..., **jaxship.models.SHARED_SECTIONS}}), got "
+                            f"{module.PARAMETERS.get(section)!r}")
+    for name in ("inverse_mass_si", "validate_params", "linear_prime"):
+        if hasattr(module, name) and not callable(getattr(module, name)):
+            raise TypeError(f"model {module.NAME!r}: hook {name} must be a function")
+    hints = getattr(module, "MANOEUVRE_HINTS", {})
+    if not isinstance(hints, dict) or not all(isinstance(v, str) for v in hints.values()):
+        raise TypeError(f"model {module.NAME!r}: MANOEUVRE_HINTS must be a dict {{parameter: advice text}}")
     known = {n for table in (module.PARAMETERS, getattr(module, "OPTIONAL", {})) for names in table.values()
              for n in names}
+    for name in hints:
+        if name not in known:
+            raise TypeError(f"model {module.NAME!r}: MANOEUVRE_HINTS names {name!r}, which is not one of its "
+                            f"parameters")
     for name, b in getattr(module, "BOUNDS", {}).items():
         if name not in known:
             raise TypeError(f"model {module.NAME!r}: BOUNDS names {name!r}, which is not one of its parameters")
@@ -148,7 +192,7 @@ def fast_form(model) -> FastForm | None:
 def identification_hints(model) -> IdentificationHints:
     hints = getattr(model, "IDENTIFICATION", None)
     if hints is None:   # no hints: every section that is not particulars, mass or an actuator
-        skip = {"particulars", "mass", "steering", "shaft"}
+        skip = {"particulars", "mass", *SHARED_SECTIONS}
         hints = IdentificationHints(tuple(s for s in model.PARAMETERS if s not in skip), skip_zero=True)
     return hints
 
@@ -190,6 +234,39 @@ def astern_reason(model) -> str:
 def linear_prime(model):
     """The model's analytic linear form (linear_prime hook), or None."""
     return getattr(model, "linear_prime", None)
+
+
+def manoeuvre_hints(model) -> dict:
+    """{parameter: advice}: the trial that excites each named parameter (MANOEUVRE_HINTS; none by default)."""
+    return dict(getattr(model, "MANOEUVRE_HINTS", {}))
+
+
+def has_mass_matrix(model) -> bool:
+    """Whether external loads (wind, waves) can act on the model (it declares inverse_mass_si)."""
+    return callable(getattr(model, "inverse_mass_si", None))
+
+
+def inverse_mass_si(model, P, ship_name=""):
+    """The model's 4x4 SI map from tau_E = [X, Y, K, N] to [u_dot, v_dot, p_dot, r_dot]
+    (the inverse_mass_si hook). Default: a ValueError naming the model and the models that have one."""
+    if not has_mass_matrix(model):
+        with_one = sorted(n for n, m in MODELS.items() if has_mass_matrix(m))
+        ship = f"ship {ship_name!r} runs " if ship_name else ""
+        raise ValueError(f"environmental loads (wind, waves) need a model with a mass matrix (the inverse_mass_si "
+                         f"hook: {', '.join(with_one)}); {ship}the {model.NAME!r} model has none. A current alone "
+                         f"works with every model.")
+    return model.inverse_mass_si(P)
+
+
+def prime_inverse_mass_si(M_prime, L, rho):
+    """inverse_mass_si from a prime 4x4 mass matrix M' for nu' = [u' v' p' r'] (masses /
+    (rho/2 L^3), inertias / (rho/2 L^5)). With U cancelling,
+
+        [u_dot v_dot p_dot r_dot] = diag(1/L, 1/L, 1/L^2, 1/L^2) (2/rho) M'^-1 diag(1/L^2, 1/L^2, 1/L^3, 1/L^3) tau_E.
+    """
+    left = jnp.stack([1.0 / L, 1.0 / L, 1.0 / L**2, 1.0 / L**2])
+    right = jnp.stack([1.0 / L**2, 1.0 / L**2, 1.0 / L**3, 1.0 / L**3])
+    return (2.0 / rho) * left[:, None] * jnp.linalg.inv(M_prime) * right[None, :]
 
 
 from jaxship.models import blanke_jensen, linear, mmg, son_nomoto  # noqa: E402  (they import the types above)

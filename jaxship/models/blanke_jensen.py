@@ -56,8 +56,9 @@ Hooks of the model contract (jaxship.models): body_accelerations (above),
 validate_params, validate_state, FAST (the same equations with the coefficient
 matrices and the GZ knots built once per rollout and the heeled mass matrix
 solved elementwise; checked against body_accelerations by
-tests/test_backends.py), linear_prime (eq. 40-42), IDENTIFICATION (the
-hydrodynamic sections, terms present in the ship file), ASTERN_REASON.
+tests/test_backends.py), linear_prime (eq. 40-42), inverse_mass_si (the upright
+mass matrix for external loads), IDENTIFICATION (the hydrodynamic sections,
+terms present in the ship file), ASTERN_REASON; the actuators' SHARED_SECTIONS.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxship import prime, rigid_body
-from jaxship.models import Bound, FastForm, IdentificationHints
+from jaxship.models import SHARED_SECTIONS, Bound, FastForm, IdentificationHints, prime_inverse_mass_si
 from jaxship.numerics import solve_elementwise
 
 NAME = "blanke_jensen"
@@ -121,8 +122,7 @@ ADDED_MASS = ("X_udot", "Y_vdot", "Y_pdot", "Y_rdot", "K_vdot", "K_pdot", "K_rdo
 PARAMETERS = {
     "particulars": ("L", "rho", "g", "nabla", "GM", "U_norm", "n_norm"),
     "mass": ("m", "I_x", "I_z", "x_G", "z_G"),
-    "steering": ("delta_max", "delta_dot_max", "T_rudder"),
-    "shaft": ("n_max", "T_m_coeff", "T_m_low", "n_low"),
+    **SHARED_SECTIONS,   # [steering], [shaft]: the shared actuators (jaxship.actuators)
 }
 
 OPTIONAL = {
@@ -241,6 +241,14 @@ def added_mass_matrix(P):
 def mass_matrix(P, phi):
     """Prime M_RB(phi) - M_A for nu' = [u' v' p' r']."""
     return rigid_body.mass_matrix_4dof_heeled(P["m"], P["x_G"], P["z_G"], P["I_x"], P["I_z"], phi) - added_mass_matrix(P)
+
+
+def inverse_mass_si(P):
+    """Contract hook: the SI map from an external load [X, Y, K, N] to [u_dot, v_dot, p_dot, r_dot].
+    The heeled M'(phi) is taken upright (phi = 0): the loads are small and the heel coupling of the
+    mass matrix is second order in them; the steady equilibria (zero accelerations) do not depend
+    on M at all."""
+    return prime_inverse_mass_si(mass_matrix(P, jnp.zeros_like(P["m"])), P["L"], P["rho"])
 
 
 def body_accelerations(P, s):

@@ -23,11 +23,16 @@ heeling moment). Rows phi and psi of A are kinematics: phi_dot = p and
 psi_dot = r cos(phi) come from the shared jaxship.kinematics, whose jacobian
 at the operating point is exactly those rows of A. x, y follow the full
 kinematics so a linear ship draws a track.
+
+Hooks of the model contract (jaxship.models): body_accelerations,
+validate_state, IDENTIFICATION, ASTERN_REASON; the actuators' SHARED_SECTIONS.
+No mass matrix (no inverse_mass_si): wind and waves cannot act on it, a
+current (kinematics) can.
 """
 
 from __future__ import annotations
 
-from jaxship.models import IdentificationHints
+from jaxship.models import SHARED_SECTIONS, IdentificationHints
 
 NAME = "linear"
 ASTERN_REASON = ("the {model} model has no surge dynamics (u stays at the operating point), "
@@ -42,8 +47,7 @@ PARAMETERS = {
     "particulars": ("L", "g"),
     "linear": tuple(f"A_{i}_{j}" for i in ROWS for j in COLUMNS) + tuple(f"B_{i}" for i in ROWS),
     "operating_point": ("v0", "p0", "r0", "phi0", "psi0", "delta0", "v_dot0", "p_dot0", "r_dot0"),
-    "steering": ("delta_max", "delta_dot_max", "T_rudder"),
-    "shaft": ("n_max", "T_m_coeff", "T_m_low", "n_low"),
+    **SHARED_SECTIONS,   # [steering], [shaft]: the shared actuators (jaxship.actuators)
 }
 
 

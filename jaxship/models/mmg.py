@@ -129,8 +129,10 @@ Validity: ahead motion only (u > 0, n >= 0); singular at U = 0 (prime system)
 and at u_P = 0 (the slipstream term). No four-quadrant propeller: no astern.
 
 Hooks of the model contract (jaxship.models): body_accelerations,
-validate_state, validate_params, IDENTIFICATION (hull; wake & thrust deduction;
-rudder inflow; roll; exact products fixed), ASTERN_REASON. No FAST form: the
+validate_state, validate_params, inverse_mass_si (the SI masses for external
+loads), IDENTIFICATION (hull; wake & thrust deduction; rudder inflow; roll;
+exact products fixed), MANOEUVRE_HINTS, ASTERN_REASON; the actuators'
+SHARED_SECTIONS. No FAST form: the
 readable equations are already elementwise (the 2x2 sway-yaw mass matrix is
 solved in closed form), so the fast backend runs them as they are.
 """
@@ -141,7 +143,7 @@ import math
 
 import jax.numpy as jnp
 
-from jaxship.models import Bound, IdentificationHints, Redundancy
+from jaxship.models import SHARED_SECTIONS, Bound, IdentificationHints, Redundancy
 
 NAME = "mmg"
 ASTERN_THRUST = False
@@ -165,8 +167,7 @@ PARAMETERS = {
     "rudder_inflow": ("epsilon", "kappa", "l_R", "gamma_neg", "gamma_pos"),
     "stability": ("KG", "GM", "k_xx"),                       # m
     "roll": ("z_H", "z_R", "zeta_roll"),                     # m below the waterline, m, fraction of critical
-    "steering": ("delta_max", "delta_dot_max", "T_rudder"),
-    "shaft": ("n_max", "T_m_coeff", "T_m_low", "n_low"),
+    **SHARED_SECTIONS,   # [steering], [shaft]: the shared actuators (jaxship.actuators)
 }
 
 OPTIONAL = {
@@ -250,6 +251,26 @@ def masses(P):
     m = rho * P["nabla"]
     q_mass = 0.5 * rho * L**2 * d
     return m, P["m_x"] * q_mass, P["m_y"] * q_mass, P["J_z"] * q_mass * L**2, m * P["k_zz"] ** 2
+
+
+def inverse_mass_si(P):
+    """Contract hook: the SI map from an external load [X, Y, K, N] to [u_dot, v_dot, p_dot, r_dot].
+    Surge (m + m_x) u_dot = X; sway-yaw [[m + m_y, x_G m], [x_G m, I_zG + x_G^2 m + J_z]]
+    [v_dot, r_dot] = [Y, N]; roll I_xx p_dot = K + z'_H m_y v_dot (the hull roll moment
+    -z'_H (Y_H - m_y v_dot - ...) of body_accelerations sees the added-mass part of the change
+    in v_dot that an external Y makes), z'_H = z_H - (d - KG) the arm below G."""
+    m, m_x, m_y, J_z, I_zG = masses(P)
+    x_G = P["x_G"]
+    a11, a12, a22 = m + m_y, x_G * m, I_zG + x_G**2 * m + J_z
+    det = a11 * a22 - a12 * a12
+    I_xx = m * P["k_xx"] ** 2
+    arm = P["z_H"] - (P["d"] - P["KG"])
+    z = 0.0 * m
+    v_row = jnp.stack([z, a22 / det, z, -a12 / det])
+    r_row = jnp.stack([z, -a12 / det, z, a11 / det])
+    p_row = (arm * m_y * v_row + jnp.stack([z, z, 1.0 + z, z])) / I_xx
+    u_row = jnp.stack([1.0 / (m + m_x), z, z, z])
+    return jnp.stack([u_row, v_row, p_row, r_row])
 
 
 def gz(P, phi):

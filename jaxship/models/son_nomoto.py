@@ -55,8 +55,9 @@ Hooks of the model contract (jaxship.models): body_accelerations (the readable
 equations above), validate_state, FAST (the same equations with constants
 folded once per rollout and the rudder inflow without atan; checked against
 body_accelerations by tests/test_backends.py), linear_prime (eq. 40-42 with
-the linearised rudder), IDENTIFICATION (default free set, exact products),
-ASTERN_REASON.
+the linearised rudder), inverse_mass_si (the mass matrix for external loads),
+IDENTIFICATION (default free set, exact products), MANOEUVRE_HINTS,
+ASTERN_REASON; the actuators' SHARED_SECTIONS.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxship import prime
-from jaxship.models import FastForm, IdentificationHints, Redundancy
+from jaxship.models import SHARED_SECTIONS, FastForm, IdentificationHints, Redundancy, prime_inverse_mass_si
 
 NAME = "son_nomoto"
 ASTERN_REASON = ("the {model} model has no astern thrust: the advance ratio J = u_P U/(n D) is "
@@ -95,8 +96,7 @@ PARAMETERS = {
         "gamma_pos", "gamma_neg", "c_Rr", "c_Rrrr", "c_Rrrv", "epsilon", "k",
     ),
     "propeller": ("D", "t", "w_p", "tau", "x_p", "c_pv", "c_pr", "K_T0", "K_T1"),
-    "steering": ("delta_max", "delta_dot_max", "T_rudder"),
-    "shaft": ("n_max", "T_m_coeff", "T_m_low", "n_low"),
+    **SHARED_SECTIONS,   # [steering], [shaft]: the shared actuators (jaxship.actuators)
 }
 
 # Polynomial hull terms shared by Y, K, N: suffix -> monomial in (v', r', p', phi).
@@ -129,6 +129,12 @@ def mass_matrix(P):
         [zero, b, P["I_x"] + P["J_x"], zero],
         [zero, a, zero, P["I_z"] + P["J_z"]],
     ])
+
+
+def inverse_mass_si(P):
+    """Contract hook: the SI map from an external load [X, Y, K, N] to [u_dot, v_dot, p_dot, r_dot]
+    (the constant prime mass matrix of eq. 31, inverted and scaled to SI)."""
+    return prime_inverse_mass_si(mass_matrix(P), P["L"], P["rho"])
 
 
 def rudder_and_propeller(P, U, u, v, r, delta, n_rps):

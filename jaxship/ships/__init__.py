@@ -2,8 +2,11 @@
 
 A ship file is TOML (UTF-8) with top-level `name`, `model`, optional
 `description`, `source`, `extends` (a ship to start from), an optional
-free-form `[info]` table, and one table for each parameter section the model
-declares (jaxship.models). Keys ending in `_deg` hold degrees (deg/s for rates)
+free-form `[info]` table, an optional `[windage]` table (the above-water
+geometry the environmental loads need, WINDAGE; not model parameters, so it
+goes to Ship.meta["windage"], not to params), and one table for each
+parameter section the model declares (jaxship.models), the shared actuator
+sections [steering] and [shaft] included. Keys ending in `_deg` hold degrees (deg/s for rates)
 and become radians without the suffix; a key may be given in one form only
 (`delta_max` or `delta_max_deg`, not both). A missing or unknown key, a
 non-number, a non-finite value or a physically meaningless one (a mass, length,
@@ -36,7 +39,7 @@ from jaxship.errors import ShipFileError
 from jaxship.models import get as get_model
 
 SHIP_DIR = Path(__file__).resolve().parent
-TOP_LEVEL = {"name", "model", "description", "source", "extends", "info"}
+TOP_LEVEL = {"name", "model", "description", "source", "extends", "info", "windage"}
 
 # Physical sense, by parameter name, for every model that has the parameter:
 # name -> (lowest, highest, lower bound allowed?, what it is, unit). Angles in radians.
@@ -61,6 +64,52 @@ PHYSICAL = {
     "U_norm": (0.0, math.inf, False, "normalising speed", "m/s"),
     "n_norm": (0.0, math.inf, False, "normalising shaft speed", ""),
 }
+
+
+# The [windage] table: the ship's above-water geometry for wind and waves (jaxship.environment.ShipData,
+# Isherwood's inputs), by key -> (required?, lowest, highest, lower bound allowed?, what it is, unit).
+# Ship data, not model equations: no model reads it, every model's ship file may give it.
+WINDAGE = {
+    "L_oa": (True, 0.0, 2000.0, False, "length overall", "m"),
+    "B": (True, 0.0, 500.0, False, "beam", "m"),
+    "T": (True, 0.0, 100.0, False, "mean draught", "m"),
+    "A_L": (True, 0.0, math.inf, False, "lateral projected area above water", "m^2"),
+    "A_F": (True, 0.0, math.inf, False, "frontal projected area above water", "m^2"),
+    "A_SS": (True, 0.0, math.inf, True, "lateral projected area of the superstructure", "m^2"),
+    "S": (True, 0.0, math.inf, False, "perimeter of the lateral projection", "m"),
+    "C": (True, 0.0, math.inf, True, "distance from the bow to the centroid of A_L", "m"),
+    "M": (True, 0.0, math.inf, True, "number of mast groups", ""),
+    "h_wind": (True, -math.inf, math.inf, True, "height of the centroid of A_L above the roll axis", "m"),
+    "r_e": (False, 0.0, 1.0, True, "effective wave slope reduction factor", ""),
+    "z_fk": (False, 0.0, math.inf, True, "depth of the Froude-Krylov water acceleration", "m"),
+}
+
+
+def _windage(origin, table) -> dict:
+    """The validated [windage] table as {key: float}, in WINDAGE's order."""
+    if not isinstance(table, dict):
+        raise ShipFileError(f"{origin}: [windage] must be a table, got {table!r}")
+    unknown = sorted(set(table) - set(WINDAGE))
+    if unknown:
+        raise ShipFileError(f"{origin}: unknown key(s) {unknown} in [windage]; valid keys: {list(WINDAGE)}")
+    missing = [k for k, spec in WINDAGE.items() if spec[0] and k not in table]
+    if missing:
+        raise ShipFileError(f"{origin}: missing key(s) {missing} in [windage] (r_e and z_fk are optional)")
+    out = {}
+    for key, (_, lo, hi, inclusive, what, unit) in WINDAGE.items():
+        if key not in table:
+            continue
+        value = table[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+            raise ShipFileError(f"{origin}: [windage] {key} must be a finite number, got {value!r}")
+        value = float(value)
+        if not ((value >= lo if inclusive else value > lo) and value <= hi):
+            rng = (f"{'>=' if inclusive else '>'} {lo:g}" if math.isfinite(lo) else "") + (
+                f" and <= {hi:g}" if math.isfinite(hi) else "")
+            raise ShipFileError(f"{origin}: [windage] {key} = {value!r} is not physical: the {what} must be "
+                                f"{rng} {unit}".rstrip())
+        out[key] = value
+    return out
 
 
 def builtin_ships() -> list[str]:
@@ -242,6 +291,8 @@ def parse(data: dict, origin: str):
         for msg in model.validate_params(params):
             raise ShipFileError(f"{origin}: {msg}")
     meta = {k: data[k] for k in ("name", "description", "source", "info") if k in data}
+    if "windage" in data:
+        meta["windage"] = _windage(origin, data["windage"])
     meta.setdefault("name", Path(origin).stem)
     return model, params, groups, meta
 
@@ -284,6 +335,10 @@ def dump(model, params, groups, meta, comments=None) -> str:
     if meta.get("info"):
         lines.append("\n[info]")
         for k, v in meta["info"].items():
+            lines.append(f"{k} = {_fmt(v)}")
+    if meta.get("windage"):
+        lines.append("\n[windage]")
+        for k, v in meta["windage"].items():
             lines.append(f"{k} = {_fmt(v)}")
     sections = list(model.PARAMETERS) + [s for s in getattr(model, "OPTIONAL", {}) if s not in model.PARAMETERS]
     for section in sections:
