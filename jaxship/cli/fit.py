@@ -162,8 +162,8 @@ def default_logs() -> list:
 
 def _same_hull(named, name):
     """A sidecar's ship names this ship or a variant of its hull (the MARIN logs' 'kvlcc2' for kvlcc2-mmg)."""
-    named = Path(named).stem if named.endswith(".toml") else named
-    return named == name or name.startswith(named + "-") or named.startswith(name + "-")
+    from jaxship import ships
+    return ships.same_hull(named, name)
 
 
 def run(args):

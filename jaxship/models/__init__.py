@@ -251,10 +251,10 @@ def inverse_mass_si(model, P, ship_name=""):
     (the inverse_mass_si hook). Default: a ValueError naming the model and the models that have one."""
     if not has_mass_matrix(model):
         with_one = sorted(n for n, m in MODELS.items() if has_mass_matrix(m))
-        ship = f"ship {ship_name!r} runs " if ship_name else ""
+        which = f"ship {ship_name!r} runs the {model.NAME!r} model, which has none" if ship_name else \
+            f"the {model.NAME!r} model has none"
         raise ValueError(f"environmental loads (wind, waves) need a model with a mass matrix (the inverse_mass_si "
-                         f"hook: {', '.join(with_one)}); {ship}the {model.NAME!r} model has none. A current alone "
-                         f"works with every model.")
+                         f"hook: {', '.join(with_one)}); {which}. A current alone works with every model.")
     return model.inverse_mass_si(P)
 
 

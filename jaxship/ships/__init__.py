@@ -112,6 +112,14 @@ def _windage(origin, table) -> dict:
     return out
 
 
+def same_hull(named: str, name: str) -> bool:
+    """Whether a ship named `named` (a log's sidecar "ship", a file name or path) is the ship `name` or
+    a variant of its hull: ship names share a hull by the part before "-" (the MARIN logs' "kvlcc2"
+    names kvlcc2-mmg; sr108-mss is a variant of sr108). The one place that reads ship names."""
+    named = Path(named).stem if named.endswith(".toml") else named
+    return named == name or name.startswith(named + "-") or named.startswith(name + "-")
+
+
 def builtin_ships() -> list[str]:
     return sorted(p.stem for p in SHIP_DIR.glob("*.toml"))
 
