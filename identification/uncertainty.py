@@ -94,7 +94,7 @@ def monomial(name):
 def suggest_manoeuvre(names, model=None) -> str:
     """Which extra trial would excite these parameters: a heuristic from what
     each term multiplies (its monomial, see monomial()), for any model. A model
-    may add advice for its other terms (MANOEUVRE_HINTS: {name: text}); terms
+    adds advice for its other terms (its MANOEUVRE_HINTS hook, jaxship.models); terms
     its IDENTIFICATION hints list as exact products get the product advice."""
     kinds, extra = [], []
     hints = models.identification_hints(model) if model is not None else None
@@ -102,7 +102,7 @@ def suggest_manoeuvre(names, model=None) -> str:
     if hints is not None:
         for n, r in hints.redundant.items():
             products |= {n, *r.partners}
-    own = getattr(model, "MANOEUVRE_HINTS", {}) if model is not None else {}
+    own = models.manoeuvre_hints(model) if model is not None else {}
 
     def add(kind):
         if kind not in kinds:

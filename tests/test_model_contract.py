@@ -221,3 +221,14 @@ def test_windage_errors_name_the_file_and_key(tmp_path, sr108, edit, message):
     (tmp_path / "bad.toml").write_text(text)
     with pytest.raises(jaxship.errors.ShipFileError, match="bad.toml: .*" + message):
         jaxship.load_ship(tmp_path / "bad.toml")
+
+
+def test_manoeuvre_hints_reach_the_advice(sr108):
+    """A rudder-inflow term that the monomial heuristic cannot read gets its model's advice; a model
+    without the hook gets the heuristic alone."""
+    from identification.uncertainty import suggest_manoeuvre
+
+    assert "both sides" in suggest_manoeuvre(["gamma_pos"], sr108.model)
+    assert "both sides" in suggest_manoeuvre(["gamma_pos"], jaxship.load_ship("kvlcc2-mmg").model)
+    assert models.manoeuvre_hints(jaxship.load_ship("sr108-bj").model) == {}
+    assert suggest_manoeuvre(["gamma_pos"], None).startswith("a manoeuvre that excites")

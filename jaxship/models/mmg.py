@@ -306,6 +306,23 @@ def body_accelerations(P, s):
 # Identification
 # --------------------------------------------------------------------------
 
+# Trials for the terms whose names are not monomials of the motion (identification.uncertainty).
+_THRUST = "speed changes: rpm steps or an acceleration/deceleration (thrust deduction and wake at the propeller)"
+_WAKE_ANGLE = ("turns to both sides at more than one rudder angle (the wake changes with the propeller's "
+               "inflow angle beta_P: C_2_pos for beta_P > 0, C_2_neg otherwise)")
+_INFLOW_SIDES = "turns and zigzags to both sides (gamma_R = gamma_neg for beta_R < 0, gamma_pos otherwise)"
+_SLIPSTREAM = "rudder trials at more than one rpm (the slipstream epsilon, kappa sets the rudder inflow u_R)"
+_ROLL = "a trial with large heel: a high-speed turning circle or 20/20 zigzag (the roll arms and roll damping)"
+MANOEUVRE_HINTS = {
+    "R_0": "straight runs at more than one speed (R_0 is the straight-ahead resistance)",
+    "w_P0": _THRUST, "t_P": _THRUST,
+    "C_1": _WAKE_ANGLE, "C_2_pos": _WAKE_ANGLE, "C_2_neg": _WAKE_ANGLE,
+    "epsilon": _SLIPSTREAM, "kappa": _SLIPSTREAM,
+    "l_R": "turns with a large yaw rate (l_R is the lever of r in the rudder's inflow angle)",
+    "gamma_neg": _INFLOW_SIDES, "gamma_pos": _INFLOW_SIDES,
+    "z_H": _ROLL, "z_R": _ROLL, "zeta_roll": _ROLL,
+}
+
 IDENTIFICATION = IdentificationHints(
     free_sections=("hull", "wake", "rudder_inflow", "roll"),
     skip_zero=True,

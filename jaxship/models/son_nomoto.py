@@ -381,6 +381,19 @@ FAST = FastForm(prepare=fold, body_accelerations=fast_body_accelerations)
 # Identification hints
 # --------------------------------------------------------------------------
 
+# Trials for the rudder terms, whose names are not monomials of the motion (identification.uncertainty).
+_BOTH_SIDES = "turns and zigzags to both sides (gamma_pos acts while v > 0, gamma_neg while v <= 0)"
+_SLIPSTREAM = "rudder trials at more than one rpm (the slipstream epsilon, k sets the rudder inflow)"
+MANOEUVRE_HINTS = {
+    "gamma_pos": _BOTH_SIDES, "gamma_neg": _BOTH_SIDES,
+    "epsilon": _SLIPSTREAM, "k": _SLIPSTREAM,
+    "c_Rr": "steady turns at several rudder angles (the yaw-rate terms of the rudder inflow angle)",
+    "c_Rrrr": "steady turns at several rudder angles (the yaw-rate terms of the rudder inflow angle)",
+    "c_Rrrv": "steady turns at several rudder angles (the yaw-rate terms of the rudder inflow angle)",
+    "c_RX": "the speed loss in a turn (c_RX scales the rudder drag F_N sin delta in surge)",
+    "z_R": "a trial with large heel (z_R is the rudder's roll arm)",
+}
+
 IDENTIFICATION = IdentificationHints(
     free_sections=("hull", "rudder"),
     redundant={
