@@ -65,6 +65,7 @@ def steering_flow(delta, delta_c, tau, delta_max, delta_dot_max, T_rudder):
     return c - jnp.where(tau <= t_full, e_ramp, e_lag)
 
 
+@jax.jit   # compiled once per length and dtype: a log's replay outside a jitted loss runs it eagerly
 def steering_response(t, delta_c, delta0, delta_max, delta_dot_max, T_rudder):
     """The rudder (rad) at the times t (s, increasing) when delta_c[i] is held
     from t[i] to t[i + 1] (sample and hold, as a logger records a command),

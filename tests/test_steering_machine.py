@@ -115,3 +115,40 @@ def test_steering_rate_function_by_hand():
     assert math.degrees(f(0.0, 90.0)) == pytest.approx(5.0, rel=1e-12)
     assert math.degrees(f(34.0, 90.0)) == pytest.approx(0.4, rel=1e-12)    # towards the 35 deg cap
     assert math.degrees(f(-34.0, -90.0)) == pytest.approx(-0.4, rel=1e-12)
+
+
+def test_exact_solution_is_the_hand_solved_response_both_ways_and_in_float32():
+    """actuators.steering_flow / steering_response (the one exact solution: switches and the log
+    replays use it) against the hand-solved closed form, for lags and ramps both ways, the capped
+    command, a sample-and-hold sequence, and float32 inputs giving float32."""
+    t = np.linspace(0.0, 15.0, 301)
+    for a, b in [(0.0, 2.0), (1.0, -1.0), (0.0, 30.0), (20.0, -20.0), (0.0, -60.0)]:
+        got = actuators.steering_flow(math.radians(a), math.radians(b), jnp.asarray(t), LIMIT, RATE, T_RUDDER)
+        np.testing.assert_allclose(np.asarray(got), closed_form(math.radians(a), math.radians(b), t),
+                                   rtol=0, atol=1e-13, err_msg=f"{a} -> {b} deg")
+    # held commands: 20 deg for 6 s, then -10 deg; the second leg starts where the first ends
+    times = np.arange(0.0, 12.01, 0.5)
+    cmd = np.where(times < 6.0, math.radians(20.0), math.radians(-10.0))
+    got = np.asarray(actuators.steering_response(times, cmd, 0.0, LIMIT, RATE, T_RUDDER))
+    first = closed_form(0.0, math.radians(20.0), times[times <= 6.0])
+    second = closed_form(first[-1], math.radians(-10.0), times[times >= 6.0] - 6.0)
+    np.testing.assert_allclose(got, np.concatenate([first, second[1:]]), rtol=0, atol=1e-13)
+    f32 = actuators.steering_response(times.astype(np.float32), cmd.astype(np.float32), np.float32(0.0),
+                                      np.float32(LIMIT), np.float32(RATE), np.float32(T_RUDDER))
+    assert f32.dtype == jnp.float32
+    np.testing.assert_allclose(np.asarray(f32), got, rtol=0, atol=1e-6)
+
+
+def test_the_log_replay_is_the_exact_solution(ship):
+    """identification's replay of a logged command is actuators.steering_response on the ship's
+    [steering] section, differentiable in T_rudder."""
+    from identification.trials.inputs import replay_steering
+
+    times = np.arange(0.0, 20.0, 0.1)
+    cmd = np.where(times < 10.0, math.radians(25.0), math.radians(-5.0))
+    replay = replay_steering(times, cmd, ship, math.radians(1.0))
+    assert replay.dtype == np.float64
+    np.testing.assert_array_equal(replay, np.asarray(actuators.steering_response(
+        times, cmd, math.radians(1.0), LIMIT, RATE, T_RUDDER)))
+    slope = jax.grad(lambda T: actuators.steering_response(times, cmd, 0.0, LIMIT, RATE, T)[50])(T_RUDDER)
+    assert np.isfinite(float(slope)) and float(slope) < 0.0   # a slower machine lags further behind

@@ -14,22 +14,35 @@ import pytest
 
 import identification as idf
 from identification import losses
-from identification.trials.inputs import replay_steering
 from identification.trials.switches import rudder_on_grid
 
 DEG = math.pi / 180.0
 RATE, T, DMAX = 5 * DEG, 1.0, 35 * DEG          # sr108's steering machine
 
 
+def _euler(t, command, delta0, substeps=2):
+    """An independent reference: the steering machine's equation, Euler-integrated in NumPy with the
+    command held over each interval of t."""
+    out, d = np.empty_like(command), delta0
+    for i in range(len(t)):
+        out[i] = d
+        if i + 1 < len(t):
+            h = (t[i + 1] - t[i]) / substeps
+            c = min(max(command[i], -DMAX), DMAX)
+            for _ in range(substeps):
+                d += h * min(max((c - d) / T, -RATE), RATE)
+    return out
+
+
 @pytest.mark.slow
-def test_exact_replay_matches_a_fine_numpy_integration(sr108):
+def test_exact_replay_matches_a_fine_numpy_integration():
     ts = np.array([3.13, 9.71, 10.2])             # two switches 0.49 s apart share a step
     levels = np.array([0.0, 20.0, -10.0, 40.0]) * DEG   # 40 deg is clipped to delta_max
     d = np.asarray(rudder_on_grid(0.0, 0.5, 40, 0.0, levels, ts, DMAX, RATE, T,
                                   plan={"lo": ts - 0.5, "hi": ts + 0.01}))
     tf = np.arange(0.0, 20.0 + 1e-9, 0.002)
     cmd = levels[np.searchsorted(ts, tf + 1e-12, side="right")]
-    ref = np.interp(0.5 * np.arange(41), tf, replay_steering(tf, cmd, sr108, 0.0, substeps=2))
+    ref = np.interp(0.5 * np.arange(41), tf, _euler(tf, cmd, 0.0))
     assert np.max(np.abs(d - ref)) < 0.002 * DEG
 
 

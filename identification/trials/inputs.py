@@ -36,7 +36,8 @@ The sidecar key is ``"rudder_input": "command" | "measured" | "retimed" | "estim
 ``jaxship fit --rudder-input`` overrides it for every log.
 
 Early-switch detection (early_switches): replay the logged command through
-the steering machine (sample-and-hold, fine sub-steps, NumPy) and compare
+the steering machine (sample-and-hold, the exact solution of
+jaxship.actuators.steering_response) and compare
 with the measured rudder at the first sample after each command change. A
 switch made between samples shows as a measured rudder already moved towards
 the new command by more than max(3 sigma_delta, 0.05 deg) at a sample where
@@ -51,6 +52,7 @@ import math
 import numpy as np
 
 from identification.trials.log import TrialLog
+from jaxship.actuators import STEERING, steering_response
 
 CHOICES = ("auto", "command", "measured", "retimed", "estimated", "rebuilt")
 DECLARABLE = ("command", "measured", "retimed", "estimated", "rebuilt")
@@ -58,20 +60,17 @@ FINE_STEP = 0.01        # s: the grid of a retimed rudder
 MIN_EXCESS = math.radians(0.05)
 
 
-def replay_steering(t, delta_c, ship, delta0=0.0, substeps=20):
+def replay_steering(t, delta_c, ship, delta0=0.0, substeps=None):
     """The rudder angle at the log's times when `delta_c` (held between samples)
-    drives the ship's first-order, rate-limited steering machine."""
-    P = {k: float(np.asarray(ship.params[k])) for k in ("delta_max", "delta_dot_max", "T_rudder")}
-    dc = np.clip(np.asarray(delta_c, dtype=float), -P["delta_max"], P["delta_max"])
-    out = np.empty_like(dc)
-    d = float(delta0)
-    for i in range(len(dc)):
-        out[i] = d
-        if i + 1 < len(dc):
-            h = (t[i + 1] - t[i]) / substeps
-            for _ in range(substeps):
-                d += h * min(max((dc[i] - d) / P["T_rudder"], -P["delta_dot_max"]), P["delta_dot_max"])
-    return out
+    drives the ship's first-order, rate-limited steering machine: the exact
+    jaxship.actuators.steering_response with the ship's [steering] parameters,
+    as NumPy float64. `substeps` is accepted for old callers and unused (the
+    replay was an Euler integration with sub-steps; it is now exact)."""
+    del substeps
+    P = [np.float64(np.asarray(ship.params[k])) for k in STEERING]   # delta_max, delta_dot_max, T_rudder
+    t = np.asarray(t, dtype=np.float64)
+    rudder = steering_response(t, np.asarray(delta_c, dtype=np.float64), np.float64(delta0), *P)
+    return np.asarray(rudder, dtype=np.float64)
 
 
 def early_switches(log: TrialLog, ship) -> dict:

@@ -12,9 +12,11 @@ delta stays a compared channel, so it is what mostly pins the instants.
 The rudder is rebuilt, differentiably in the instants, from the ship's
 steering machine (jaxship.actuators.steering_rate: first order with time
 constant T_rudder, rate-limited to delta_dot_max, command clipped to
-delta_max) by its exact solution: under a constant command c the error
-e = c - delta shrinks at the rate limit until |e| = delta_dot_max * T_rudder,
-then decays as exp(-t / T_rudder) (flow). Each simulation step is split at
+delta_max) by its exact solution jaxship.actuators.steering_flow: under a
+constant command c the error e = c - delta shrinks at the rate limit until
+|e| = delta_dot_max * T_rudder, then decays as exp(-t / T_rudder). The
+arrays follow the dtype of the inputs (float64 under identification's
+float64 switch, float32 if given float32). Each simulation step is split at
 the switch instants that may fall in it (known statically from the sample
 intervals), and the flows under the old and the new command are chained:
 
@@ -33,6 +35,8 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from jaxship.actuators import steering_flow
 
 SWITCH_SCALE = 0.1      # s: one unit of a switch-time nuisance parameter
 
@@ -57,14 +61,9 @@ def switch_plan(log, check) -> dict:
 
 def flow(d, c, tau, rate, T):
     """The steering machine's exact solution: the rudder after `tau` s under the
-    constant command c from the rudder d (JAX)."""
-    e = c - d
-    a = jnp.abs(e)
-    band = rate * T
-    t_full = jnp.maximum(a - band, 0.0) / rate        # time spent at the rate limit
-    e_lin = e - jnp.sign(e) * rate * tau
-    e_exp = jnp.sign(e) * jnp.minimum(a, band) * jnp.exp(-(tau - t_full) / T)
-    return c - jnp.where(tau <= t_full, e_lin, e_exp)
+    constant command c (already within +-delta_max) from the rudder d
+    (jaxship.actuators.steering_flow without the command limit)."""
+    return steering_flow(d, c, tau, jnp.inf, rate, T)
 
 
 def step_layout(plan, t0, dt, steps):
@@ -101,7 +100,8 @@ def rudder_on_grid(t0, dt, steps, d0, levels, t_switch, delta_max, delta_dot_max
             plan["lo"] = plan["hi"] = np.asarray(t_switch, dtype=float)
         layout = step_layout(plan, t0, dt, steps)
     s, idx, lev = layout
-    ts = jnp.concatenate([jnp.asarray(t_switch, dtype=jnp.float64), jnp.array([jnp.inf])])
+    t_switch = jnp.asarray(t_switch)
+    ts = jnp.concatenate([t_switch, jnp.full((1,), jnp.inf, dtype=t_switch.dtype)])
     slots = jnp.asarray(np.where(idx < 0, len(ts) - 1, idx))
     return replay(s, slots, lev, ts, d0, dt, {"delta_max": delta_max, "delta_dot_max": delta_dot_max,
                                               "T_rudder": T_rudder})
@@ -112,18 +112,21 @@ def replay(grid, idx, lev, ts, d0, dt, steering):
     arrays: grid (steps,) step starts, idx (steps, P) indices into ts (ts[-1] = inf marks an
     empty slot), lev (steps, P + 1) command levels. Each step is split at the switches in it
     (clipped to it) and the machine's flows under the successive commands are chained."""
-    cuts = jnp.clip(ts[idx] - grid[:, None], 0.0, dt)
+    dtype = jnp.result_type(ts, d0, *(steering[k] for k in ("delta_max", "delta_dot_max", "T_rudder")))
+    cuts = jnp.clip(ts[idx] - grid[:, None], 0.0, dt).astype(dtype)
     steps = grid.shape[0]
-    taus = jnp.diff(jnp.concatenate([jnp.zeros((steps, 1)), cuts, jnp.full((steps, 1), dt)], axis=1), axis=1)
-    lev = jnp.clip(jnp.asarray(lev), -steering["delta_max"], steering["delta_max"])
+    taus = jnp.diff(jnp.concatenate([jnp.zeros((steps, 1), dtype), cuts, jnp.full((steps, 1), dt, dtype)], axis=1),
+                    axis=1)
+    lev = jnp.asarray(lev, dtype=dtype)
 
     def body(d, x):
         tau, c = x
-        for j in range(tau.shape[0]):
-            d = flow(d, c[j], tau[j], steering["delta_dot_max"], steering["T_rudder"])
+        for j in range(tau.shape[0]):   # the flows under the successive commands of the step
+            d = steering_flow(d, c[j], tau[j], steering["delta_max"], steering["delta_dot_max"],
+                              steering["T_rudder"]).astype(dtype)
         return d, d
 
-    d0 = jnp.asarray(d0, dtype=jnp.float64)
+    d0 = jnp.asarray(d0, dtype=dtype)
     _, ds = jax.lax.scan(body, d0, (taus, lev))
     return jnp.concatenate([d0[None], ds])
 
@@ -152,7 +155,7 @@ def rudder_numpy(plan, t0, dt, steps, t_switch, ship):
 
 def _prefit_raw(ts, dt, grid, idx, lev, d0, steering, i, w, y, sigma):
     """(rebuilt rudder at the samples - measured) / sigma, for refine_from_rudder."""
-    ts_full = jnp.concatenate([ts, jnp.array([jnp.inf])])
+    ts_full = jnp.concatenate([ts, jnp.full((1,), jnp.inf, dtype=ts.dtype)])
     d = replay(grid, idx, lev, ts_full, d0, dt,
                {"delta_max": steering[0], "delta_dot_max": steering[1], "T_rudder": steering[2]})
     return (d[i] + w * (d[i + 1] - d[i]) - y) / sigma
