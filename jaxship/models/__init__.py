@@ -144,11 +144,6 @@ def check_contract(module):
     for section, names in {**module.PARAMETERS, **getattr(module, "OPTIONAL", {})}.items():
         if not isinstance(names, tuple):
             raise TypeError(f"model {module.NAME!r}: section [{section}] must list its parameter names as a tuple")
-    for section, names in SHARED_SECTIONS.items():   # jaxship.dynamics runs the actuators for every model
-        if module.PARAMETERS.get(section) != names:
-            raise TypeError(f"model {module.NAME!r}: PARAMETERS must take the shared section [{section}] "
-                            f"{names} as declared (PARAMETERS = {{..., **jaxship.models.SHARED_SECTIONS}}), got "
-                            f"{module.PARAMETERS.get(section)!r}")
     for name in ("inverse_mass_si", "validate_params", "linear_prime"):
         if hasattr(module, name) and not callable(getattr(module, name)):
             raise TypeError(f"model {module.NAME!r}: hook {name} must be a function")
@@ -166,6 +161,11 @@ def check_contract(module):
             raise TypeError(f"model {module.NAME!r}: BOUNDS names {name!r}, which is not one of its parameters")
         if not isinstance(b, Bound) or (b.lo is not None and b.hi is not None and not b.lo < b.hi):
             raise TypeError(f"model {module.NAME!r}: BOUNDS[{name!r}] = {b!r} must be a Bound with lo < hi")
+    for section, names in SHARED_SECTIONS.items():   # jaxship.dynamics runs the actuators for every model
+        if module.PARAMETERS.get(section) != names:
+            raise TypeError(f"model {module.NAME!r}: PARAMETERS must take the shared section [{section}] "
+                            f"{names} as declared (PARAMETERS = {{..., **jaxship.models.SHARED_SECTIONS}}), got "
+                            f"{module.PARAMETERS.get(section)!r}")
     return module
 
 
