@@ -121,16 +121,23 @@ class Ship:
 
 
 class _Frozen:
-    """Hashable wrapper so metadata can ride along as static pytree aux data."""
+    """Hashable wrapper so metadata can ride along as static pytree aux data.
+
+    Two ships' metadata are the same static data when their names and their
+    windage tables (read by the environment while tracing: jaxship.environment.for_ship)
+    are equal, so a compiled rollout is not reused with another ship's windage."""
 
     def __init__(self, value):
         self.value = value
 
+    def _key(self):
+        return self.value.get("name", ""), tuple(sorted((self.value.get("windage") or {}).items()))
+
     def __hash__(self):
-        return hash(self.value.get("name", ""))
+        return hash(self._key())
 
     def __eq__(self, other):
-        return isinstance(other, _Frozen) and self.value.get("name") == other.value.get("name")
+        return isinstance(other, _Frozen) and self._key() == other._key()
 
 
 def load_ship(name_or_path: str | os.PathLike) -> Ship:

@@ -232,3 +232,14 @@ def test_manoeuvre_hints_reach_the_advice(sr108):
     assert "both sides" in suggest_manoeuvre(["gamma_pos"], jaxship.load_ship("kvlcc2-mmg").model)
     assert models.manoeuvre_hints(jaxship.load_ship("sr108-bj").model) == {}
     assert suggest_manoeuvre(["gamma_pos"], None).startswith("a manoeuvre that excites")
+
+
+def test_windage_is_part_of_the_ships_static_identity(sr108):
+    """Ships that differ only in their windage do not share a compiled rollout's static data."""
+    import jax
+
+    other = jaxship.ship.Ship(sr108.model, sr108.params, sr108.groups,
+                              {**sr108.meta, "windage": {**sr108.meta["windage"], "A_L": 1.0}})
+    same = jaxship.ship.Ship(sr108.model, sr108.params, sr108.groups, dict(sr108.meta))
+    aux = lambda s: jax.tree_util.tree_flatten(s)[1]
+    assert aux(same) == aux(sr108) and aux(other) != aux(sr108)
