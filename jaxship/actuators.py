@@ -36,6 +36,8 @@ batched step multiplies instead of dividing elementwise (same values, to roundin
 
 from __future__ import annotations
 
+import math
+
 import jax
 import jax.numpy as jnp
 
@@ -43,6 +45,17 @@ import jax.numpy as jnp
 STEERING = ("delta_max", "delta_dot_max", "T_rudder")     # rad, rad/s, s
 SHAFT = ("n_max", "T_m_coeff", "T_m_low", "n_low")        # rpm, -, s, rps
 SHARED_SECTIONS = {"steering": STEERING, "shaft": SHAFT}
+# Their physical sense, checked by the ship loader for every model (jaxship.ships.PHYSICAL):
+# name -> (lowest, highest, lower bound allowed?, what it is, unit). Angles in radians.
+SHARED_RANGES = {
+    "delta_max": (0.0, math.pi / 2, False, "rudder angle limit", "rad (90 deg)"),
+    "delta_dot_max": (0.0, math.pi, False, "rudder rate limit", "rad/s (180 deg/s)"),
+    "T_rudder": (0.0, math.inf, False, "steering-machine time constant", "s"),
+    "n_max": (0.0, 1e5, False, "shaft speed limit", "rpm"),
+    "T_m_coeff": (0.0, math.inf, False, "shaft time-constant coefficient", ""),
+    "T_m_low": (0.0, math.inf, False, "shaft time constant at low speed", "s"),
+    "n_low": (0.0, math.inf, True, "low shaft-speed threshold", "rps"),
+}
 
 
 def steering_rate(delta, delta_c, delta_max, delta_dot_max, T_rudder):

@@ -243,3 +243,8 @@ def test_windage_is_part_of_the_ships_static_identity(sr108):
     same = jaxship.ship.Ship(sr108.model, sr108.params, sr108.groups, dict(sr108.meta))
     aux = lambda s: jax.tree_util.tree_flatten(s)[1]
     assert aux(same) == aux(sr108) and aux(other) != aux(sr108)
+
+
+def test_shared_sections_have_their_ranges_in_one_place():
+    assert set(actuators.SHARED_RANGES) == {n for names in actuators.SHARED_SECTIONS.values() for n in names}
+    assert all(ships.PHYSICAL[k] == v for k, v in actuators.SHARED_RANGES.items())

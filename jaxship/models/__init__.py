@@ -25,7 +25,7 @@ Shared sections
                                 `PARAMETERS = {...its own sections..., **SHARED_SECTIONS}`;
                                 check_contract requires them as declared there, and the
                                 ship loader checks their values once for every model
-                                (jaxship.ships.PHYSICAL).
+                                (jaxship.actuators.SHARED_RANGES in jaxship.ships.PHYSICAL).
 
 Optional hooks (the accessors below give the default when a model has none)
 ---------------------------------------------------------------------------

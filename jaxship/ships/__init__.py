@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxship import atomic
+from jaxship import actuators, atomic
 from jaxship.errors import ShipFileError
 from jaxship.models import get as get_model
 
@@ -54,13 +54,7 @@ PHYSICAL = {
     "A_R": (0.0, math.inf, False, "rudder area", "m^2"),
     "aspect_ratio": (0.0, math.inf, False, "rudder aspect ratio", ""),
     "D": (0.0, math.inf, False, "propeller diameter", "m"),
-    "delta_max": (0.0, math.pi / 2, False, "rudder angle limit", "rad (90 deg)"),
-    "delta_dot_max": (0.0, math.pi, False, "rudder rate limit", "rad/s (180 deg/s)"),
-    "T_rudder": (0.0, math.inf, False, "steering-machine time constant", "s"),
-    "n_max": (0.0, 1e5, False, "shaft speed limit", "rpm"),
-    "T_m_coeff": (0.0, math.inf, False, "shaft time-constant coefficient", ""),
-    "T_m_low": (0.0, math.inf, False, "shaft time constant at low speed", "s"),
-    "n_low": (0.0, math.inf, True, "low shaft-speed threshold", "rps"),
+    **actuators.SHARED_RANGES,   # [steering], [shaft]: the same for every model
     "U_norm": (0.0, math.inf, False, "normalising speed", "m/s"),
     "n_norm": (0.0, math.inf, False, "normalising shaft speed", ""),
 }
