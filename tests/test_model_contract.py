@@ -248,3 +248,10 @@ def test_windage_is_part_of_the_ships_static_identity(sr108):
 def test_shared_sections_have_their_ranges_in_one_place():
     assert set(actuators.SHARED_RANGES) == {n for names in actuators.SHARED_SECTIONS.values() for n in names}
     assert all(ships.PHYSICAL[k] == v for k, v in actuators.SHARED_RANGES.items())
+
+
+def test_same_hull_is_the_one_ship_name_rule():
+    """A log's sidecar ship names this ship or a variant of its hull (cli fit warns otherwise)."""
+    assert ships.same_hull("kvlcc2", "kvlcc2-mmg") and ships.same_hull("sr108-mss", "sr108")
+    assert ships.same_hull("ships/sr108.toml", "sr108")
+    assert not ships.same_hull("sr108", "kvlcc2-mmg") and not ships.same_hull("sr10", "sr108")
