@@ -63,7 +63,7 @@ def test_missing_samples_are_allowed_and_skipped(tmp_path):
     (["t", "delta_c", "n_c", "psi"], [[0, 0, 80, 0], [1, 0, 80, 0], [2, 0, 80, 0]], {"sample_rate": 10.0},
      "declared sample_rate 10 Hz"),
     (["t", "delta_c", "n_c", "psi [furlong]"], [[0, 0, 80, 0], [1, 0, 80, 0]], None, "unit 'furlong'"),
-    (["t", "delta_c", "n_c", "psi"], [[0, 0, 80, 0], [1, 0, 80]], None, "row 2 has 3 fields"),
+    (["t", "delta_c", "n_c", "psi"], [[0, 0, 80, 0], [1, 0, 80]], None, "row 2 has 3 cells"),
     (["t", "delta_c", "n_c", "psi"], [[0, 0, 80, 0], [1, 0, 80, "abc"]], None, "'abc' is not a number"),
 ])
 def test_validation_names_file_column_row(tmp_path, header, rows, meta, needle):
@@ -108,3 +108,114 @@ def test_kvlcc2_reader(kvlcc2_dir):
     dy_body = (u * np.sin(psi) + v * np.cos(psi))[200:700]
     assert np.std(dy - dy_body) < 0.05 and np.std(dy) > 10 * np.std(dy - dy_body)
     assert all(np.isfinite(c).all() for c in log.columns.values())  # trailing empty rows dropped
+
+
+# --- one CSV dialect (jaxship.csvio): each settled case through both readers ---------------------------
+# read_trial is built on csvio.read_columns(bare_names=True, finite=True); the command line's files are
+# read with the defaults. Each case below was once handled differently by the two.
+
+from jaxship import CSVFormatError, csvio  # noqa: E402
+
+TRIAL_HEADER = "t [s],delta_c [rad],n_c [rpm],psi [rad]"
+
+
+def _text(tmp_path, text, name="d.csv"):
+    path = tmp_path / name
+    path.write_bytes(text.encode() if isinstance(text, str) else text)
+    return path
+
+
+def test_dialect_bare_t_header_is_a_trial_log_rule(tmp_path):
+    p = _text(tmp_path, "t,delta_c [rad],n_c [rpm],psi [rad]\n0,0,80,0\n1,0,80,0.001\n")
+    log = read_trial(p)                                   # a bare t: seconds, the unit table's unit
+    assert log.meta["units"]["t"] == "s" and log.t.tolist() == [0.0, 1.0]
+    cols, units = csvio.read_columns(p, bare_names=True)
+    assert units["t"] is None and units["psi"] == "rad" and cols["t"].tolist() == [0.0, 1.0]
+    with pytest.raises(CSVFormatError, match=r"d\.csv: header column 1 't' is not 'name \[unit\]'"):
+        csvio.read_columns(p)                             # the command line's files always name the unit
+    # the sidecar's "units" gives a bare column's unit
+    p.with_suffix(".json").write_text(json.dumps({"units": {"psi": "deg"}}))
+    _text(tmp_path, "t,delta_c [rad],n_c [rpm],psi\n0,0,80,0\n1,0,80,1.0\n")
+    assert read_trial(p).columns["psi"][1] == pytest.approx(math.radians(1.0))
+
+
+@pytest.mark.parametrize("cell", ["psi (deg)", "2psi", "psi deg"])
+def test_dialect_bare_name_must_be_an_identifier(tmp_path, cell):
+    p = _text(tmp_path, f"t [s],delta_c [rad],n_c [rpm],{cell}\n0,0,80,0\n1,0,80,0\n")
+    needle = f"d.csv: header column 4 '{cell}' is not 'name' or 'name [unit]'"
+    with pytest.raises(TrialLogError) as a:
+        read_trial(p)
+    with pytest.raises(CSVFormatError) as b:
+        csvio.read_columns(p, bare_names=True)
+    assert needle in str(a.value) and needle in str(b.value)
+
+
+@pytest.mark.parametrize("cell", ["nan", "NaN", "-nan"])
+def test_dialect_literal_nan_is_refused_by_both(tmp_path, cell):
+    p = _text(tmp_path, f"{TRIAL_HEADER}\n0,0,80,0\n1,0,80,{cell}\n")
+    needle = f"d.csv: column 'psi', row 2: '{cell}' is not a number (leave the cell empty for a missing sample)"
+    for read, error in ((read_trial, TrialLogError), (csvio.read_columns, CSVFormatError)):
+        with pytest.raises(error) as exc:
+            read(p)
+        assert needle in str(exc.value), (read, str(exc.value))
+    # the missing sample as the dialect writes it, an empty cell, reads as NaN in both
+    _text(tmp_path, f"{TRIAL_HEADER}\n0,0,80,0\n1,0,80,\n2,0,80,0.002\n")
+    assert np.isnan(read_trial(p).columns["psi"][1]) and np.isnan(csvio.read_columns(p)[0]["psi"][1])
+
+
+def test_dialect_inf_round_trips_in_the_cli_files_and_is_refused_in_a_trial_log(tmp_path):
+    p = tmp_path / "c.csv"
+    csvio.write_columns(p, {"t": [0.0, 1.0], "v": [math.inf, -math.inf]}, {"t": "s", "v": "-"})
+    assert csvio.read_columns(p)[0]["v"].tolist() == [math.inf, -math.inf]      # format_number round-trips
+    with pytest.raises(CSVFormatError, match=r"c\.csv: column 'v', row 1: value 'inf' is not finite"):
+        csvio.read_columns(p, finite=True)
+    q = _text(tmp_path, f"{TRIAL_HEADER}\n0,0,80,0\n1,0,80,-inf\n")
+    with pytest.raises(TrialLogError, match=r"d\.csv: column 'psi', row 2: value '-inf' is not finite"):
+        read_trial(q)
+    log = _log()
+    log.columns["psi"][3] = math.inf
+    with pytest.raises(TrialLogError, match=r"e\.csv: column 'psi', row 4: inf is not finite"):
+        write_trial(log, tmp_path / "e.csv")              # never a log that cannot be read back
+    assert not (tmp_path / "e.csv").exists()
+
+
+def test_dialect_bom_trailing_blank_rows_and_inner_blank_rows(tmp_path):
+    body = f"{TRIAL_HEADER}\n0,0,80,0\n1,0,80,0.001\n"
+    p = _text(tmp_path, b"\xef\xbb\xbf" + (body + "\n,,,\n\n").encode())      # a BOM; a spreadsheet's empty rows
+    assert len(read_trial(p).t) == 2
+    cols, units = csvio.read_columns(p)
+    assert list(units) == ["t", "delta_c", "n_c", "psi"] and cols["t"].tolist() == [0.0, 1.0]
+    _text(tmp_path, f"{TRIAL_HEADER}\n0,0,80,0\n,,,\n1,0,80,0.001\n")
+    for read, error in ((read_trial, TrialLogError), (csvio.read_columns, CSVFormatError)):
+        with pytest.raises(error, match=r"d\.csv: row 2 is blank"):
+            read(p)
+    # so the writer refuses a row with every value missing, which would read back as blank
+    with pytest.raises(CSVFormatError, match=r"f\.csv: row 2: every value is missing"):
+        csvio.write_columns(tmp_path / "f.csv", {"a": [1.0, np.nan], "b": [2.0, np.nan]}, {"a": "-", "b": "-"})
+
+
+def test_dialect_row_lengths_and_numbers_name_file_column_and_row(tmp_path):
+    for text, needle in ((f"{TRIAL_HEADER}\n0,0,80,0\n1,0,80\n", "d.csv: row 2 has 3 cells, the header has 4"),
+                         (f"{TRIAL_HEADER}\n0,0,80,0\n1,0,x,0\n", "d.csv: column 'n_c', row 2: 'x' is not a number")):
+        p = _text(tmp_path, text)
+        for read, error in ((read_trial, TrialLogError), (csvio.read_columns, CSVFormatError)):
+            with pytest.raises(error) as exc:
+                read(p)
+            assert needle in str(exc.value), (read, str(exc.value))
+
+
+def test_write_trial_is_write_columns_and_keeps_an_extra_columns_unit(tmp_path):
+    log = _log(n=6)
+    log.columns["water_temp"] = np.linspace(10.0, 11.0, 6)
+    log.meta["units"] = {"water_temp": "degC"}
+    p = write_trial(log, tmp_path / "w.csv")
+    names = ["t", "r", "x", "psi", "phi", "delta_c", "n_c", "water_temp"]
+    units = {"t": "s", "r": "rad/s", "x": "m", "psi": "rad", "phi": "rad", "delta_c": "rad", "n_c": "rpm",
+             "water_temp": "degC"}
+    cols = {k: log.t if k == "t" else log.columns[k] for k in names}
+    assert p.read_text() == csvio.columns_text(cols, units)           # the same bytes as the dialect's writer
+    back = read_trial(p)
+    assert back.meta["units"]["water_temp"] == "degC"
+    np.testing.assert_array_equal(back.columns["water_temp"], log.columns["water_temp"])
+    del log.meta["units"]                                             # no unit known: a bare name
+    assert write_trial(log, p).read_text().splitlines()[0].endswith(",n_c [rpm],water_temp")

@@ -4,8 +4,13 @@ On disk a trial log is two files with one stem:
 
     turning_35.csv    time series. The header row names every column with its
                       unit in brackets: ``t [s],psi [rad],r [deg/s],...``.
-                      An empty cell is a missing sample (allowed, not fitted);
-                      a literal nan/inf is an error.
+                      A bare ``t`` (no unit) takes its unit from the sidecar's
+                      "units", else the unit table's SI unit. An empty cell
+                      is a missing sample (allowed, not fitted); a literal
+                      nan/inf is an error naming the file, column and row.
+                      The dialect is jaxship.csvio's (read_columns with
+                      bare_names and finite): one rule for every CSV jaxship
+                      reads and writes.
     turning_35.json   metadata (the "sidecar"):
                         format        "jaxship-trial-1"
                         ship          ship name or file the log belongs to
@@ -32,19 +37,16 @@ deg/s; rpm, rps. Values are converted to SI, radians and rpm on reading.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
-import re
 from pathlib import Path
 
 import numpy as np
 
 from identification.trials.log import FORMAT, KNOWN_COLUMNS, TrialLog, _err, sidecar_path, validate
-from jaxship.errors import TrialLogError
+from jaxship import atomic, csvio
+from jaxship.errors import CSVFormatError, TrialLogError
 from jaxship.state import DIMENSION, SI_UNIT, UNIT_TO_SI as UNITS
-
-_HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[\s*([^\]]*?)\s*\])?\s*$")
 
 
 def read_trial(path) -> TrialLog:
@@ -59,51 +61,20 @@ def read_trial(path) -> TrialLog:
     else:
         meta = {"sidecar_missing": str(side)}
     try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            rows = [row for row in csv.reader(fh)]
-    except UnicodeDecodeError as exc:
-        raise _err(path, f"not a UTF-8 text file (byte {exc.start}): is it a CSV?") from None
-    while rows and not any(c.strip() for c in rows[-1]):
-        rows.pop()                      # trailing blank lines
-    if not rows:
-        raise _err(path, "empty file (expected a header row)")
-    names, units = [], {}
+        data, header_units = csvio.read_columns(path, bare_names=True, finite=True)
+    except CSVFormatError as exc:
+        raise TrialLogError(str(exc)) from None
+    names, units = list(data), {}
     side_units = meta.get("units", {})
-    for j, head in enumerate(rows[0]):
-        m = _HEADER.match(head)
-        if not m:
-            raise _err(path, f"header column {j + 1} {head!r} is not 'name' or 'name [unit]'")
-        name, unit = m.group(1), m.group(2)
-        if name in names:
-            raise _err(path, f"column {name!r} appears twice in the header")
-        unit = unit or side_units.get(name)
+    for name, unit in header_units.items():
+        unit = unit or side_units.get(name)       # a bare name (or 'name []'): the sidecar's unit
         if name in DIMENSION:
             dim = DIMENSION[name]
             unit = unit or SI_UNIT[dim]
             if unit not in UNITS or UNITS[unit][0] != dim:
                 ok = [u for u, (d, _) in UNITS.items() if d == dim]
                 raise _err(path, f"column {name!r}: unit {unit!r} is not a {dim} unit; use one of {ok}")
-        names.append(name)
         units[name] = unit
-    data = {n: np.empty(len(rows) - 1) for n in names}
-    for i, row in enumerate(rows[1:], start=1):
-        if not any(c.strip() for c in row):
-            raise _err(path, f"row {i} is blank (only trailing blank lines are allowed)")
-        if len(row) != len(names):
-            raise _err(path, f"row {i} has {len(row)} fields, the header has {len(names)}")
-        for name, cell in zip(names, row):
-            cell = cell.strip()
-            if cell == "":
-                data[name][i - 1] = np.nan
-                continue
-            try:
-                value = float(cell)
-            except ValueError:
-                raise _err(path, f"column {name!r}, row {i}: {cell!r} is not a number") from None
-            if not math.isfinite(value):
-                raise _err(path, f"column {name!r}, row {i}: value {cell!r} is not finite "
-                                 "(leave the cell empty for a missing sample)")
-            data[name][i - 1] = value
     columns = {}
     for name in names:
         if name in DIMENSION:
@@ -201,13 +172,10 @@ def _unwrap_nan(psi):
     return out
 
 
-def _fmt(v):
-    # repr: the shortest decimal that reads back to the same float (round trip exact)
-    return "" if not np.isfinite(v) else repr(float(v))
-
-
 def write_trial(log: TrialLog, path, units=None) -> Path:
-    """Write CSV + JSON sidecar. units: {column: unit} to write in (default SI, rad)."""
+    """Write CSV + JSON sidecar. units: {column: unit} to write in (default SI, rad).
+    The CSV is jaxship.csvio's dialect (write_columns with finite=True: an inf
+    is refused, naming the column and row; NaN is an empty cell)."""
     path = Path(path)
     units = dict(units or {})
     names = ["t"] + [c for c in KNOWN_COLUMNS[1:] if c in log.columns] + \
@@ -220,20 +188,20 @@ def write_trial(log: TrialLog, path, units=None) -> Path:
                 raise TrialLogError(f"{path}: cannot write column {name!r} in unit {unit!r}")
             out_units[name], factors[name] = unit, UNITS[unit][1]
         else:
-            out_units[name], factors[name] = None, 1.0
-    header = [f"{n} [{out_units[n]}]" if out_units[n] else n for n in names]
-    cols = [np.asarray(log.t if n == "t" else log.columns[n], dtype=float) / factors[n] for n in names]
-    from jaxship.atomic import write_text
-
-    lines = [",".join(header)]
-    lines.extend(",".join(_fmt(v) for v in row) for row in zip(*cols))
-    write_text(path, "\n".join(lines) + "\n")
+            # an extra column keeps the unit it was read with (none: a bare name)
+            extra_unit = (log.meta.get("units") or {}).get(name)
+            out_units[name], factors[name] = extra_unit if isinstance(extra_unit, str) and extra_unit else None, 1.0
+    cols = {n: np.asarray(log.t if n == "t" else log.columns[n], dtype=float) / factors[n] for n in names}
+    try:
+        csvio.write_columns(path, cols, out_units, finite=True)
+    except CSVFormatError as exc:
+        raise TrialLogError(str(exc)) from None
     # constant inputs are columns now; written as such
     meta = {k: v for k, v in log.meta.items() if k not in ("units", "sidecar_missing", "constant_inputs")}
     meta["format"] = FORMAT
     meta["sigmas"] = {k: float(v) / factors.get(k, 1.0) for k, v in (log.meta.get("sigmas") or {}).items()}
     meta = {"format": FORMAT, **{k: v for k, v in meta.items() if k != "format"}}
-    write_text(sidecar_path(path), json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n")
+    atomic.write_text(sidecar_path(path), json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n")
     return path
 
 
