@@ -635,7 +635,7 @@ def smoothed_path(report_path):
     """STEM_smoothed.csv beside the JSON report."""
     from pathlib import Path
 
-    from identification.workflow import report_paths
+    from identification.report import report_paths
     json_path, _ = report_paths(report_path)
     return Path(json_path).with_name(Path(json_path).stem + "_smoothed.csv")
 

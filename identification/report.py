@@ -37,16 +37,19 @@ from pathlib import Path
 
 import numpy as np
 
+from identification import adequacy as adequacy_mod, noise
+from identification.trials import describe
+from jaxship.atomic import write_text
+
 
 def channel_rms(problem, z):
     """Per log, per channel: RMS residual in units of the declared sigma and in SI."""
-    from identification.adequacy import residual_series
 
     if not hasattr(problem, "predict"):
         return {}
     out = {}
     sigma = {(p.log.name, c["name"]): c["sigma"] for p in problem.prepared for c in p.channels}
-    for log, ch, _, e in residual_series(problem, z):
+    for log, ch, _, e in adequacy_mod.residual_series(problem, z):
         rms_sigma = float(np.sqrt(np.mean(np.asarray(e) ** 2)))
         out.setdefault(log, {})[ch] = {"rms": rms_sigma * sigma[(log, ch)], "rms_over_sigma": rms_sigma,
                                        "samples": int(len(e))}
@@ -59,7 +62,6 @@ REL_SE_DEFINITION = "se / |estimate|"
 def build_report(result, ident, truth=None, notes=(), command=None, adequacy=None, initial_state=None):
     """The report dict. adequacy: identification.adequacy.assess's dict, computed
     here for output-error problems when not given (False: skip it)."""
-    from identification import adequacy as adequacy_mod
 
     problem = result.problem
     est, start = result.values, result.start_values
@@ -123,7 +125,6 @@ def build_report(result, ident, truth=None, notes=(), command=None, adequacy=Non
 def _zigzag_reading(log) -> dict:
     """{"zigzag": how a zigzag log was read (identification.trials.describe)}, {} for other logs.
     The disagreements with the data are already among the report's warnings (workflow.run)."""
-    from identification.trials import describe
 
     if not describe.is_zigzag(log):
         return {}
@@ -135,7 +136,6 @@ def _zigzag_reading(log) -> dict:
 
 def _sigmas(problem):
     """The noise sigmas the fit weighted by and where each came from (identification.noise)."""
-    from identification import noise
     try:
         return noise.report_section(problem)
     except (AttributeError, NotImplementedError):   # a loss without channels (equation error)
@@ -144,7 +144,6 @@ def _sigmas(problem):
 
 def write_report(rep, path):
     """Write the JSON report atomically."""
-    from jaxship.atomic import write_text
 
     write_text(path, json.dumps(rep, indent=1, default=_json_default) + "\n")
 
@@ -182,9 +181,8 @@ def report_text(rep) -> str:
     for lg in rep["logs"]:
         zz = lg.get("zigzag")
         if zz:
-            from identification.trials.describe import ZigzagDescription
             L.append(f"  {lg['name']}: " + (f"not read: {zz['error']}" if "error" in zz else
-                                            f"read as zigzag {ZigzagDescription(**zz).text()}"))
+                                            f"read as zigzag {describe.ZigzagDescription(**zz).text()}"))
     has_true = rep["truth"] is not None
     head = f"  {'coefficient':<12} {'estimate':>13} {'95% interval':>29} {'rel se':>8} {'start':>13}"
     if ad is not None:
@@ -210,7 +208,6 @@ def report_text(rep) -> str:
             line += f" {c['true']:>13.6g} {err:>9}"
         L.append(line + flag)
     if rep.get("switch_times"):
-        from identification.workflow import switch_text
         L.append("")
         L.append("  rudder-command switch instants (rudder input 'estimated'), estimate+-se in s:")
         L.extend(switch_text(rep["switch_times"]))
@@ -230,7 +227,6 @@ def report_text(rep) -> str:
         L.append(f"  weak combination (+-{w['sd_relative']:.3g} relative): {comb}")
         L.append(f"      would help: {w['suggest']}")
     if rep.get("sigmas"):
-        from identification import noise
         L.append("")
         L.extend(noise.report_lines(rep["sigmas"]))
     L.append("")
@@ -257,3 +253,32 @@ def _pct(x):
     if x is None or not math.isfinite(x):
         return "inf"
     return f"{100 * x:.3g}%"
+
+
+def report_paths(report):
+    """(JSON path, text path) of --report PATH. The suffix says which one PATH
+    is: PATH.txt is the text report and the JSON goes to PATH.json beside it;
+    otherwise PATH is the JSON (whatever its suffix) and the text goes to
+    PATH with .txt (PATH.json -> PATH.txt; PATH.out -> PATH.out.txt). Neither
+    ever overwrites the other."""
+    p = Path(report)
+    if p.suffix.lower() == ".txt":
+        return p.with_suffix(".json"), p
+    if p.suffix.lower() == ".json":
+        return p, p.with_suffix(".txt")
+    return p, p.with_name(p.name + ".txt")
+
+
+def switch_text(rows_by_log) -> list:
+    """Report lines for switch_report's dict."""
+    lines = []
+    for name, rows in (rows_by_log or {}).items():
+        ses = [r["se_s"] for r in rows if r["se_s"] is not None]
+        moved = max((abs(r["estimate_s"] - r["rudder_only_s"]) for r in rows), default=0.0)
+        lines.append(f"  {name}: {len(rows)} switch instants fitted (nuisance parameters, each bounded to its sample "
+                     f"interval): se {min(ses, default=float('nan')):.3g}-{max(ses, default=float('nan')):.3g} s, "
+                     f"at most {moved:.3g} s from the start (fitted to the rudder alone), "
+                     f"{sum(r['at_bound'] for r in rows)} on a bound")
+        lines.append("    " + ", ".join(f"{r['estimate_s']:.3f}" + (f"+-{r['se_s']:.3f}" if r["se_s"] is not None
+                                                                       else "") for r in rows))
+    return lines

@@ -8,10 +8,10 @@ far the predictions are from the measurements.
 Each log is simulated from its own initial state (the log's `initial_state`,
 else its first samples) with its own inputs (the logged commands through the
 actuators, or the logged actual rudder and shaft speed prescribed), on the
-grid of identification.workflow.simulate_log. Per log it reports:
+grid of simulate_log (below). Per log it reports:
 
   * heading, yaw-rate and roll RMS (deg, deg/s) and surge-speed RMS (m/s)
-    against the measured channels (workflow.predict);
+    against the measured channels (predict);
   * zigzags: the first and second overshoots (and the time to the first
     reversal), measured and predicted (jaxship.metrics.zigzag_metrics with
     the log's switching angle, first side and execute time, read as the
@@ -51,17 +51,69 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
-from identification import workflow
 from identification.trials import describe
 from identification.trials.prepare import PreparedLog
 from jaxship import atomic
 from jaxship.manoeuvres.controllers import ZigzagSetUp, zigzag_state0, zigzag_step
-from jaxship.metrics import turning_metrics
+from jaxship.metrics import turning_metrics, zigzag_metrics
 from jaxship.state import Control, Trajectory
 
 DEG = math.pi / 180.0
+RUDDER_INPUTS = ("logged", "zigzag")     # validate's rudder= (jaxship fit --validate-rudder)
+# channels compared in a prediction, and the unit each error is reported in
+PREDICTED = (("psi", "rms_psi_deg", 1 / DEG), ("r", "rms_r_deg_s", 1 / DEG), ("phi", "rms_phi_deg", 1 / DEG),
+             ("u", "rms_u_m_s", 1.0))
+ZIGZAG_METRICS = ("overshoot_1_deg", "overshoot_2_deg", "time_to_first_reversal_s", "period_s")
 TURNING_KEYS = ("advance_m", "transfer_m", "tactical_diameter_m", "steady_diameter_m", "speed_loss_frac",
                 "steady_rate_deg_s", "steady_drift_deg", "steady_heel_deg", "end_time_s")
+
+
+# --- predictions of logs (identification.workflow re-exports these under their old names) ----------
+
+def simulate_log(ship, log, dt=0.5):
+    """Simulate a log from its approach state with its logged inputs (commands
+    through the actuators, or the actual rudder / rpm prescribed)."""
+    p = PreparedLog(log, dt)
+    st = p.simulate(ship).state
+    return Trajectory(p.grid, st, Control(st.delta, st.n))
+
+
+def predict(ship, log, dt=0.5, sim=None):
+    """(row, simulated Trajectory): RMS errors of the simulated heading, yaw
+    rate, roll (deg, deg/s) and surge speed (m/s) against the measured ones,
+    and for a zigzag its overshoots, time to the first reversal and period,
+    measured and simulated. sim: a simulation of the log made otherwise (e.g.
+    closed loop, zigzag_replay); default: the log's
+    inputs replayed (simulate_log)."""
+    sim = simulate_log(ship, log, dt) if sim is None else sim
+    t = np.asarray(sim.t)
+    row = {"log": Path(log.path).name if log.path else log.name, "duration_s": float(log.duration)}
+    for name, key, unit in PREDICTED:
+        if name not in log.columns:
+            continue
+        col = np.asarray(log.columns[name], dtype=float)
+        ok = np.isfinite(col)
+        y = np.interp(t, log.t[ok], col[ok])
+        row[key] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
+    if describe.is_zigzag(log) and "psi" in log.columns:
+        zz = describe.describe_zigzag(log, warn=False)   # as it was run (identification.trials.describe); warnings in the row
+        kw = dict(switch_deg=zz.switch_deg, first_side=zz.first_side, execute_time=zz.execute_time_s)
+        row["zigzag"] = zz.as_dict()
+        ms, mm = zigzag_metrics(sim, **kw), zigzag_metrics(describe.log_trajectory(log), **kw)
+        for k in ZIGZAG_METRICS:
+            row[k] = {"measured": float(mm[k]), "simulated": float(ms[k]), "error": float(ms[k] - mm[k])}
+    return row, sim
+
+
+def prediction_text(row):
+    parts = [f"{row['log']}:"]
+    for _, key, _ in PREDICTED:
+        if key in row:
+            parts.append(f"{key.replace('rms_', '').split('_')[0]} RMS {row[key]:.4g}")
+    for k in ("overshoot_1_deg", "overshoot_2_deg"):
+        if k in row:
+            parts.append(f"{k[:11].replace('_', ' ')} {row[k]['simulated']:.2f} vs {row[k]['measured']:.2f} deg")
+    return " ".join(parts)
 
 
 def is_turning(log, held_deg=1.0, min_change_deg=90.0):
@@ -91,7 +143,6 @@ def _turning_row(ship, log, sim):
             for k in TURNING_KEYS}
 
 
-RUDDER_INPUTS = workflow.VALIDATE_RUDDER     # ("logged", "zigzag")
 _STEP_BLOCK = 200   # closed-loop runs are padded to a multiple of this many steps: one compilation for similar logs
 
 
@@ -147,8 +198,8 @@ def zigzag_replay(ship, log, dt=0.5):
 
 
 def _predict_closed_loop(ship, log, dt):
-    """workflow.predict's row, with the zigzag simulated closed loop (zigzag_replay)."""
-    row, sim = workflow.predict(ship, log, dt, sim=zigzag_replay(ship, log, dt))
+    """predict's row, with the zigzag simulated closed loop (zigzag_replay)."""
+    row, sim = predict(ship, log, dt, sim=zigzag_replay(ship, log, dt))
     row.update(rudder="zigzag", set_up=zigzag_set_up(log))
     return row, sim
 
@@ -169,9 +220,9 @@ def validate(ship, logs, *, plot=None, dt=0.5, labels=("measured", "predicted"),
         if rudder == "zigzag" and describe.is_zigzag(log):
             row, sim = _predict_closed_loop(ship, log, dt)
         else:
-            row, sim = workflow.predict(ship, log, dt)
+            row, sim = predict(ship, log, dt)
             row["rudder"] = "logged"
-        for k in workflow.ZIGZAG_METRICS:
+        for k in ZIGZAG_METRICS:
             if k in row:
                 row[k] = {"measured": row[k]["measured"], "predicted": row[k]["simulated"], "error": row[k]["error"]}
         row["kind"] = "zigzag" if describe.is_zigzag(log) else ("turning" if is_turning(log) else "other")

@@ -41,24 +41,30 @@ import numpy as np
 
 import jaxship
 from identification.fit import MAX_ITER, bound_warnings, fit as fit_problem
-from identification import losses, noise, report as report_mod, uncertainty
+from identification import filter_error, losses, noise, report as report_mod, uncertainty, validation as validation_mod
 from jaxship import atomic
 from identification.trials.inputs import CHOICES as RUDDER_CHOICES, choose_rudder
-from identification.trials.prepare import PreparedLog
+from identification.trials.log import TrialLog
+from identification.trials.switches import SWITCH_SCALE, rudder_numpy
 from jaxship.errors import ParameterError
 from jaxship import ships
-from jaxship.metrics import zigzag_metrics
-from jaxship.state import Control, Trajectory
+# Names that moved out of the pipeline, re-exported under their old names here (so that no module
+# below the pipeline imports it back): the log-description helpers and the plausibility check
+# (identification.trials.describe), the predictions of logs (identification.validation), the
+# report's file names and switch lines (identification.report).
+from identification.report import report_paths, switch_text  # noqa: F401
+from identification.trials.describe import (  # noqa: F401
+    describe_zigzag, execute_time, first_side, is_zigzag, log_trajectory, plausibility, reading_warnings, rudder,
+    rudder_deg, switch_deg,
+)
+from identification.validation import (  # noqa: F401
+    PREDICTED, RUDDER_INPUTS as VALIDATE_RUDDER, ZIGZAG_METRICS, predict, prediction_text, simulate_log,
+)
 
 DEG = math.pi / 180.0
 PRIORS = ("none", "relative", "minimal")
 LOSSES = ("output-error", "multiple-shooting", "filter-error")
 INITIAL_STATES = ("auto", "estimate", "given")
-VALIDATE_RUDDER = ("logged", "zigzag")     # identification.validation.validate's rudder=
-# channels compared in a prediction, and the unit each error is reported in
-PREDICTED = (("psi", "rms_psi_deg", 1 / DEG), ("r", "rms_r_deg_s", 1 / DEG), ("phi", "rms_phi_deg", 1 / DEG),
-             ("u", "rms_u_m_s", 1.0))
-ZIGZAG_METRICS = ("overshoot_1_deg", "overshoot_2_deg", "time_to_first_reversal_s", "period_s")
 
 
 @dataclass
@@ -255,7 +261,6 @@ def run(ship: jaxship.Ship | str | Path, logs: Iterable, validation: Iterable = 
         problem = losses.MultipleShooting(ship, logs, free=free, segments=opts.segments, dt=opts.dt, priors=priors)
         z0 = problem.z0(z0[: problem.params.size])
     elif opts.loss == "filter-error":
-        from identification import filter_error
         problem = filter_error.from_options(oe, opts)
         z0 = np.concatenate([z0, np.zeros(problem.n_noise)])
     else:
@@ -293,7 +298,6 @@ def run(ship: jaxship.Ship | str | Path, logs: Iterable, validation: Iterable = 
     if bound_lines:
         text += "\n" + "\n".join("  WARNING: " + w for w in bound_lines)
     if opts.loss == "filter-error":
-        from identification import filter_error
         text = "\n".join([text, *filter_error.add_to_report(result, ident, rep, opts.report)])
     _say(opts, text)
     if rep.get("verdict") == "inadequate":
@@ -379,7 +383,6 @@ def _predict_all(out, logs, validation, ship, opts, rep):
     lines = []
     if validation:
         # what identification.validation.validate reports (RMS, zigzag overshoots, turning figures)
-        from identification import validation as validation_mod
         out.validation_report = validation_mod.validate(out.ship, validation, dt=opts.dt,
                                                         rudder=opts.validate_rudder, warn=False)  # warned above
         rep["validation"] = out.validation_report
@@ -388,20 +391,6 @@ def _predict_all(out, logs, validation, ship, opts, rep):
     for line in lines:
         _say(opts, line)
     out.text = "\n".join([out.text, *lines])
-
-
-def report_paths(report):
-    """(JSON path, text path) of --report PATH. The suffix says which one PATH
-    is: PATH.txt is the text report and the JSON goes to PATH.json beside it;
-    otherwise PATH is the JSON (whatever its suffix) and the text goes to
-    PATH with .txt (PATH.json -> PATH.txt; PATH.out -> PATH.out.txt). Neither
-    ever overwrites the other."""
-    p = Path(report)
-    if p.suffix.lower() == ".txt":
-        return p.with_suffix(".json"), p
-    if p.suffix.lower() == ".json":
-        return p, p.with_suffix(".txt")
-    return p, p.with_name(p.name + ".txt")
 
 
 def _staged_plots(result, rep, out, plot_path, validate_rudder="logged"):
@@ -461,8 +450,6 @@ def switch_report(problem, z, ident):
     its sample interval, the retimed instant, the start (the instant that fits
     the measured rudder alone) and whether it ended on a bound.
     None when no instant was fitted."""
-    from identification.trials.switches import SWITCH_SCALE
-
     if not getattr(problem, "n_switch", 0):
         return None
     sd = getattr(ident, "nuisance_sd_z", None)
@@ -488,9 +475,6 @@ def _with_fitted_switches(logs, result):
     problem = result.problem
     if not getattr(problem, "n_switch", 0):
         return logs
-    from identification.trials import TrialLog
-    from identification.trials.switches import rudder_numpy
-
     step = 0.05
     out = []
     for lg, pl, ts in zip(logs, problem.switch_plans, problem.switch_times(result.z)):
@@ -500,21 +484,6 @@ def _with_fitted_switches(logs, result):
             lg = TrialLog(lg.t, lg.columns, lg.meta, lg.path, {**lg.fine_inputs, "delta": fine})
         out.append(lg)
     return out
-
-
-def switch_text(rows_by_log) -> list:
-    """Report lines for switch_report's dict."""
-    lines = []
-    for name, rows in (rows_by_log or {}).items():
-        ses = [r["se_s"] for r in rows if r["se_s"] is not None]
-        moved = max((abs(r["estimate_s"] - r["rudder_only_s"]) for r in rows), default=0.0)
-        lines.append(f"  {name}: {len(rows)} switch instants fitted (nuisance parameters, each bounded to its sample "
-                     f"interval): se {min(ses, default=float('nan')):.3g}-{max(ses, default=float('nan')):.3g} s, "
-                     f"at most {moved:.3g} s from the start (fitted to the rudder alone), "
-                     f"{sum(r['at_bound'] for r in rows)} on a bound")
-        lines.append("    " + ", ".join(f"{r['estimate_s']:.3f}" + (f"+-{r['se_s']:.3f}" if r["se_s"] is not None
-                                                                       else "") for r in rows))
-    return lines
 
 
 def _choose_inputs(logs, opts, ship, notes, warnings):
@@ -534,23 +503,6 @@ def _choose_inputs(logs, opts, ship, notes, warnings):
         elif note["why"] not in ("default",):
             notes.append(f"{lg.name}: rudder input {note['rudder_input']} ({note['why']})")
     return out, rows
-
-
-def plausibility(log, ship) -> list:
-    """Warnings on units that the log's own checks cannot see: the shaft speed
-    against the ship's n_max (rps logged as rpm, or the reverse)."""
-    out = []
-    n_max = float(np.asarray(ship.params.get("n_max", np.nan))) if "n_max" in ship.params else float("nan")
-    col = log.columns.get(log.shaft_input)
-    if col is not None and math.isfinite(n_max) and n_max > 0:
-        top = float(np.nanmax(np.abs(col)))
-        if top > 1.5 * n_max:
-            out.append(f"{log.name}: shaft speed {log.shaft_input} reaches {top:.4g} rpm, {top / n_max:.3g} x the "
-                       f"ship's n_max {n_max:g} rpm (logged in rps x 60 twice, or another ship?)")
-        elif 0 < top < n_max / 20:
-            out.append(f"{log.name}: shaft speed {log.shaft_input} is at most {top:.4g} rpm, under 1/20 of the "
-                       f"ship's n_max {n_max:g} rpm: rps declared as rpm? (write the unit as 'n [rps]')")
-    return out
 
 
 def default_comments(res, logs, command):
@@ -580,66 +532,9 @@ def write_ship(ship, path, comments=None, keep=None):
     return text
 
 
-# --- predictions of logs -----------------------------------------------------
-
-def simulate_log(ship, log, dt=0.5):
-    """Simulate a log from its approach state with its logged inputs (commands
-    through the actuators, or the actual rudder / rpm prescribed)."""
-    p = PreparedLog(log, dt)
-    st = p.simulate(ship).state
-    return Trajectory(p.grid, st, Control(st.delta, st.n))
-
-
-# The log-description helpers live in identification.trials.describe (a zigzag read as it was run:
-# its manoeuvre field checked against the data); re-exported here under their old names.
-from identification.trials.describe import (  # noqa: E402
-    describe_zigzag, execute_time, first_side, is_zigzag, log_trajectory, reading_warnings, rudder, rudder_deg,
-    switch_deg,
-)
-
-
-def predict(ship, log, dt=0.5, sim=None):
-    """(row, simulated Trajectory): RMS errors of the simulated heading, yaw
-    rate, roll (deg, deg/s) and surge speed (m/s) against the measured ones,
-    and for a zigzag its overshoots, time to the first reversal and period,
-    measured and simulated. sim: a simulation of the log made otherwise (e.g.
-    closed loop, identification.validation.zigzag_replay); default: the log's
-    inputs replayed (simulate_log)."""
-    sim = simulate_log(ship, log, dt) if sim is None else sim
-    t = np.asarray(sim.t)
-    row = {"log": Path(log.path).name if log.path else log.name, "duration_s": float(log.duration)}
-    for name, key, unit in PREDICTED:
-        if name not in log.columns:
-            continue
-        col = np.asarray(log.columns[name], dtype=float)
-        ok = np.isfinite(col)
-        y = np.interp(t, log.t[ok], col[ok])
-        row[key] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
-    if is_zigzag(log) and "psi" in log.columns:
-        zz = describe_zigzag(log, warn=False)   # as it was run (identification.trials.describe); warnings in the row
-        kw = dict(switch_deg=zz.switch_deg, first_side=zz.first_side, execute_time=zz.execute_time_s)
-        row["zigzag"] = zz.as_dict()
-        ms, mm = zigzag_metrics(sim, **kw), zigzag_metrics(log_trajectory(log), **kw)
-        for k in ZIGZAG_METRICS:
-            row[k] = {"measured": float(mm[k]), "simulated": float(ms[k]), "error": float(ms[k] - mm[k])}
-    return row, sim
-
-
-def prediction_text(row):
-    parts = [f"{row['log']}:"]
-    for _, key, _ in PREDICTED:
-        if key in row:
-            parts.append(f"{key.replace('rms_', '').split('_')[0]} RMS {row[key]:.4g}")
-    for k in ("overshoot_1_deg", "overshoot_2_deg"):
-        if k in row:
-            parts.append(f"{k[:11].replace('_', ' ')} {row[k]['simulated']:.2f} vs {row[k]['measured']:.2f} deg")
-    return " ".join(parts)
-
-
 def _validation_plot(out, plot_path, opts_dt=0.5, rudder="logged"):
     """STEM_validation.png: identification.validation.validate's measured vs
     predicted figure of the validation logs (rudder: validate's)."""
-    from identification import validation as validation_mod
     path = Path(plot_path)
     logs = [lg for lg, _ in out.simulations["validation"]]
     target = path.with_name(path.stem + "_validation" + path.suffix)

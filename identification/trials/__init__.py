@@ -4,7 +4,8 @@ per source, and the preparation of a log for replay in a fit.
     log.py          TrialLog, validate, from_trajectory (sample a simulation)
     jaxship_csv.py  jaxship's CSV + JSON sidecar: read_trial, write_trial
     marin.py        MARIN KVLCC2 free-running .dat: read_kvlcc2_dat (write_kvlcc2_dat)
-    describe.py     what a log records: is_zigzag, describe_zigzag (a zigzag read as it was run)
+    describe.py     what a log records: is_zigzag, describe_zigzag (a zigzag read as it was run),
+                    execute_time, switch_deg, first_side, log_trajectory, plausibility
     prepare.py      PreparedLog (a log on a uniform simulation grid),
                     PrescribedInputs, and the in-memory preprocessing steps
                     (rate-sensor offsets, averaged approach state, weights)

@@ -1,7 +1,10 @@
 """What a trial log records, read from the log: is it a zigzag, and which one
 (rudder angle, switching angle, first side), its execute time, its measured
-trajectory. The one home of these log-description helpers (DESIGN.md, "one
-of each"); identification.workflow re-exports them under their old names.
+trajectory, and whether its shaft speed is plausible for a given ship. The
+one home of these log-description helpers (DESIGN.md, "one of each"):
+below the pipeline (identification.workflow), the report and the validation,
+which all import them, so none of those imports another back;
+identification.workflow re-exports them under their old names.
 
     from identification.trials import describe
     z = describe.describe_zigzag(log)    # ZigzagDescription
@@ -364,3 +367,20 @@ __all__ = ["ZigzagDescription", "ZigzagReadingWarning", "is_zigzag", "parse_zigz
            "approach_rudder",
            "rudder_plateaus", "measure_zigzag", "describe_zigzag", "switch_deg", "rudder_deg", "first_side",
            "log_trajectory", "reading_warnings"]
+
+
+def plausibility(log, ship) -> list:
+    """Warnings on units that the log's own checks cannot see: the shaft speed
+    against the ship's n_max (rps logged as rpm, or the reverse)."""
+    out = []
+    n_max = float(np.asarray(ship.params.get("n_max", np.nan))) if "n_max" in ship.params else float("nan")
+    col = log.columns.get(log.shaft_input)
+    if col is not None and math.isfinite(n_max) and n_max > 0:
+        top = float(np.nanmax(np.abs(col)))
+        if top > 1.5 * n_max:
+            out.append(f"{log.name}: shaft speed {log.shaft_input} reaches {top:.4g} rpm, {top / n_max:.3g} x the "
+                       f"ship's n_max {n_max:g} rpm (logged in rps x 60 twice, or another ship?)")
+        elif 0 < top < n_max / 20:
+            out.append(f"{log.name}: shaft speed {log.shaft_input} is at most {top:.4g} rpm, under 1/20 of the "
+                       f"ship's n_max {n_max:g} rpm: rps declared as rpm? (write the unit as 'n [rps]')")
+    return out

@@ -74,6 +74,7 @@ from pathlib import Path
 
 import numpy as np
 
+from identification.trials.describe import plausibility
 from identification.trials.log import TrialLog
 from jaxship.errors import TrialLogError
 from jaxship.state import DIMENSION
@@ -494,7 +495,6 @@ def check(log, ship=None) -> dict:
         if u.get("kept_as") is None:
             out["warnings"].append(f"raw column {u['column']!r} was dropped on import ({u.get('why')})")
     if ship is not None:
-        from identification.workflow import plausibility
         out["warnings"].extend(plausibility(log, ship))
     return out
 
