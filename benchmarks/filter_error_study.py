@@ -30,22 +30,18 @@ from pathlib import Path
 
 import numpy as np
 
+import identification  # noqa: F401  (float64)
+import jax.numpy as jnp
+import jaxship
+from identification import adequacy, uncertainty
+from identification.fit import fit as fit_problem
+from identification.filter_error import FilterError
+from identification.losses import OutputError
+from identification.trials import from_trajectory
+from jaxship import atomic, environment
+from jaxship.state import Control
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import identification  # noqa: E402,F401  (float64)
-import jax.numpy as jnp  # noqa: E402
-
-import jaxship  # noqa: E402
-from identification import adequacy, uncertainty  # noqa: E402
-from identification.fit import fit as fit_problem  # noqa: E402
-from identification.filter_error import FilterError  # noqa: E402
-from identification.losses import OutputError  # noqa: E402
-from identification.trials import from_trajectory  # noqa: E402
-from jaxship import atomic, environment  # noqa: E402
-from jaxship.state import Control  # noqa: E402
-
 DEG = math.pi / 180.0
 OUT = ROOT / "benchmarks" / "results" / "filter_error_study.json"
 COMMAND = "python -m benchmarks.filter_error_study"
@@ -198,8 +194,7 @@ def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
     datasets/fit_kvlcc2_mmg.py's start, priors (relative, sd PRIOR_SD) and dt, a short free set (CPU),
     on the training log thinned to every `every`-th sample (the same data for both); the other zigzags
     predicted (identification.validation, logged rudder, full rate)."""
-    from datasets import fit_kvlcc2 as bj
-    from datasets import fit_kvlcc2_mmg as mm
+    from datasets import fit_kvlcc2_mmg as mm, kvlcc2_data
     from identification import validation, workflow
     from identification.trials import TrialLog
 
@@ -209,7 +204,7 @@ def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
         return TrialLog(lg.t[::every], {k: np.asarray(v)[::every] for k, v in lg.columns.items()}, dict(lg.meta),
                         lg.path, {**fine, **dict(getattr(lg, "fine_inputs", {}))})
 
-    d = bj.data_dir(None)
+    d = kvlcc2_data.data_dir(None)
     test = [k for k in mm.ZIGZAGS if k not in train]
     train_logs, test_logs = mm.read_logs(d, list(train)), mm.read_logs(d, test)
     pub, start, info = mm.start_ship(d, train_logs)

@@ -1,7 +1,7 @@
 """Identify a Blanke & Jensen-structure 4-DOF model of the KVLCC2 tanker from
 the MARIN free-running zigzags (SIMMAN 2008) and predict the mirrored ones.
 
-    .venv/bin/python datasets/fit_kvlcc2.py [--data DIR] [--out jaxship/ships/kvlcc2-bj.toml]
+    python -m datasets.fit_kvlcc2 [--data DIR] [--out jaxship/ships/kvlcc2-bj.toml]
 
 Data: the MARIN KVLCC2 files in --data DIR, or $JAXSHIP_KVLCC2_DIR (default
 shared/datasets/kvlcc2_marin beside the checkout; how to download them:
@@ -61,33 +61,26 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
 
+if __name__ == "__main__" and not __package__:   # run as a file: the imports need the repository root
+    raise SystemExit("run it from the repository root as a module: python -m datasets.fit_kvlcc2")
+
+import identification  # noqa: F401  (switches to float64)
+from datasets.kvlcc2_data import (  # noqa: F401  (the data's names, also for old importers: fit_kvlcc2.data_dir)
+    CHANNELS, DEFAULT_DIR, FIT_SIGMAS, PREDICT, TRAIN, YML_KEYS, data_dir, prepared, read_yml,
+)
+from identification import starting_values as sv, workflow
+from jaxship.plots import trajectory
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import identification  # noqa: E402,F401  (switches to float64)
-from identification import starting_values as sv, workflow  # noqa: E402
-from identification.trials import prepare_log, read_kvlcc2_dat  # noqa: E402
-from jaxship.plots import trajectory  # noqa: E402
-
 DEG = math.pi / 180.0
 OUT = ROOT / "jaxship" / "ships" / "kvlcc2-bj.toml"
 IMG = ROOT / "docs" / "img"
-COMMAND = ".venv/bin/python datasets/fit_kvlcc2.py"
-DEFAULT_DIR = ROOT.parent / "shared" / "datasets" / "kvlcc2_marin"
-TRAIN = ("MARIN_FREE_KVLCC2_zz_10_m.dat", "MARIN_FREE_KVLCC2_zz_20_m.dat")
-PREDICT = ("MARIN_FREE_KVLCC2_zz_-10_m.dat", "MARIN_FREE_KVLCC2_zz_-20_m.dat")
-CHANNELS = ("psi", "r", "phi", "p", "u", "v")
-# weights of the fitted channels (SI): scales of the model error we accept, not noise
-FIT_SIGMAS = {"psi": 0.5 * DEG, "r": 0.01 * DEG, "phi": 0.03 * DEG, "p": 0.01 * DEG, "u": 0.05, "v": 0.05}
+COMMAND = "python -m datasets.fit_kvlcc2"
 
-# Model-scale particulars (model_scale_ship_data.yml); read from the file, these are the keys used.
-YML_KEYS = ("L", "B", "T", "CB", "rho", "x_G", "m", "I_z", "volume", "scale_factor", "x_r", "A_R", "H_R")
 GM_FULL = 5.71     # m, SIMMAN 2008 KVLCC2 (estimate, see the header)
 KG_FULL = 18.56    # m
 C_T = 0.0038
@@ -98,35 +91,6 @@ TERMS = (
                                           "delta", "deltadeltadelta", "deltau", "deltav")]
     + [f"K_{t}" for t in ("0", "v", "r", "p", "phi", "vabsv", "rabsv", "vabsr", "rrr", "delta")]
 )
-
-
-def data_dir(given=None) -> Path:
-    d = Path(given or os.environ.get("JAXSHIP_KVLCC2_DIR") or DEFAULT_DIR)
-    if not d.is_dir():
-        sys.exit(f"fit_kvlcc2: KVLCC2 data folder {d} not found. It holds the MARIN SIMMAN 2008 zigzags "
-                 "(MARIN_FREE_KVLCC2_zz_*_m.dat and model_scale_ship_data.yml); pass --data DIR or set "
-                 "JAXSHIP_KVLCC2_DIR.")
-    for f in TRAIN + PREDICT + ("model_scale_ship_data.yml",):
-        if not (d / f).is_file():
-            sys.exit(f"fit_kvlcc2: {d / f} is missing")
-    return d
-
-
-def read_yml(path) -> dict:
-    """The flat 'key: number  # comment' yml (no yaml dependency)."""
-    out = {}
-    for line in Path(path).read_text().splitlines():
-        line = line.split("#", 1)[0].strip()
-        if ":" in line:
-            k, v = (s.strip() for s in line.split(":", 1))
-            try:
-                out[k] = float(v)
-            except ValueError:
-                pass
-    missing = [k for k in YML_KEYS if k not in out]
-    if missing:
-        sys.exit(f"fit_kvlcc2: {path}: missing keys {missing}")
-    return out
 
 
 def starting_data(yml, logs, rudder_rate_deg_s):
@@ -214,8 +178,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     d = data_dir(args.data)
     yml = read_yml(d / "model_scale_ship_data.yml")
-    train, test = ([prepare_log(read_kvlcc2_dat(d / f), channels=CHANNELS, sigmas=FIT_SIGMAS, remove_offsets=("r",),
-                                average_initial_s=1.0) for f in files] for files in (TRAIN, PREDICT))
+    train, test = ([prepared(d / f) for f in files] for files in (TRAIN, PREDICT))
     rate = sv.rudder_rate(train + test)
     start = sv.ship_from_data(starting_data(yml, train, rate), "fit_kvlcc2")
     res = workflow.run(start, train, test, workflow.Options(

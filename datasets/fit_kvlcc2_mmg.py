@@ -2,16 +2,17 @@
 free-running zigzags, starting from the published captive-test set
 (kvlcc2-mmg), and predict the zigzags the fit did not see.
 
-    .venv/bin/python datasets/fit_kvlcc2_mmg.py [--data DIR] [--train zz_10,zz_20] [--out FILE]
-    .venv/bin/python datasets/fit_kvlcc2_mmg.py --loo        # leave-one-out over the four zigzags
-    .venv/bin/python datasets/fit_kvlcc2_mmg.py --published  # kvlcc2-mmg's own predictions, no fit
+    python -m datasets.fit_kvlcc2_mmg [--data DIR] [--train zz_10,zz_20] [--out FILE]
+    python -m datasets.fit_kvlcc2_mmg --loo        # leave-one-out over the four zigzags
+    python -m datasets.fit_kvlcc2_mmg --published  # kvlcc2-mmg's own predictions, no fit
 
 Data: the MARIN KVLCC2 files in --data DIR, or $JAXSHIP_KVLCC2_DIR (default
 shared/datasets/kvlcc2_marin beside the checkout; how to download them:
 docs/kvlcc2.md, "Getting the data");
 nothing of it is copied into the repository. The logs' preparation is
-fit_kvlcc2.py's (the same reader, offsets, averaged approach, channels and
-weights), so kvlcc2-bj and kvlcc2-mmg-fit are fitted to the same data.
+datasets.kvlcc2_data's, shared with fit_kvlcc2 (the same reader, offsets,
+averaged approach, channels and weights), so kvlcc2-bj and kvlcc2-mmg-fit
+are fitted to the same data.
 
 The start (every change from kvlcc2-mmg is listed in the written file):
   * the propeller of the MARIN model, not the captive model's: D_P 0.204 m x
@@ -64,25 +65,23 @@ import sys
 import time
 from pathlib import Path
 
+if __name__ == "__main__" and not __package__:   # run as a file: the imports need the repository root
+    raise SystemExit("run it from the repository root as a module: python -m datasets.fit_kvlcc2_mmg")
+
 import numpy as np
 
+import identification  # noqa: F401  (float64)
+import jaxship
+from datasets import kvlcc2_data
+from datasets.kvlcc2_data import ZIGZAGS, read_logs  # noqa: F401  (old importers: fit_kvlcc2_mmg.read_logs)
+from identification import losses, starting_values as sv, validation, workflow
+from jaxship import models
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import identification  # noqa: E402,F401  (float64)
-import jaxship  # noqa: E402
-from datasets import fit_kvlcc2 as bj  # noqa: E402
-from identification import losses, starting_values as sv, validation, workflow  # noqa: E402
-from identification.trials import prepare_log, read_kvlcc2_dat  # noqa: E402
-from jaxship import models  # noqa: E402
-
 DEG = math.pi / 180.0
-COMMAND = ".venv/bin/python datasets/fit_kvlcc2_mmg.py"
+COMMAND = "python -m datasets.fit_kvlcc2_mmg"
 OUT = ROOT / "jaxship" / "ships" / "kvlcc2-mmg-fit.toml"
 IMG = ROOT / "docs" / "img"
-ZIGZAGS = {"zz_10": "MARIN_FREE_KVLCC2_zz_10_m.dat", "zz_20": "MARIN_FREE_KVLCC2_zz_20_m.dat",
-           "zz_-10": "MARIN_FREE_KVLCC2_zz_-10_m.dat", "zz_-20": "MARIN_FREE_KVLCC2_zz_-20_m.dat"}
 EXTRA_FREE = ()          # ("delta_0",) with --asymmetry; + SINGLE_SCREW[...] with --single-screw
 # --single-screw: which of jaxship.models.mmg's single-screw terms are fitted
 SINGLE_SCREW = {"none": (), "swirl": ("swirl_delta",), "side": ("kappa_side",), "both": ("swirl_delta", "kappa_side")}
@@ -93,14 +92,9 @@ SINGLE_SCREW = {"none": (), "swirl": ("swirl_delta",), "side": ("kappa_side",), 
 SINGLE_SCREW_PRIOR_SD = {"swirl_delta": 1.0 * math.pi / 180.0, "kappa_side": 0.1}
 
 
-def read_logs(d, keys):
-    return [prepare_log(read_kvlcc2_dat(Path(d) / ZIGZAGS[k]), channels=bj.CHANNELS, sigmas=bj.FIT_SIGMAS,
-                        remove_offsets=("r",), average_initial_s=1.0) for k in keys]
-
-
 def marin_propeller(d):
     """D_P (m, full scale) and K_T coefficients of MARIN's propeller (quadratic through the open-water curve)."""
-    yml = bj.read_yml(Path(d) / "model_scale_ship_data.yml")
+    yml = kvlcc2_data.read_yml(Path(d) / "model_scale_ship_data.yml")
     ow = np.loadtxt(Path(d) / "open_water_characteristics.csv", delimiter=",", skiprows=1)
     k2, k1, k0 = np.polyfit(ow[:, 0], ow[:, 1], 2)
     fit_err = float(np.max(np.abs(np.polyval([k2, k1, k0], ow[:, 0]) - ow[:, 1])))
@@ -456,7 +450,7 @@ def main(argv=None):
     if unknown:
         ap.error(f"--fix: {unknown} are not kvlcc2-mmg coefficients")
     FIXED = FIXED + extra_fixed
-    d = bj.data_dir(args.data)
+    d = kvlcc2_data.data_dir(args.data)
     img = Path(args.img)
     img.mkdir(parents=True, exist_ok=True)
     results = {"command": COMMAND + " " + " ".join(argv if argv is not None else sys.argv[1:])}

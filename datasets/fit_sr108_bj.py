@@ -1,7 +1,7 @@
 """Identify a Blanke & Jensen-structure coefficient set for SR108 from Son &
 Nomoto simulations, and write jaxship/ships/sr108-bj.toml.
 
-    .venv/bin/python datasets/fit_sr108_bj.py [--out jaxship/ships/sr108-bj.toml]
+    python -m datasets.fit_sr108_bj [--out jaxship/ships/sr108-bj.toml]
 
 This is NOT Blanke & Jensen's ship (no public coefficient set of theirs
 exists). It is the Blanke & Jensen structure (jaxship/models/blanke_jensen.py,
@@ -9,7 +9,7 @@ seed eq. 32-38) with coefficients identified by jaxship's own identification
 tools (identification.OutputError + Levenberg-Marquardt) from simulations of
 the Son & Nomoto SR108 model (jaxship/ships/sr108.toml).
 
-Training trials (noise-free, 1 Hz, made by datasets/generate.py's make_log
+Training trials (noise-free, 1 Hz, made by datasets.generate's make_log
 from the sr108 ship at the 80 rpm approach): zigzag 10/10 (first to
 starboard), zigzag 20/20 (first to port), and a pseudo-random rudder sequence
 with levels within +-30 deg held 8-40 s (seed 205), 500/500/600 s. Turning
@@ -35,20 +35,20 @@ import sys
 import time
 from pathlib import Path
 
+if __name__ == "__main__" and not __package__:   # run as a file: the imports need the repository root
+    raise SystemExit("run it from the repository root as a module: python -m datasets.fit_sr108_bj")
+
+import identification  # noqa: F401  (switches to float64)
+import jaxship
+from datasets import generate
+from identification import starting_values, workflow
+from jaxship import linear
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import identification  # noqa: E402,F401  (switches to float64)
-import jaxship  # noqa: E402
-from datasets import generate  # noqa: E402
-from identification import starting_values, workflow  # noqa: E402
-from jaxship import linear  # noqa: E402
-
 DEG = math.pi / 180.0
 RPM = 80.0
 OUT = ROOT / "jaxship" / "ships" / "sr108-bj.toml"
-COMMAND = ".venv/bin/python datasets/fit_sr108_bj.py"
+COMMAND = "python -m datasets.fit_sr108_bj"
 
 TRAINING = {
     "zigzag_10_10": None,

@@ -1,7 +1,7 @@
 """Generate the shipped synthetic SR108 trial logs (datasets/sr108/*.csv + .json).
 
-    .venv/bin/python datasets/generate.py            # all logs into datasets/sr108
-    .venv/bin/python datasets/generate.py --out DIR --only zigzag_10_10
+    python -m datasets.generate            # all logs into datasets/sr108
+    python -m datasets.generate --out DIR --only zigzag_10_10
 
 "True" coefficients: the sr108 preset (jaxship/ships/sr108.toml), unchanged.
 Every trial starts from the straight-running steady state at 80 rpm
@@ -31,24 +31,22 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
-import jax
+if __name__ == "__main__" and not __package__:   # run as a file: the imports need the repository root
+    raise SystemExit("run it from the repository root as a module: python -m datasets.generate")
+
 import jax.numpy as jnp
-import numpy as np
+
+import jaxship
+from identification.synthetic import prbs_switches
+from identification.trials import from_trajectory, write_trial
+from jaxship import manoeuvres
+from jaxship.state import Control
+
+jaxship.enable_x64()   # the logs are float64 (importing identification above has switched it on too)
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import jaxship  # noqa: E402
-
-jaxship.enable_x64()
-
-from jaxship import manoeuvres  # noqa: E402
-from jaxship.state import Control  # noqa: E402
-from identification.trials import from_trajectory, write_trial  # noqa: E402
 
 DEG = math.pi / 180.0
 SIGMAS = {"x": 1.0, "y": 1.0, "psi": 0.1 * DEG, "r": 0.01 * DEG, "p": 0.02 * DEG, "phi": 0.02 * DEG,
@@ -78,15 +76,11 @@ def held(controller, period, dt):
 
 
 def prbs_controller(amplitude, n_c, seed, duration, execute_time, min_hold=8.0, max_hold=40.0):
-    """Pseudo-random rudder: levels uniform in [-amplitude, amplitude] (rad),
-    each held a random time in [min_hold, max_hold] s, from execute_time on."""
-    rng = np.random.default_rng(seed)
-    times, levels, t = [], [], execute_time
-    while t < duration:
-        times.append(t)
-        levels.append(rng.uniform(-amplitude, amplitude))
-        t += rng.uniform(min_hold, max_hold)
-    times, levels = jnp.asarray(times), jnp.asarray(levels)
+    """Pseudo-random rudder (identification.synthetic.prbs_switches): levels
+    uniform in [-amplitude, amplitude] (rad), each held a random time in
+    [min_hold, max_hold] s, from execute_time on."""
+    switches = prbs_switches(amplitude, duration, seed, execute_time, (min_hold, max_hold))
+    times, levels = jnp.asarray([t for t, _ in switches]), jnp.asarray([v for _, v in switches])
 
     def controller(t, x, cs):
         k = jnp.clip(jnp.searchsorted(times, t + 1e-6, side="right") - 1, 0, len(levels) - 1)

@@ -1,7 +1,7 @@
 """Why kvlcc2-mmg-fit, fitted on zz_10 and zz_20, does not predict zz_-10 and zz_-20:
 the experiments behind docs/kvlcc2.md's "Port/starboard asymmetry" section.
 
-    .venv/bin/python datasets/kvlcc2_mmg_asymmetry.py [--data DIR] [--only NAME,...]
+    python -m datasets.kvlcc2_mmg_asymmetry [--data DIR] [--only NAME,...]
 
 Writes docs/img/kvlcc2_mmg_asymmetry.json (no ship file). Every configuration is
 an output-error fit (identification.workflow, LM, the same logs, weights and
@@ -27,7 +27,7 @@ zigzags, with and without them, with the filed free set and with the
 rudder-inflow values that only turns see (l'_R, gamma_R) held at the captive
 values; plus the fits on all four and their 35 deg turns both sides:
 
-    .venv/bin/python -m datasets.kvlcc2_mmg_asymmetry --single-screw [--run]
+    python -m datasets.kvlcc2_mmg_asymmetry --single-screw [--run]
 
 --run makes the fits (datasets/fit_kvlcc2_mmg.py --loo / --train all four,
 each variant's JSON under docs/img/, LOO_VARIANTS and FULL_VARIANTS say which);
@@ -51,20 +51,21 @@ import sys
 import time
 from pathlib import Path
 
+if __name__ == "__main__" and not __package__:   # run as a file: the imports need the repository root
+    raise SystemExit("run it from the repository root as a module: python -m datasets.kvlcc2_mmg_asymmetry")
+
 import numpy as np
 
+import identification  # noqa: F401  (float64)
+import jax.numpy as jnp
+from datasets import fit_kvlcc2_mmg as F, kvlcc2_data
+from identification import validation, workflow
+from jaxship.models import mmg
+from jaxship.ship import Ship
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
-import identification  # noqa: E402,F401  (float64)
-import jax.numpy as jnp  # noqa: E402
-from datasets import fit_kvlcc2 as bj, fit_kvlcc2_mmg as F  # noqa: E402
-from identification import validation, workflow  # noqa: E402
-from jaxship.models import mmg  # noqa: E402
-from jaxship.ship import Ship  # noqa: E402
-
-COMMAND = ".venv/bin/python datasets/kvlcc2_mmg_asymmetry.py"
+COMMAND = "python -m datasets.kvlcc2_mmg_asymmetry"
 SPLIT = ("zz_10", "zz_20")
 ALL = tuple(F.ZIGZAGS)
 EXTENSION = ("Y_0", "N_0", "k_side")
@@ -265,8 +266,8 @@ def main(argv=None):
                     help="with --single-screw: make the fits (LOO_VARIANTS, FULL_VARIANTS)")
     args = ap.parse_args(argv)
     if args.single_screw:
-        summary = single_screw_study(bj.data_dir(args.data) if args.run else None, run=args.run)
-        summary["command"] = (".venv/bin/python -m datasets.kvlcc2_mmg_asymmetry "
+        summary = single_screw_study(kvlcc2_data.data_dir(args.data) if args.run else None, run=args.run)
+        summary["command"] = ("python -m datasets.kvlcc2_mmg_asymmetry "
                               + " ".join(argv if argv is not None else sys.argv[1:]))
         validation.write_json(summary, args.out or F.IMG / "kvlcc2_mmg_single_screw.json")
         for variant, r in summary["loo"].items():
@@ -277,7 +278,7 @@ def main(argv=None):
     unknown = [n for n in names if n not in CONFIGS]
     if unknown:
         ap.error(f"--only: unknown configuration(s) {unknown}; known: {', '.join(CONFIGS)}")
-    d = bj.data_dir(args.data)
+    d = kvlcc2_data.data_dir(args.data)
     out = {"command": COMMAND + " " + " ".join(argv if argv is not None else sys.argv[1:]), "runs": {}}
     logs = F.read_logs(d, ALL)
     out["measured"] = {k: rows(validation.validate(F.jaxship.load_ship("kvlcc2-mmg-fit"), [lg]))[k]

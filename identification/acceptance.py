@@ -26,13 +26,10 @@ FACTORS = [1.12, 0.9, 1.15, 0.88, 0.8, 1.3, 1.25, 1.4, 0.7, 1.2]
 
 
 def prbs(amplitude_deg, duration, seed):
-    r = np.random.default_rng(seed)
-    sw, t = [(0.0, 0.0)], 5.37
-    while t < duration:
-        sw.append((t, r.uniform(-amplitude_deg, amplitude_deg) * DEG))
-        t += r.uniform(8, 30) + 0.13
+    """The PRBS log's command schedule (identification.synthetic.prbs_schedule: switches from
+    5.37 s, each level held 8-30 s plus 0.13 s, off the 2 Hz sample grid)."""
     from identification import synthetic
-    return synthetic.schedule(sw, duration)
+    return synthetic.prbs_schedule(amplitude_deg, duration, seed)
 
 
 def write(out_dir, seed=0) -> list:

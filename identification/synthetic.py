@@ -7,6 +7,9 @@ appears one sample late in delta_c, while the measured rudder delta already
 moves). No initial state is written: the first samples are noisy.
 
     logs = synthetic.logger_logs(true_ship, [synthetic.zigzag_schedule(...)], rate_hz=2.0, seed=1)
+
+Command schedules: zigzag_schedule, prbs_schedule (the one pseudo-random
+rudder sequence, prbs_switches: also behind datasets.generate's prbs_15 log).
 """
 
 from __future__ import annotations
@@ -40,6 +43,28 @@ def zigzag_schedule(amplitude_deg=15.0, period_s=36.0, start_s=5.3, duration=200
         t = start_s + k * period_s / 2 + (jitter_s * k) % 0.5
         sign = -sign
     return schedule(sw, duration)
+
+
+def prbs_switches(amplitude, duration, seed, start, hold=(8.0, 40.0), hold_offset=0.0, scale=1.0) -> list:
+    """A pseudo-random rudder sequence: [(time_s, level), ...] from `start` until
+    `duration`, levels uniform in [-amplitude, amplitude] times `scale` (e.g.
+    an amplitude in deg and scale DEG), each held a time uniform in `hold`
+    plus `hold_offset` (s). Seeded (numpy default_rng(seed)): per step one
+    level, then one hold, in that order, so a seed is one sequence, bit for
+    bit (datasets.generate's shipped prbs_15 log and the acceptance logs)."""
+    rng = np.random.default_rng(seed)
+    out, t = [], start
+    while t < duration:
+        out.append((t, rng.uniform(-amplitude, amplitude) * scale))
+        t += rng.uniform(*hold) + hold_offset
+    return out
+
+
+def prbs_schedule(amplitude_deg, duration, seed, start_s=5.37, hold_s=(8.0, 30.0), hold_offset_s=0.13):
+    """prbs_switches as a command schedule (rad), zero rudder before the first
+    switch; by default switching off a 2 Hz sample grid (identification.acceptance)."""
+    return schedule([(0.0, 0.0)] + prbs_switches(amplitude_deg, duration, seed, start_s, hold_s, hold_offset_s, DEG),
+                    duration)
 
 
 def command_at(sched, t):

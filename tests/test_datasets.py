@@ -3,18 +3,16 @@ XLA differs in the last bits between CPUs), formatted byte for byte,
 and their noise is what the metadata declares."""
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from datasets import generate     # a module of the repository (python -m datasets.generate), no path set-up
+from identification.trials import read_trial, write_trial
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "datasets" / "sr108"
-sys.path.insert(0, str(ROOT))
-
-from datasets import generate  # noqa: E402
-from identification.trials import read_trial, write_trial  # noqa: E402
 
 
 def test_shipped_logs_read_and_are_small():
