@@ -78,7 +78,7 @@ def comments(res):
         "This is a Blanke & Jensen-STRUCTURE coefficient set (jaxship/models/blanke_jensen.py, seed eq. 32-38)",
         "identified by jaxship's own identification tools (identification.OutputError, Levenberg-Marquardt)",
         "from simulations of the Son & Nomoto SR108 model (jaxship/ships/sr108.toml).",
-        f"Produced by: {COMMAND}   (regenerates this file)",
+        f"Produced by: {COMMAND}   (datasets/fit_sr108_bj.py; regenerates this file)",
         f"Training trials (sr108, 80 rpm approach, noise-free 1 Hz): {', '.join(TRAINING)}.",
         f"Fit: {len(res.free)} free terms, {res.status} after {res.result.iterations} LM iterations; "
         f"residual RMS/sigma {res.rms_start:.3g} at the start -> {res.rms_end:.3g}.",

@@ -156,7 +156,7 @@ def default_logs() -> list:
         paths = sorted(str(p) for p in SOURCE_LOGS.glob("*.csv"))
     if not paths:
         raise ValueError(f"no shipped logs found (package data jaxship.shipped_logs, or {SOURCE_LOGS}); "
-                         "run datasets/generate.py")
+                         "run python -m datasets.generate")
     return paths
 
 
