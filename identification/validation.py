@@ -96,7 +96,7 @@ def predict(ship, log, dt=0.5, sim=None):
         y = np.interp(t, log.t[ok], col[ok])
         row[key] = float(np.sqrt(np.mean((np.asarray(getattr(sim.state, name)) - y) ** 2)) * unit)
     if describe.is_zigzag(log) and "psi" in log.columns:
-        zz = describe.describe_zigzag(log, warn=False)   # as it was run (identification.trials.describe); warnings in the row
+        zz = describe.describe_zigzag(log, warn=False)   # as it was run; its warnings go in the row
         kw = dict(switch_deg=zz.switch_deg, first_side=zz.first_side, execute_time=zz.execute_time_s)
         row["zigzag"] = zz.as_dict()
         ms, mm = zigzag_metrics(sim, **kw), zigzag_metrics(describe.log_trajectory(log), **kw)

@@ -90,3 +90,51 @@ def test_noise_matches_declared_sigmas(sr108):
         ratio = np.std(noise) / log.sigma(ch)
         assert 0.85 < ratio < 1.15, (ch, ratio)          # 401 samples: +-7% is 2 sd
         assert abs(np.mean(noise)) < 4 * log.sigma(ch) / np.sqrt(len(noise))
+
+
+# --- the scripts as modules (issue 21: python -m datasets.NAME, no path set-up, one PRBS generator) -----
+
+SCRIPTS = sorted(p.stem for p in (ROOT / "datasets").glob("*.py") if p.stem != "__init__")
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_dataset_scripts_are_modules_without_path_hacks(name):
+    import importlib
+
+    source = (ROOT / "datasets" / f"{name}.py").read_text()
+    assert "sys.path" not in source and "spec_from_file_location" not in source, name
+    module = importlib.import_module(f"datasets.{name}")      # importing runs nothing (no data needed)
+    assert module.__doc__ and (name == "kvlcc2_data" or callable(getattr(module, "main", None))), name
+
+
+def test_running_a_script_as_a_file_says_how_to_run_it():
+    import subprocess
+    import sys
+
+    got = subprocess.run([sys.executable, str(ROOT / "datasets" / "generate.py")], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    assert got.returncode == 1 and "python -m datasets.generate" in got.stderr, got.stderr
+
+
+def test_one_prbs_generator_behind_the_shipped_log_and_the_acceptance_logs():
+    import math
+
+    from identification import acceptance, synthetic
+
+    for path in (ROOT / "datasets" / "generate.py", ROOT / "identification" / "acceptance.py"):
+        assert "default_rng" not in path.read_text(), path        # the sequence comes from synthetic.prbs_switches
+    # the shipped prbs_15 log's switches: its rudder command changes exactly there
+    log = read_trial(DATA / "prbs_15.csv")
+    switches = synthetic.prbs_switches(15 * generate.DEG, 600.0, generate.SEEDS["prbs_15"], generate.EXECUTE)
+    times = np.array([t for t, _ in switches])
+    changed = log.t[1:][np.diff(log.columns["delta_c"]) != 0]
+    # commands are held at the 1 Hz log rate: each switch appears at the first sample at or after it
+    np.testing.assert_array_equal(changed, np.ceil(times - 1e-6))     # the first at execute, 10 s
+    levels = np.array([v for _, v in switches])
+    np.testing.assert_array_equal(np.unique(log.columns["delta_c"]), np.unique(np.r_[0.0, levels]))
+    # the acceptance logs' schedule: the same generator, amplitude in deg, switches off the 2 Hz grid
+    sched = acceptance.prbs(25, 400, 3)
+    assert sched["switches"][0] == (0.0, 0.0) and sched["switches"][1][0] == 5.37
+    assert all(abs(v) <= 25 * math.pi / 180 for _, v in sched["switches"])
+    assert sched["switches"][1:] == [(t, v * synthetic.DEG) for t, v in synthetic.prbs_switches(25, 400, 3, 5.37,
+                                                                                                 (8.0, 30.0), 0.13)]
