@@ -126,3 +126,14 @@ def test_nothing_below_the_pipeline_imports_it(low):
                 seen.add(t)
                 todo.append(t)
     assert "identification.workflow" not in seen, low
+
+
+if __name__ == "__main__":      # python -m tests.test_identification_layering [PACKAGE ...]: print the circles
+    import sys
+
+    for package in sys.argv[1:] or ["identification"]:
+        edges = import_edges(package)
+        found = circles(edges)
+        print(f"{package}: {len(found)} import circle(s)")
+        for comp in found:
+            print("  " + ("(known) " if comp in KNOWN else "") + describe(edges, comp))
