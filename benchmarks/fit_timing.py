@@ -42,7 +42,8 @@ import identification as idf  # noqa: E402
 import jaxship  # noqa: E402
 from identification.trials import read_trial  # noqa: E402
 from identification.uncertainty import jacobian  # noqa: E402
-from jaxship import manoeuvres, metrics  # noqa: E402
+from jaxship import manoeuvres  # noqa: E402
+from jaxship.manoeuvres import metrics  # noqa: E402
 
 DATA = ROOT / "datasets" / "sr108"
 LOGS = ("zigzag_20_20", "turning_35_stbd", "prbs_15", "zigzag_10_10")   # preference order for ties

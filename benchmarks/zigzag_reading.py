@@ -63,7 +63,7 @@ def main(argv=None):
     from identification.trials import describe
     from jaxship import atomic
     from jaxship.manoeuvres import runners
-    from jaxship.metrics import zigzag_metrics
+    from jaxship.manoeuvres.metrics import zigzag_metrics
 
     jaxship.enable_x64()
     t_start = time.time()

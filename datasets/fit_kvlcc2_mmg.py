@@ -174,7 +174,7 @@ def turning_predictions(ship, n0, trim, duration=1500.0, dt=0.5):
     """35 deg turning circles to starboard and port from straight running at n0 rpm (the ship's own
     approach speed, rudder at the approach angle trim): the IMO/ITTC figures in metres and L."""
     from jaxship.manoeuvres import runners
-    from jaxship.metrics import turning_metrics
+    from jaxship.manoeuvres.metrics import turning_metrics
 
     u0 = straight_speed(ship, n0, trim)
     x0 = ship.initial_state(u=u0, n=n0, delta=trim)

@@ -13,14 +13,14 @@ grid of simulate_log (below). Per log it reports:
   * heading, yaw-rate and roll RMS (deg, deg/s) and surge-speed RMS (m/s)
     against the measured channels (predict);
   * zigzags: the first and second overshoots (and the time to the first
-    reversal), measured and predicted (jaxship.metrics.zigzag_metrics with
+    reversal), measured and predicted (jaxship.manoeuvres.metrics.zigzag_metrics with
     the log's switching angle, first side and execute time, read as the
     zigzag was run by identification.trials.describe: the manoeuvre field,
     "zigzag 20/10", checked against the heading change at the rudder
     reversals, a disagreement warned of by name; row "zigzag");
   * turning logs (a rudder held at one angle past 90 deg of heading change):
     advance, transfer, tactical diameter, steady turning diameter and speed
-    loss, measured and predicted (jaxship.metrics.turning_metrics, the turn
+    loss, measured and predicted (jaxship.manoeuvres.metrics.turning_metrics, the turn
     ending where the rudder leaves its held angle, e.g. at a pull-out).
 
 and a summary (the largest heading RMS and overshoot errors). `plot` writes
@@ -55,7 +55,7 @@ from identification.trials import describe
 from identification.trials.prepare import PreparedLog
 from jaxship import atomic
 from jaxship.manoeuvres.controllers import ZigzagSetUp, zigzag_state0, zigzag_step
-from jaxship.metrics import turning_metrics, zigzag_metrics
+from jaxship.manoeuvres.metrics import turning_metrics, zigzag_metrics
 from jaxship.state import Control, Trajectory
 
 DEG = math.pi / 180.0

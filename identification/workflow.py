@@ -24,7 +24,7 @@ Steps of run():
   6. files when asked: fitted ship (loaded back), report JSON + txt, plots;
   7. predictions with the fitted ship (as written, when written) of the
      validation logs (and the training logs when asked): RMS errors per channel and, for a
-     zigzag, overshoots measured against simulated (jaxship.metrics).
+     zigzag, overshoots measured against simulated (jaxship.manoeuvres.metrics).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ import numpy as np
 import jaxship
 from identification.fit import MAX_ITER, bound_warnings, fit as fit_problem
 from identification import filter_error, losses, noise, report as report_mod, uncertainty, validation as validation_mod
-from jaxship import atomic
+from jaxship import atomic, checks
 from identification.trials.inputs import CHOICES as RUDDER_CHOICES, choose_rudder
 from identification.trials.log import TrialLog
 from identification.trials.switches import SWITCH_SCALE, rudder_numpy
@@ -423,7 +423,7 @@ def check_options(opts):
         if not (v is None and allow_none):
             losses.check_positive(v, name)
 
-    positive("dt (--dt)", opts.dt)
+    checks.valid_dt(opts.dt, "dt (--dt)")   # the one time-step check (jaxship.checks)
     positive("duration (--duration)", opts.duration, allow_none=True)
     positive("threshold (--threshold)", opts.threshold)
     positive("prior_sd (--prior-rel / --prior-unidentified)", opts.prior_sd)

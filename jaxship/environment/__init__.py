@@ -9,7 +9,7 @@
   spectra.py   JONSWAP / Pierson-Moskowitz and NORSOK spectra, moments, seeded realisations
   wind.py      Isherwood (1972) wind loads, relative wind
   waves.py     mean drift (wall asymptote or a user table), first-order roll / sway / yaw excitation
-  shipdata.py  windage and hull defaults for the built-in ships (stated assumptions)
+  shipdata.py  ShipData from a ship file's [windage] table (for_ship)
   loads.py     tau_E -> accelerations through the model's mass matrix
   step.py      the environment as a step hook of the one rollout (held per step; the current in the kinematics)
 
