@@ -69,14 +69,14 @@ def test_jacobian_equals_analytic_with_the_centre_of_gravity_off_the_origin(sr10
     assert np.max(np.abs(np.asarray(jac.A - lin02.A))[2] / scale_A) > 1e-3
 
 
-def test_seed_form_leaves_out_exactly_the_rudder_inflow_terms(sr108, op02, lin02):
+def test_printed_form_leaves_out_exactly_the_rudder_inflow_terms(sr108, op02, lin02):
     """Eq. 41 as printed has only hull coefficients in F. The jacobian also has
     the rudder force's dependence on v' and r' through alpha_R. The difference
     must be that and nothing else: predicted here from finite differences of
     the model's own rudder function (one-sided in v, the gamma_neg branch the
     model takes at v = 0)."""
-    seed = linear.linearize(sr108, op02, "seed")
-    diff = np.asarray(lin02.A - seed.A)
+    printed = linear.linearize(sr108, op02, "printed")
+    diff = np.asarray(lin02.A - printed.A)
     P = sr108.params
     U = float(op02.state.u)
     n_rps = float(op02.state.n) / 60.0
@@ -99,9 +99,9 @@ def test_seed_form_leaves_out_exactly_the_rudder_inflow_terms(sr108, op02, lin02
     # The left-out terms matter: a few percent of the sway and yaw damping.
     A = np.asarray(lin02.A)
     assert abs(diff[2, 2] / A[2, 2]) > 0.05
-    assert np.allclose(np.asarray(lin02.B), np.asarray(seed.B), rtol=0, atol=1e-15)
+    assert np.allclose(np.asarray(lin02.B), np.asarray(printed.B), rtol=0, atol=1e-15)
     ev_j = np.sort(linear.eigenvalues(lin02).real)
-    ev_s = np.sort(linear.eigenvalues(seed).real)
+    ev_s = np.sort(linear.eigenvalues(printed).real)
     assert np.max(np.abs(ev_j - ev_s)) > 1e-3  # the spiral mode moves visibly
 
 
@@ -350,3 +350,11 @@ def test_cli_linearize_prints_the_control_quantities(capsys, lin02):
     w, zeta = map(float, re.search(r"omega_n = ([\d.]+) rad/s, damping ratio zeta = ([\d.]+)", out).groups())
     assert w == pytest.approx(rm.natural_frequency, abs=1e-5)
     assert zeta == pytest.approx(rm.damping_ratio, abs=1e-5)
+
+
+def test_the_old_method_name_seed_warns_and_gives_the_printed_form(sr108, op02):
+    """'seed' (the paper, in the old naming) still works, warns, and is exactly method='printed'."""
+    with pytest.warns(DeprecationWarning, match="method='printed'"):
+        old = linear.linearize(sr108, op02, "seed")
+    new = linear.linearize(sr108, op02, "printed")
+    np.testing.assert_allclose(np.asarray(old.A), np.asarray(new.A), rtol=1e-15, atol=0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import math
 
 from jaxship.cli.common import add_ship_argument, finite_float, positive_float
@@ -28,9 +29,9 @@ def add_parser(sub):
     g.add_argument("--rpm", type=positive_float, help="straight running at this shaft speed, rpm")
     p.add_argument("--turn", type=finite_float, metavar="DEG",
                    help="linearise in the steady turn at this rudder angle, degrees (at the straight-running rpm)")
-    p.add_argument("--method", choices=("jacobian", "analytic", "seed"), default="jacobian",
+    p.add_argument("--method", choices=("jacobian", "analytic", "printed", "seed"), default="jacobian",
                    help="jacobian (default, any point), analytic (eq. 40-42 with the linearised rudder), "
-                        "seed (eq. 41 as printed)")
+                        "printed (eq. 41 as printed in the paper; 'seed' is its old, deprecated name)")
     p.add_argument("--bode", metavar="FILE.png", help="write a Bode plot of rudder -> yaw rate and roll")
     p.set_defaults(func=run)
 
@@ -84,6 +85,9 @@ def run(args):
         raise ValueError(f"{where}: the equilibrium residual |[u_dot v_dot p_dot r_dot]| = {res:.3g} is above the "
                          f"tolerance {linear.RESIDUAL_TOL:g} (SI): not an equilibrium, so no linear model is "
                          "given; try another operating point")
+    if args.method == "seed":   # the old name of "printed" ("seed" meant the paper)
+        print("jaxship linearize: warning: --method seed is deprecated; use --method printed", file=sys.stderr)
+        args.method = "printed"
     lin = linear.linearize(ship, op, method=args.method)
     s = op.state
     U = math.hypot(float(s.u), float(s.v))

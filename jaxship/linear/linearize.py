@@ -23,13 +23,14 @@ Three routes give A and B:
   (prime time t' = t U / L). Valid at straight running (v = p = r = phi =
   delta = 0). Each model's header gives its M, F, G (Son & Nomoto linearises
   its rudder force about alpha_R = 0; docs/linear.md).
-* ``method="seed"``: eq. 41 as printed, i.e. linear_prime(...,
+* ``method="printed"``: eq. 41 as printed in the paper, i.e. linear_prime(...,
   include_rudder_inflow=False): for Son & Nomoto F has only the hull
   coefficients and leaves out the rudder's inflow (gamma v', c_Rr r') terms
-  that the jacobian has.
+  that the jacobian has. ``method="seed"`` (the old name, "seed" for the
+  paper) still works and warns that it is deprecated.
 
 A model without a linear_prime hook (the linear model itself) has only the
-jacobian route; asking for "analytic" or "seed" raises a ValueError naming it.
+jacobian route; asking for "analytic" or "printed" raises a ValueError naming it.
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ if TYPE_CHECKING:   # annotations only
 STATES = ("v", "p", "r", "phi", "psi")
 STATE_UNITS = ("m/s", "rad/s", "rad/s", "rad", "rad")
 INPUT = "delta"
-METHODS = ("jacobian", "analytic", "seed")
+METHODS = ("jacobian", "analytic", "printed")
+DEPRECATED_METHODS = {"seed": "printed"}   # the old name ("seed" meant the paper)
 
 
 class Linearization(NamedTuple):
@@ -89,10 +91,16 @@ def _jacobian(ship, op):
 def linearize(ship: Ship, op: OperatingPoint | None = None, method: str = "jacobian") -> Linearization:
     """A, B of eq. 39 at `op` (default: straight running at the ship's Froude
     number 0.2). method: "jacobian" (any point), "analytic" (the model's
-    linear_prime, eq. 40-42, straight running), "seed" (eq. 41 as printed).
+    linear_prime, eq. 40-42, straight running), "printed" (eq. 41 as printed).
     See the module docstring."""
+    if method in DEPRECATED_METHODS:
+        import warnings
+
+        warnings.warn(f"linearize(method={method!r}) is deprecated: use method={DEPRECATED_METHODS[method]!r}",
+                      DeprecationWarning, stacklevel=2)
+        method = DEPRECATED_METHODS[method]
     if method not in METHODS:
-        raise ValueError(f"unknown linearisation method {method!r}; choose 'jacobian', 'analytic' or 'seed'")
+        raise ValueError(f"unknown linearisation method {method!r}; choose 'jacobian', 'analytic' or 'printed'")
     if op is None:
         op = straight_running(ship, froude=0.2)
     if method == "jacobian":
