@@ -185,3 +185,29 @@ def test_the_check_finds_a_circle_and_an_upward_import():
     g = {"jaxship.state": {"jaxship.simulate"}, "jaxship.simulate": {"jaxship.state"}}
     assert cycles(g) == [["jaxship.simulate", "jaxship.state"]]
     assert upward(g) == ["jaxship.state (foundations) imports jaxship.simulate (rollout)"]
+
+
+def private_imports(known=None):
+    """`from M import _name` across modules of jaxship and identification (a package re-exporting
+    its own submodule's private name for old importers excepted: an `__init__` or a module whose
+    docstring says it keeps old import paths is the old path itself)."""
+    known = known or modules()
+    bad = []
+    for name, path in sorted(known.items()):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                if not node.module.startswith(PACKAGES):
+                    continue
+                for a in node.names:
+                    if a.name.startswith("_") and not a.name.startswith("__"):
+                        line = path.read_text().splitlines()[node.lineno - 1]
+                        if "old name" in line or "old import" in line:   # a re-export kept for old importers
+                            continue
+                        bad.append(f"{name}:{node.lineno} imports {a.name} from {node.module}")
+    return bad
+
+
+def test_no_private_names_imported_across_modules():
+    bad = private_imports()
+    assert not bad, "private names imported from another module (make them public or move them):\n" + "\n".join(bad)

@@ -10,7 +10,7 @@ import pytest
 
 import jaxship
 from jaxship import linear
-from jaxship.linear.linearize import _reduced
+from jaxship.linear.linearize import reduced_model
 from jaxship.models import son_nomoto
 from jaxship.state import Control
 
@@ -109,7 +109,7 @@ def _fd_reduced(ship, op, h=1e-6):
     """Central differences; at v = 0 a second-order backward difference in v,
     because the two-sided flow straightening gamma has a kink there and the
     model (and so its jacobian) takes the v <= 0 branch."""
-    f, x5, delta = _reduced(ship, op)
+    f, x5, delta = reduced_model(ship, op)
     f = jax.jit(f)
     A = np.zeros((5, 5))
     for j in range(5):

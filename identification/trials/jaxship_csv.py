@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from identification.trials.log import FORMAT, KNOWN_COLUMNS, TrialLog, _err, sidecar_path, validate
+from identification.trials.log import FORMAT, KNOWN_COLUMNS, TrialLog, log_error, sidecar_path, validate
 from jaxship import atomic, csvio
 from jaxship.errors import CSVFormatError, TrialLogError
 from jaxship.state import DIMENSION, SI_UNIT, UNIT_TO_SI as UNITS
@@ -73,7 +73,7 @@ def read_trial(path) -> TrialLog:
             unit = unit or SI_UNIT[dim]
             if unit not in UNITS or UNITS[unit][0] != dim:
                 ok = [u for u, (d, _) in UNITS.items() if d == dim]
-                raise _err(path, f"column {name!r}: unit {unit!r} is not a {dim} unit; use one of {ok}")
+                raise log_error(path, f"column {name!r}: unit {unit!r} is not a {dim} unit; use one of {ok}")
         units[name] = unit
     columns = {}
     for name in names:
@@ -91,13 +91,13 @@ def read_trial(path) -> TrialLog:
     meta["units"] = units
     t = columns.pop("t", None)
     if t is None:
-        raise _err(path, f"missing required column 't' (time, s); columns are {names}")
+        raise log_error(path, f"missing required column 't' (time, s); columns are {names}")
     for name, value in (meta.get("constant_inputs") or {}).items():
         if name in columns:
-            raise _err(side, f"constant_inputs[{name!r}]: the CSV also has a column {name!r}; give one or the other")
+            raise log_error(side, f"constant_inputs[{name!r}]: the CSV also has a column {name!r}; give one or the other")
         unit = side_units.get(name) or SI_UNIT[DIMENSION[name]]
         if unit not in UNITS or UNITS[unit][0] != DIMENSION[name]:
-            raise _err(side, f"units[{name!r}] = {unit!r} is not a {DIMENSION[name]} unit")
+            raise log_error(side, f"units[{name!r}] = {unit!r} is not a {DIMENSION[name]} unit")
         columns[name] = np.full(len(t), float(value) * UNITS[unit][1])
         units[name] = unit
     log = TrialLog(t, columns, meta, str(path))
@@ -118,20 +118,20 @@ def read_sidecar(side) -> dict:
     try:
         meta = json.loads(side.read_text(encoding="utf-8-sig"))
     except UnicodeDecodeError:
-        raise _err(side, "metadata is not UTF-8 text (expected a JSON sidecar)") from None
+        raise log_error(side, "metadata is not UTF-8 text (expected a JSON sidecar)") from None
     except json.JSONDecodeError as exc:
-        raise _err(side, f"metadata is not valid JSON: {exc}") from None
+        raise log_error(side, f"metadata is not valid JSON: {exc}") from None
     if not isinstance(meta, dict):
-        raise _err(side, f"metadata must be a JSON object {{...}}, got {type(meta).__name__} "
+        raise log_error(side, f"metadata must be a JSON object {{...}}, got {type(meta).__name__} "
                          f"{json.dumps(meta)[:40]}")
     if meta.get("format", FORMAT) != FORMAT:
-        raise _err(side, f"format {meta.get('format')!r} is not {FORMAT!r}")
+        raise log_error(side, f"format {meta.get('format')!r} is not {FORMAT!r}")
 
     def number(field, v, positive=False):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise _err(side, f"field {field}: {json.dumps(v)[:40]} is not a finite number")
+            raise log_error(side, f"field {field}: {json.dumps(v)[:40]} is not a finite number")
         if positive and not v > 0:
-            raise _err(side, f"field {field}: {v!r} must be > 0")
+            raise log_error(side, f"field {field}: {v!r} must be > 0")
         return float(v)
 
     def mapping(field):
@@ -139,29 +139,29 @@ def read_sidecar(side) -> dict:
         if v is None:
             return {}
         if not isinstance(v, dict):
-            raise _err(side, f"field {field!r} must be an object {{name: value}}, got {type(v).__name__}")
+            raise log_error(side, f"field {field!r} must be an object {{name: value}}, got {type(v).__name__}")
         return v
 
     for k, v in mapping("sigmas").items():
         number(f"sigmas[{k!r}]", v, positive=True)
     for k, v in mapping("initial_state").items():
         if k not in DIMENSION or k == "t":
-            raise _err(side, f"field initial_state[{k!r}]: not a state field (one of u v r x y psi p phi delta n)")
+            raise log_error(side, f"field initial_state[{k!r}]: not a state field (one of u v r x y psi p phi delta n)")
         number(f"initial_state[{k!r}]", v)
     for k, v in mapping("units").items():
         if not isinstance(v, str):
-            raise _err(side, f"field units[{k!r}]: {json.dumps(v)[:40]} is not a unit string")
+            raise log_error(side, f"field units[{k!r}]: {json.dumps(v)[:40]} is not a unit string")
     for k, v in mapping("constant_inputs").items():
         if k not in CONSTANT_INPUTS:
-            raise _err(side, f"field constant_inputs[{k!r}]: only {list(CONSTANT_INPUTS)} can be constant")
+            raise log_error(side, f"field constant_inputs[{k!r}]: only {list(CONSTANT_INPUTS)} can be constant")
         number(f"constant_inputs[{k!r}]", v)
     if meta.get("sample_rate") is not None:
         number("sample_rate", meta["sample_rate"], positive=True)
     if meta.get("rudder_input") is not None and meta["rudder_input"] not in RUDDER_INPUTS:
-        raise _err(side, f"field rudder_input: {meta['rudder_input']!r} is not one of {list(RUDDER_INPUTS)}")
+        raise log_error(side, f"field rudder_input: {meta['rudder_input']!r} is not one of {list(RUDDER_INPUTS)}")
     for k in ("name", "manoeuvre", "ship"):
         if meta.get(k) is not None and not isinstance(meta[k], str):
-            raise _err(side, f"field {k}: {json.dumps(meta[k])[:40]} is not a string")
+            raise log_error(side, f"field {k}: {json.dumps(meta[k])[:40]} is not a string")
     return meta
 
 

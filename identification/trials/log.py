@@ -125,7 +125,7 @@ class TrialLog:
         return TrialLog(self.t[keep], cols, dict(self.meta), self.path, fine)
 
 
-def _err(path, msg):
+def log_error(path, msg):
     return TrialLogError(f"{path}: {msg}")
 
 
@@ -139,31 +139,31 @@ def validate(log: TrialLog, declared_units=None):
     declared_units = declared_units or {}
     t = np.asarray(log.t, dtype=float)
     if t.size < 2:
-        raise _err(path, "a trial log needs at least two rows")
+        raise log_error(path, "a trial log needs at least two rows")
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise _err(path, f"column 't', row {bad[0] + 1}: time is missing or not finite")
+        raise log_error(path, f"column 't', row {bad[0] + 1}: time is missing or not finite")
     step = np.diff(t)
     back = np.flatnonzero(step <= 0)
     if back.size:
         i = back[0]
-        raise _err(path, f"column 't', row {i + 2}: time {t[i + 1]:g} s does not increase "
+        raise log_error(path, f"column 't', row {i + 2}: time {t[i + 1]:g} s does not increase "
                          f"(previous row {i + 1} is {t[i]:g} s); time must be strictly increasing")
     for need, options in (("rudder", ("delta_c", "delta")), ("shaft speed", ("n_c", "n"))):
         if not any(o in log.columns for o in options):
-            raise _err(path, f"missing required column: {need} input, one of {list(options)}")
+            raise log_error(path, f"missing required column: {need} input, one of {list(options)}")
     for name in (log.rudder_input, log.shaft_input):
         miss = np.flatnonzero(~np.isfinite(log.columns[name]))
         if miss.size:
-            raise _err(path, f"column {name!r}, row {miss[0] + 1}: input is missing (inputs need every sample)")
+            raise log_error(path, f"column {name!r}, row {miss[0] + 1}: input is missing (inputs need every sample)")
     if not log.channels:
-        raise _err(path, f"no measured channel: give at least one of {list(STATE_FIELDS)} besides the inputs")
+        raise log_error(path, f"no measured channel: give at least one of {list(STATE_FIELDS)} besides the inputs")
     for name, col in log.columns.items():
         if name not in DIMENSION:
             continue
         if np.isinf(col).any():
             i = int(np.flatnonzero(np.isinf(col))[0])
-            raise _err(path, f"column {name!r}, row {i + 1}: value is not finite")
+            raise log_error(path, f"column {name!r}, row {i + 1}: value is not finite")
         unit = declared_units.get(name, SI_UNIT[DIMENSION[name]])
         if unit not in ("rad", "rad/s"):
             continue
@@ -173,7 +173,7 @@ def validate(log: TrialLog, declared_units=None):
             over = np.flatnonzero(np.abs(finite) > limit)
             if over.size:
                 i = over[0]
-                raise _err(path, f"column {name!r}, row {i + 1}: {col[i]:g} {unit} is implausible for a ship "
+                raise log_error(path, f"column {name!r}, row {i + 1}: {col[i]:g} {unit} is implausible for a ship "
                                  f"(limit {limit:.3g} {unit}); the values look like degrees where {unit} is declared")
     if "psi" in log.columns:
         _check_heading(path, t, np.asarray(log.columns["psi"], dtype=float),
@@ -183,15 +183,15 @@ def validate(log: TrialLog, declared_units=None):
     if rate is not None:
         rate = float(rate)
         if not rate > 0:
-            raise _err(sidecar_path(path), f"sample_rate {rate!r} must be > 0 Hz (or null for irregular sampling)")
+            raise log_error(sidecar_path(path), f"sample_rate {rate!r} must be > 0 Hz (or null for irregular sampling)")
         median = float(np.median(step))
         if abs(median * rate - 1.0) > SAMPLE_RATE_TOLERANCE:
-            raise _err(path, f"column 't': median sample interval {median:g} s means {1 / median:.4g} Hz, "
+            raise log_error(path, f"column 't': median sample interval {median:g} s means {1 / median:.4g} Hz, "
                              f"inconsistent with the declared sample_rate {rate:g} Hz in the metadata")
     for name in log.channels:
         if name in log.meta.get("sigmas", {}):
             if not float(log.meta["sigmas"][name]) > 0:
-                raise _err(sidecar_path(path), f"sigmas[{name!r}] must be > 0")
+                raise log_error(sidecar_path(path), f"sigmas[{name!r}] must be > 0")
     return log
 
 
@@ -228,13 +228,13 @@ def _check_heading(path, t, psi, r=None, r_unit=None, psi_unit="rad"):
     finite = np.where(np.isfinite(psi), psi, 0.0)
     if psi_unit == "rad" and finite.size and np.abs(finite).max() > 100 * math.pi:
         i = int(np.argmax(np.abs(finite)))
-        raise _err(path, f"column 'psi', row {i + 1}: {psi[i]:g} rad is implausible for a heading; "
+        raise log_error(path, f"column 'psi', row {i + 1}: {psi[i]:g} rad is implausible for a heading; "
                          "the values look like degrees where rad is declared")
     tm, rate = heading_rates(t, psi)
     if rate.size and np.max(np.abs(rate)) > HEADING_RATE_LIMIT:
         k = int(np.argmax(np.abs(rate)))
         i = int(np.searchsorted(t, tm[k]))
-        raise _err(path, f"column 'psi', row {i + 1}: the heading turns at {rate[k]:.3g} rad/s over "
+        raise log_error(path, f"column 'psi', row {i + 1}: the heading turns at {rate[k]:.3g} rad/s over "
                          f"{HEADING_BASELINE_S:g} s, implausible for a ship (limit {HEADING_RATE_LIMIT:g} rad/s); "
                          "the values look like degrees where rad is declared")
     if r is None or rate.size < 3:
@@ -249,7 +249,7 @@ def _check_heading(path, t, psi, r=None, r_unit=None, psi_unit="rad"):
     slope = float(np.dot(rate, rr) / np.dot(rr, rr))
     if abs(slope) > HEADING_RATE_VS_R or (abs(slope) < 1.0 / HEADING_RATE_VS_R
                                          and np.sqrt(np.mean(rate**2)) < signal / HEADING_RATE_VS_R):
-        raise _err(path, f"columns 'psi' [{psi_unit}] and 'r' [{r_unit or 'rad/s'}]: the heading changes "
+        raise log_error(path, f"columns 'psi' [{psi_unit}] and 'r' [{r_unit or 'rad/s'}]: the heading changes "
                          f"{slope:.3g} times as fast as the yaw rate says (expected 1; about 57.3 means psi holds "
                          "degrees where rad is declared, or r rad/s where deg/s is declared; about 1/57.3 the "
                          "reverse)")

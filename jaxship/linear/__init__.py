@@ -22,7 +22,7 @@ sys.modules or `from jaxship.linear.linearize import ...`).
 
 from jaxship.linear.trim import (RESIDUAL_TOL, OperatingPoint, equilibrium, operating_point, residual, rpm_at_speed,
                                  speed_at_rpm, steady_turn, straight_running, straight_state, straight_trim)
-from jaxship.linear.linearize import (INPUT, METHODS, STATE_UNITS, STATES, Linearization, _reduced,
+from jaxship.linear.linearize import (INPUT, METHODS, STATE_UNITS, STATES, Linearization, reduced_model,
                                       analytic_prime, linearize, prime_to_si)
 from jaxship.linear.analysis import (Nomoto, RollMode, TransferFunction, eigenvalues, frequency_response,
                                      nomoto, roll_mode, step_response, transfer_function)

@@ -67,7 +67,7 @@ class Linearization(NamedTuple):
     operating_point: OperatingPoint
 
 
-def _reduced(ship, op):
+def reduced_model(ship, op):
     """f(x5, delta) -> [v_dot p_dot r_dot phi_dot psi_dot] about op, and x5, delta there."""
     s0, c0 = op.state, op.control
 
@@ -82,7 +82,7 @@ def _reduced(ship, op):
 
 @jax.jit
 def _jacobian(ship, op):
-    f, x5, delta = _reduced(ship, op)
+    f, x5, delta = reduced_model(ship, op)
     A = jax.jacfwd(f, argnums=0)(x5, delta)
     B = jax.jacfwd(f, argnums=1)(x5, delta)[:, None]
     return A, B, f(x5, delta)

@@ -88,7 +88,7 @@ class Uniform:
         return nominal * (1.0 + self.scale * e) if self.relative else nominal + self.scale * e
 
 
-def _describe(dist):
+def describe_distribution(dist):
     return {"kind": type(dist).__name__, "scale": float(dist.scale).hex(), "relative": bool(dist.relative)}
 
 
@@ -152,8 +152,8 @@ class Sampler:
 
     def spec(self) -> dict:
         return {"seed": self.seed, "ship": ship_fingerprint(self.ship), "x0": state_fingerprint(self.x0),
-                "params": {k: _describe(d) for k, d in self.params.items()},
-                "state": {k: _describe(d) for k, d in self.state.items()}}
+                "params": {k: describe_distribution(d) for k, d in self.params.items()},
+                "state": {k: describe_distribution(d) for k, d in self.state.items()}}
 
     def one(self, index):
         """Sample `index` (traceable): a dict of the drawn values, keyed as self.names."""

@@ -42,7 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxship.montecarlo.core import Sampler, _describe, exact, ship_fingerprint, state_fingerprint
+from jaxship.montecarlo.core import Sampler, describe_distribution, exact, ship_fingerprint, state_fingerprint
 from jaxship.state import STATE_FIELDS
 
 
@@ -277,7 +277,7 @@ class FitSampler(Sampler):
         spec = {"kind": "fit", "source": self.source, "seed": self.seed, "ship": ship_fingerprint(self.ship),
                 "x0": state_fingerprint(self.x0), "names": self.fit_names, "frozen": self.frozen,
                 "estimate": [exact(v) for v in self.estimate],
-                "state": {k: _describe(d) for k, d in self.state.items()}}
+                "state": {k: describe_distribution(d) for k, d in self.state.items()}}
         if self.source == "bootstrap":
             spec["rows_sha256"] = hashlib.sha256(np.ascontiguousarray(self.rows).tobytes()).hexdigest()
         else:
