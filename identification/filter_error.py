@@ -67,7 +67,9 @@ from jaxship import backends
 from jaxship.integrate import get_stepper
 from jaxship.state import STATE_FIELDS, Control
 
-from identification.losses import STATE_SCALES, OutputError, _Loss
+from identification.loss_base import Loss
+from identification.output_error import OutputError
+from identification.parameters import STATE_SCALES
 from identification.trials.prepare import PrescribedInputs
 
 # The fields forcing enters (body velocities): the default process-noise set.
@@ -195,7 +197,7 @@ def log_likelihood(e, rho, sigma, valid):
 
 # --- the loss ------------------------------------------------------------------
 
-class FilterError(_Loss):
+class FilterError(Loss):
     """Filter-error loss over one or more trial logs (see the module docstring).
 
     Arguments as OutputError's (ship, logs, free, dt, method, channels,
@@ -301,7 +303,7 @@ class FilterError(_Loss):
         """Per log of a batch, the slots (steps, M) of its samples: the state
         field, position w in the interval, sigma, validity and angle flag, and
         for each sample (in output error's row order) its node and slot."""
-        idx, pd, pn, steps = batch[:4]
+        idx, steps = batch.log_index, batch.steps
         nodes_n = steps + 1                  # the grid's nodes t_0 .. t_steps, each with an update
         per_log = []
         for i in idx:
@@ -365,7 +367,7 @@ class FilterError(_Loss):
         out = []
         for batch, lay in zip(self.base._batches, self._layouts):
             s = lay["sigma"].copy()
-            for b, i in enumerate(batch[0]):
+            for b, i in enumerate(batch.log_index):
                 p = self.base.prepared[i]
                 for c in p.channels:
                     if c["name"] in per_log[i]:
@@ -393,7 +395,7 @@ class FilterError(_Loss):
         self.compiled()
         new = copy.copy(self)
         new.data = self.data["y"]
-        new = _Loss.with_data(new, logs)
+        new = Loss.with_data(new, logs)
         new.data = {"y": new.data, "sigma": self.data["sigma"]}
         return new
 
@@ -404,7 +406,7 @@ class FilterError(_Loss):
         found = {}
         for batch, lay, s in zip(self.base._batches, self._layouts, arrays):
             s = np.asarray(s)
-            for b, i in enumerate(batch[0]):
+            for b, i in enumerate(batch.log_index):
                 p = self.base.prepared[i]
                 found[i] = {c["name"]: float(s[b][lay["valid"][b] & (lay["field"][b] == c["field"])][0])
                             for c in p.channels if len(c["y"])}
@@ -414,7 +416,7 @@ class FilterError(_Loss):
 
     # --- residuals ---
     def compiled(self):
-        """_Loss.compiled's (residuals, jacobian), with one more row per
+        """Loss.compiled's (residuals, jacobian), with one more row per
         process-noise intensity: w (z_q - lower bound), w = 1 when z_q is on
         its lower bound, else 0. The row is 0 either way (the cost is
         unchanged); at the bound it holds that direction in J^T J, as the LM
@@ -455,7 +457,8 @@ class FilterError(_Loss):
         stepper = get_stepper(self.method)
         outs = []
         for k, (batch, lay) in enumerate(zip(base._batches, self._layouts)):
-            idx, pd, pn, steps, ctrl, x0, scatter, switched = batch
+            idx = batch.log_index
+            pd, pn = batch.prescribe_delta, batch.prescribe_n
             model = PrescribedInputs(ship, pd, pn) if (pd or pn) else ship
             f = backends.get(self.backend, model).derivative(model)
             dt = self.dt
@@ -463,8 +466,7 @@ class FilterError(_Loss):
             def step(v, c, f=f):
                 return stepper(f, v, Control(c[0], c[1]), dt)
 
-            x0 = base._x0(x0, scatter, z)
-            ctrl = base._controls(ctrl, switched, ship, z)
+            x0, ctrl = base.batch_inputs(batch, ship, z)   # output error's start of each log at z
             ctrl = jnp.concatenate([ctrl, ctrl[:, -1:]], axis=1)   # node `steps`: its prediction is not used
             Y = jnp.zeros(lay["w"].shape, dtype=x0.dtype)
             for b, i in enumerate(idx):
@@ -489,7 +491,7 @@ class FilterError(_Loss):
         """Per log (index order), output `which` of filter_scan at its samples, in output error's row order."""
         parts = {}
         for batch, lay, out in zip(self.base._batches, self._layouts, outs):
-            for b, i in enumerate(batch[0]):
+            for b, i in enumerate(batch.log_index):
                 parts[i] = out[which][b][lay["node"][b], lay["slot"][b]]
         return [parts[i] for i in range(len(self.base.prepared))]
 
@@ -564,7 +566,7 @@ class FilterError(_Loss):
         res = fn(jnp.asarray(z), self.data)
         logs = {}
         for batch, (xs, Ps) in zip(self.base._batches, res):
-            for b, i in enumerate(batch[0]):
+            for b, i in enumerate(batch.log_index):
                 p = self.base.prepared[i]
                 n = p.steps + 1
                 sd = np.sqrt(np.maximum(np.diagonal(np.asarray(Ps[b]), axis1=-2, axis2=-1), 0.0))

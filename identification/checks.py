@@ -1,0 +1,24 @@
+"""Option checks shared by the losses and the workflow: a clear ParameterError
+naming the option, before anything is compiled."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def check_positive(value, name, what="must be a finite number > 0"):
+    """value as a float, or a ParameterError naming it when it is not a finite number > 0."""
+    from jaxship.errors import ParameterError
+
+    try:
+        ok = np.isfinite(float(value)) and float(value) > 0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ParameterError(f"{name} = {value!r}: {what}")
+    return float(value)
+
+
+def check_dt(dt, name="dt"):
+    """A simulation step must be a finite number > 0 (ParameterError naming it)."""
+    return check_positive(dt, name, "the simulation step must be a finite number of seconds > 0")
