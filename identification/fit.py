@@ -1,6 +1,12 @@
 """Optimisers for the losses in identification.losses.
 
     fit(problem, method="lm" | "gn" | "lbfgs" | "adam" | "optimistix-lm", ...)
+    fit(problem, method=LevenbergMarquardt(lam0=1e-2) | GaussNewton() | Optax(optax.adam(1e-3))
+                        | Optimistix(optimistix.Dogleg(rtol=1e-8, atol=1e-8)), ...)
+
+A method is a small object with one interface (FitMethod.run(problem, z0,
+settings, checkpoint, saved) -> FitResult), as optimistix has solvers; the
+names are mapped to them by method_of.
 
 Levenberg-Marquardt and Gauss-Newton are implemented here rather than taken
 whole from optimistix because a fit must show progress (tqdm: iteration,
@@ -164,17 +170,6 @@ def bound_warnings(hits) -> list:
             "model, the inputs and the free set (or fix it with --fix)" for b in hits]
 
 
-def _z_bounds(problem):
-    """Bounds of the full z: the problem's own (z_bounds, e.g. switch instants
-    within their sample intervals) when it has them, else the coefficients'
-    bounds and open nuisance parameters."""
-    if hasattr(problem, "z_bounds"):
-        return problem.z_bounds()
-    lo, hi = problem.params.z_bounds()
-    extra = problem.size - problem.params.size
-    return (np.concatenate([lo, np.full(extra, -np.inf)]), np.concatenate([hi, np.full(extra, np.inf)]))
-
-
 def _project(z, lo, hi):
     return np.clip(z, lo, hi)
 
@@ -275,12 +270,16 @@ class _Checkpoint:
         return {**state, **arrays}
 
 
-def fit(problem: Any, method: str = "lm", z0: ArrayLike | None = None, max_iter: int = MAX_ITER, tol: float = 1e-10,
-        gtol: float = 1e-8, checkpoint: str | os.PathLike | None = None, resume: bool = False,
+def fit(problem: Any, method: str | FitMethod = "lm", z0: ArrayLike | None = None, max_iter: int = MAX_ITER,
+        tol: float = 1e-10, gtol: float = 1e-8, checkpoint: str | os.PathLike | None = None, resume: bool = False,
         progress: bool = True, callback: Callable | None = None, learning_rate: float = 1e-2,
         lam0: float = 1e-3, xtol_se: float = XTOL_SE) -> FitResult:
     """Minimise 0.5 |problem.residuals(z)|^2 and return a FitResult.
 
+    method: a FitMethod (LevenbergMarquardt(), GaussNewton(), Optax(optimizer),
+    Optimistix(solver)) or one of the names in METHODS ("lm", "gn", "lbfgs",
+    "adam", "optimistix-lm"), mapped to one by method_of (lam0 and
+    learning_rate configure the named "lm" and "adam").
     z0: start (default problem.z0(): the reference parameters); checkpoint:
     file written after every iteration; resume: continue from it if present.
     callback(iteration, z, cost) is called each iteration (raise
@@ -290,23 +289,16 @@ def fit(problem: Any, method: str = "lm", z0: ArrayLike | None = None, max_iter:
     than this fraction of its conditional standard error in the last step
     (further iterations would not change any estimate by a visible amount).
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
+    solver = method_of(method, lam0=lam0, learning_rate=learning_rate)
     z0 = np.asarray(problem.z0() if z0 is None else z0, dtype=float)
     check_start(problem, z0)
     for name, v in (("max_iter", max_iter), ("tol", tol), ("gtol", gtol), ("xtol_se", xtol_se)):
         if not (isinstance(v, (int, float, np.number)) and math.isfinite(v) and v >= 0):
             raise ParameterError(f"{name} = {v!r} must be a finite number >= 0")
-    ck = _Checkpoint(checkpoint, problem, method, z0)
+    ck = _Checkpoint(checkpoint, problem, solver.name, z0)
     saved = ck.load() if resume else None
     t0 = time.perf_counter()
-    if method in ("lm", "gn"):
-        res = _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0,
-                             xtol_se)
-    elif method == "optimistix-lm":
-        res = _optimistix(problem, z0, max_iter, tol)
-    else:
-        res = _optax(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, learning_rate)
+    res = solver.run(problem, z0, Settings(max_iter, tol, gtol, progress, callback, xtol_se), ck, saved)
     res.z_start = z0 if saved is None else np.asarray(saved.get("z_start", z0))
     res.elapsed = time.perf_counter() - t0 + (saved.get("elapsed", 0.0) if saved else 0.0)
     return res
@@ -335,15 +327,11 @@ def check_start(problem, z0):
     r = np.asarray(res_fn(jnp.asarray(z0)))
     if np.all(np.isfinite(r)):
         return
-    where = []
-    if hasattr(problem, "prepared") and len(r) >= problem.n_data:
-        off = 0
-        for p in problem.prepared:
-            for c in p.channels:
-                n = len(c["y"])
-                if not np.all(np.isfinite(r[off: off + n])):
-                    where.append(f"{p.log.name}:{c['name']}")
-                off += n
+    where, off = [], 0
+    for label, n in problem.channel_rows() if len(r) >= problem.n_data else []:
+        if not np.all(np.isfinite(r[off: off + n])):
+            where.append(label)
+        off += n
     raise ParameterError("the residuals at the start are not finite (NaN or inf"
                          + (f" in {', '.join(where[:6])}" if where else "") + "): the simulation from the starting "
                          "coefficients diverges; check the starting values, dt and the logs' units and inputs")
@@ -386,10 +374,7 @@ def _nuisance_blocks(problem, H):
     initial states, switch instants) when the normal matrix H has the block-arrow
     structure they promise (no entry couples two logs' nuisance parameters;
     checked once, on the first H), else None (dense solves)."""
-    local = getattr(problem, "local_nuisance", None)
-    if local is None:
-        return None
-    blocks = [np.asarray(b, dtype=int) for b in local() if len(b)]
+    blocks = [np.asarray(b, dtype=int) for b in problem.local_nuisance() if len(b)]
     if not blocks:
         return None
     owner = np.full(H.shape[0], -1)
@@ -463,122 +448,6 @@ def _bounded_step(M, g, z, lo, hi, held, blocks):
     return _project(z + dz, lo, hi) - z
 
 
-def _least_squares(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, lam0, xtol_se):
-    res_fn, jac_fn = problem.compiled()
-    lo, hi = _z_bounds(problem)
-    if saved is not None:
-        z = np.asarray(saved["z"], dtype=float)
-        lam, nu, it = float(saved["lam"]), float(saved["nu"]), int(saved["iteration"])
-        history = list(saved["history"])
-    else:
-        z = _project(z0.copy(), lo, hi)
-        lam, nu, it, history = lam0, 2.0, 0, []
-    J, r = jac_fn(jnp.asarray(z))
-    J, r = np.asarray(J), np.asarray(r)
-    cost = 0.5 * float(r @ r)
-    blocks = _nuisance_blocks(problem, J.T @ J)
-    if not history:
-        history.append({"iteration": 0, "cost": cost, "step": 0.0, "lambda": lam, "accepted": True})
-    status, message = "max_iterations", MAX_ITER_MESSAGE.format(max_iter)
-    bar = _bar(progress, max_iter, it, f"fit {method}")
-    try:
-        with _SigintGuard() as guard:
-            while it < max_iter:
-                g = J.T @ r
-                # active set: a parameter on a bound whose gradient points out of the box stays there
-                held = ((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0))
-                if np.max(np.abs(np.where(held, 0.0, g))) < gtol:
-                    status, message = "converged", f"gradient below {gtol:g}"
-                    break
-                H = J.T @ J
-                g = np.where(held, 0.0, g)
-                if method == "lm":
-                    D = np.maximum(np.diag(H), 1e-12 * max(np.max(np.diag(H)), 1e-300))
-                    accepted, tries = False, 0
-                    while not accepted and tries < 30:
-                        dz = _bounded_step(H + lam * np.diag(D), g, z, lo, hi, held, blocks)
-                        z_new = z + dz
-                        r_new = np.asarray(res_fn(jnp.asarray(z_new)))
-                        c_new = 0.5 * float(r_new @ r_new) if np.all(np.isfinite(r_new)) else np.inf
-                        pred = -(g @ dz + 0.5 * dz @ H @ dz)
-                        rho = (cost - c_new) / pred if pred > 0 else -1.0
-                        if rho > 0:
-                            accepted = True
-                            lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
-                            nu = 2.0
-                        else:
-                            lam *= nu
-                            nu *= 2.0
-                            tries += 1
-                    if not accepted:
-                        status, message = "converged", "no damped step reduces the cost (at a minimum to precision)"
-                        break
-                else:  # Gauss-Newton with a backtracking line search
-                    step = _bounded_step(H, g, z, lo, hi, held, blocks)
-                    a, c_new = 1.0, np.inf
-                    for _ in range(30):
-                        z_new = _project(z + a * step, lo, hi)
-                        r_new = np.asarray(res_fn(jnp.asarray(z_new)))
-                        c_new = 0.5 * float(r_new @ r_new) if np.all(np.isfinite(r_new)) else np.inf
-                        if c_new <= cost:
-                            break
-                        a *= 0.5
-                    if not c_new <= cost:
-                        status, message = "converged", "no Gauss-Newton step reduces the cost"
-                        break
-                    dz = z_new - z
-                step_norm = float(np.max(np.abs(dz)))
-                # the step in standard errors: |dz_i| sqrt(H_ii) is parameter i's move over its
-                # conditional se (residuals are weighted by 1/sigma), whatever its unit: seconds
-                # of a switch instant, metres of an initial position or a relative coefficient
-                step_se = float(np.max(np.abs(dz) * np.sqrt(np.maximum(np.diag(H), 0.0))))
-                z_old_norm = float(np.max(np.abs(z)))
-                cost_old = cost
-                z = z_new
-                it += 1
-                J, r = jac_fn(jnp.asarray(z))
-                J, r = np.asarray(J), np.asarray(r)
-                cost = 0.5 * float(r @ r)
-                history.append({"iteration": it, "cost": cost, "step": step_norm, "step_se": step_se,
-                                "lambda": lam, "accepted": True})
-                ck.save(z=z, lam=lam, nu=nu, iteration=it, history=history, z_start=z0)
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(loss=f"{cost:.6g}", step=f"{step_norm:.2e}", lam=f"{lam:.1e}")
-                if callback is not None:
-                    callback(it, z, cost)
-                guard.check()
-                # a step that the damping made small says nothing about convergence: a heavily damped
-                # step (lambda >= LAM_DAMPED, Marquardt-scaled) changes the cost by little anywhere
-                if method == "lm" and lam >= LAM_DAMPED:
-                    # ... but a crawl along an ill-conditioned valley stops once it no longer moves the
-                    # estimate by a visible amount: the cost fell by less than STALL_CHI2 x the reduced
-                    # chi-square over the last STALL_WINDOW iterations (each se scaled by the misfit)
-                    if len(history) > STALL_WINDOW:
-                        fell = history[-STALL_WINDOW - 1]["cost"] - cost
-                        chi2_red = 2.0 * cost / max(len(r) - problem.size, 1)
-                        if fell <= STALL_CHI2 * max(1.0, chi2_red):
-                            status = "converged"
-                            message = (f"stalled: the cost fell by {fell:.3g} over the last {STALL_WINDOW} heavily "
-                                       f"damped iterations (lambda {lam:.3g}), under {STALL_CHI2:g} x the reduced "
-                                       "chi-square: the estimate no longer moves by a fraction of its se")
-                            break
-                    continue
-                if abs(cost_old - cost) <= tol * max(cost, 1e-300) or step_norm <= tol * (z_old_norm + tol):
-                    status, message = "converged", "relative cost change or step below tolerance"
-                    break
-                if step_se <= xtol_se:
-                    status, message = "converged", f"no parameter moved more than {xtol_se:g} of its standard error"
-                    break
-    except KeyboardInterrupt:
-        status, message = "interrupted", "stopped by the user; resume from the checkpoint"
-        ck.save(z=z, lam=lam, nu=nu, iteration=it, history=history, z_start=z0)
-    finally:
-        if bar is not None:
-            bar.close()
-    return FitResult(problem, z, cost, it, status, method, history, message=message)
-
-
 def _solve(A, b):
     try:
         return np.linalg.solve(A, b)
@@ -586,91 +455,318 @@ def _solve(A, b):
         return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
-def _optax(problem, method, z0, max_iter, tol, gtol, ck, saved, progress, callback, learning_rate):
-    import optax
+# --- fit methods: small objects with one interface ------------------------------
 
-    lo, hi = _z_bounds(problem)
-    opt = optax.lbfgs() if method == "lbfgs" else optax.adam(learning_rate)
-    data = problem.data
+@dataclass(frozen=True)
+class Settings:
+    """The stopping rules and hooks fit() hands every method."""
 
-    def cost_fn(z):
-        r = problem.residuals(z, data)
-        return 0.5 * jnp.dot(r, r)
+    max_iter: int = MAX_ITER
+    tol: float = 1e-10
+    gtol: float = 1e-8
+    progress: bool = True
+    callback: Callable | None = None
+    xtol_se: float = XTOL_SE
 
-    value_and_grad = optax.value_and_grad_from_state(cost_fn) if method == "lbfgs" else jax.value_and_grad(cost_fn)
 
-    @jax.jit
-    def step(z, state):
-        if method == "lbfgs":
-            value, grad = value_and_grad(z, state=state)
-            updates, state = opt.update(grad, state, z, value=value, grad=grad, value_fn=cost_fn)
+class FitMethod:
+    """The interface fit() calls: run(problem, z0, settings, checkpoint, saved)
+    -> FitResult. `name` is the method's word in FitResult.method, the
+    progress bar and the checkpoint's key; checkpoint (fit's _Checkpoint) has
+    save(**state); saved is the state a resumed fit starts from (None: fresh)."""
+
+    name = "method"
+
+    def run(self, problem, z0, settings: Settings, checkpoint, saved) -> FitResult:
+        raise NotImplementedError
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.name!r})"
+
+
+class _LeastSquares(FitMethod):
+    """The Python loop of LM and GN (progress, checkpoint, Ctrl-C, resume): each
+    iteration one step (propose) from the jacobian, then the stopping tests."""
+
+    damped = False   # a small step may be damping, not convergence (LM)
+    lam0 = 0.0
+
+    def propose(self, H, g, z, lo, hi, held, blocks, res_fn, cost, lam, nu):
+        """(z_new, dz, lam, nu) of an accepted step, or (None, message) when no step lowers the cost."""
+        raise NotImplementedError
+
+    def run(self, problem, z0, settings, ck, saved):
+        max_iter, tol, gtol, xtol_se = settings.max_iter, settings.tol, settings.gtol, settings.xtol_se
+        res_fn, jac_fn = problem.compiled()
+        lo, hi = problem.z_bounds()
+        if saved is not None:
+            z = np.asarray(saved["z"], dtype=float)
+            lam, nu, it = float(saved["lam"]), float(saved["nu"]), int(saved["iteration"])
+            history = list(saved["history"])
         else:
-            value, grad = value_and_grad(z)
-            updates, state = opt.update(grad, state, z)
-        z_new = jnp.clip(optax.apply_updates(z, updates), lo, hi)
-        return z_new, state, value, jnp.max(jnp.abs(grad)), jnp.max(jnp.abs(z_new - z))
+            z = _project(z0.copy(), lo, hi)
+            lam, nu, it, history = self.lam0, 2.0, 0, []
+        J, r = jac_fn(jnp.asarray(z))
+        J, r = np.asarray(J), np.asarray(r)
+        cost = 0.5 * float(r @ r)
+        blocks = _nuisance_blocks(problem, J.T @ J)
+        if not history:
+            history.append({"iteration": 0, "cost": cost, "step": 0.0, "lambda": lam, "accepted": True})
+        status, message = "max_iterations", MAX_ITER_MESSAGE.format(max_iter)
+        bar = _bar(settings.progress, max_iter, it, f"fit {self.name}")
+        try:
+            with _SigintGuard() as guard:
+                while it < max_iter:
+                    g = J.T @ r
+                    # active set: a parameter on a bound whose gradient points out of the box stays there
+                    held = ((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0))
+                    if np.max(np.abs(np.where(held, 0.0, g))) < gtol:
+                        status, message = "converged", f"gradient below {gtol:g}"
+                        break
+                    H = J.T @ J
+                    g = np.where(held, 0.0, g)
+                    step = self.propose(H, g, z, lo, hi, held, blocks, res_fn, cost, lam, nu)
+                    if step[0] is None:
+                        status, message = "converged", step[1]
+                        break
+                    z_new, dz, lam, nu = step
+                    step_norm = float(np.max(np.abs(dz)))
+                    # the step in standard errors: |dz_i| sqrt(H_ii) is parameter i's move over its
+                    # conditional se (residuals are weighted by 1/sigma), whatever its unit: seconds
+                    # of a switch instant, metres of an initial position or a relative coefficient
+                    step_se = float(np.max(np.abs(dz) * np.sqrt(np.maximum(np.diag(H), 0.0))))
+                    z_old_norm = float(np.max(np.abs(z)))
+                    cost_old = cost
+                    z = z_new
+                    it += 1
+                    J, r = jac_fn(jnp.asarray(z))
+                    J, r = np.asarray(J), np.asarray(r)
+                    cost = 0.5 * float(r @ r)
+                    history.append({"iteration": it, "cost": cost, "step": step_norm, "step_se": step_se,
+                                    "lambda": lam, "accepted": True})
+                    ck.save(z=z, lam=lam, nu=nu, iteration=it, history=history, z_start=z0)
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix(loss=f"{cost:.6g}", step=f"{step_norm:.2e}", lam=f"{lam:.1e}")
+                    if settings.callback is not None:
+                        settings.callback(it, z, cost)
+                    guard.check()
+                    # a step that the damping made small says nothing about convergence: a heavily damped
+                    # step (lambda >= LAM_DAMPED, Marquardt-scaled) changes the cost by little anywhere
+                    if self.damped and lam >= LAM_DAMPED:
+                        # ... but a crawl along an ill-conditioned valley stops once it no longer moves the
+                        # estimate by a visible amount: the cost fell by less than STALL_CHI2 x the reduced
+                        # chi-square over the last STALL_WINDOW iterations (each se scaled by the misfit)
+                        if len(history) > STALL_WINDOW:
+                            fell = history[-STALL_WINDOW - 1]["cost"] - cost
+                            chi2_red = 2.0 * cost / max(len(r) - problem.size, 1)
+                            if fell <= STALL_CHI2 * max(1.0, chi2_red):
+                                status = "converged"
+                                message = (f"stalled: the cost fell by {fell:.3g} over the last {STALL_WINDOW} "
+                                           f"heavily damped iterations (lambda {lam:.3g}), under {STALL_CHI2:g} x "
+                                           "the reduced chi-square: the estimate no longer moves by a fraction "
+                                           "of its se")
+                                break
+                        continue
+                    if abs(cost_old - cost) <= tol * max(cost, 1e-300) or step_norm <= tol * (z_old_norm + tol):
+                        status, message = "converged", "relative cost change or step below tolerance"
+                        break
+                    if step_se <= xtol_se:
+                        status, message = "converged", f"no parameter moved more than {xtol_se:g} of its standard error"
+                        break
+        except KeyboardInterrupt:
+            status, message = "interrupted", "stopped by the user; resume from the checkpoint"
+            ck.save(z=z, lam=lam, nu=nu, iteration=it, history=history, z_start=z0)
+        finally:
+            if bar is not None:
+                bar.close()
+        return FitResult(problem, z, cost, it, status, self.name, history, message=message)
 
-    z = jnp.asarray(z0)
-    state = opt.init(z)
-    it, history = 0, []
-    if saved is not None:
-        z = jnp.asarray(saved["z"])
-        leaves, tree = jax.tree.flatten(state)
-        state = jax.tree.unflatten(tree, [jnp.asarray(saved[f"leaf{i}"]).astype(jnp.asarray(l).dtype)
-                                          for i, l in enumerate(leaves)])
-        it, history = int(saved["iteration"]), list(saved["history"])
-    status, message = "max_iterations", MAX_ITER_MESSAGE.format(max_iter)
-    bar = _bar(progress, max_iter, it, f"fit {method}")
-    prev = None
-    try:
-        with _SigintGuard() as guard:
-            while it < max_iter:
-                z, state, value, gmax, stepmax = step(z, state)
-                value, gmax, stepmax = float(value), float(gmax), float(stepmax)
-                it += 1
-                history.append({"iteration": it, "cost": value, "step": stepmax, "lambda": None, "accepted": True})
-                leaves = jax.tree.leaves(state)
-                ck.save(z=np.asarray(z), iteration=it, history=history, z_start=z0,
-                        **{f"leaf{i}": np.asarray(l) for i, l in enumerate(leaves)})
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(loss=f"{value:.6g}", step=f"{stepmax:.2e}")
-                if callback is not None:
-                    callback(it, np.asarray(z), value)
-                guard.check()
-                if gmax < gtol or (prev is not None and abs(prev - value) <= tol * max(value, 1e-300)
-                                   and method == "lbfgs"):
-                    status, message = "converged", "gradient or cost change below tolerance"
-                    break
-                prev = value
-    except KeyboardInterrupt:
-        status, message = "interrupted", "stopped by the user; resume from the checkpoint"
-        leaves = jax.tree.leaves(state)
-        ck.save(z=np.asarray(z), iteration=it, history=history, z_start=z0,
-                **{f"leaf{i}": np.asarray(l) for i, l in enumerate(leaves)})
-    finally:
-        if bar is not None:
-            bar.close()
-    z = np.asarray(z)
-    cost = float(problem.cost(jnp.asarray(z)))
-    return FitResult(problem, z, cost, it, status, method, history, message=message)
+
+class LevenbergMarquardt(_LeastSquares):
+    """Levenberg-Marquardt with the scaled Marquardt damping (J^T J + lambda
+    diag(J^T J)) and Nielsen's lambda update, starting from lambda = lam0; the
+    bounds by an active set (_bounded_step), the nuisance parameters
+    eliminated log by log (_block_solve)."""
+
+    name = "lm"
+    damped = True
+
+    def __init__(self, lam0: float = 1e-3):
+        self.lam0 = float(lam0)
+
+    def propose(self, H, g, z, lo, hi, held, blocks, res_fn, cost, lam, nu):
+        D = np.maximum(np.diag(H), 1e-12 * max(np.max(np.diag(H)), 1e-300))
+        for _ in range(30):
+            dz = _bounded_step(H + lam * np.diag(D), g, z, lo, hi, held, blocks)
+            z_new = z + dz
+            r_new = np.asarray(res_fn(jnp.asarray(z_new)))
+            c_new = 0.5 * float(r_new @ r_new) if np.all(np.isfinite(r_new)) else np.inf
+            pred = -(g @ dz + 0.5 * dz @ H @ dz)
+            rho = (cost - c_new) / pred if pred > 0 else -1.0
+            if rho > 0:
+                return z_new, dz, lam * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 2.0
+            lam *= nu
+            nu *= 2.0
+        return None, "no damped step reduces the cost (at a minimum to precision)"
 
 
-def _optimistix(problem, z0, max_iter, tol):
-    import optimistix as optx
+class GaussNewton(_LeastSquares):
+    """Gauss-Newton with a backtracking line search (halving, 30 tries), the
+    bounds and nuisance parameters handled as in LevenbergMarquardt. lam0 is
+    only recorded (the history's "lambda"): a Gauss-Newton step is undamped."""
 
-    solver = optx.LevenbergMarquardt(rtol=tol, atol=tol)
+    name = "gn"
 
-    @jax.jit
-    def run(z0):
-        sol = optx.least_squares(lambda z, _: problem.residuals(z), solver, z0, max_steps=max_iter, throw=False)
-        return sol.value, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+    def __init__(self, lam0: float = 1e-3):
+        self.lam0 = float(lam0)
 
-    z, steps, ok = run(jnp.asarray(z0))
-    z = np.asarray(z)
-    cost = float(problem.cost(jnp.asarray(z)))
-    status = "converged" if bool(ok) else ("max_iterations" if int(steps) >= max_iter else "failed")
-    return FitResult(problem, z, cost, int(steps), status, "optimistix-lm",
-                     [{"iteration": int(steps), "cost": cost, "step": None, "lambda": None, "accepted": True}],
-                     message="optimistix.LevenbergMarquardt" + (
-                         "; " + MAX_ITER_MESSAGE.format(max_iter) if status == "max_iterations" else ""))
+    def propose(self, H, g, z, lo, hi, held, blocks, res_fn, cost, lam, nu):
+        step = _bounded_step(H, g, z, lo, hi, held, blocks)
+        a, c_new = 1.0, np.inf
+        for _ in range(30):
+            z_new = _project(z + a * step, lo, hi)
+            r_new = np.asarray(res_fn(jnp.asarray(z_new)))
+            c_new = 0.5 * float(r_new @ r_new) if np.all(np.isfinite(r_new)) else np.inf
+            if c_new <= cost:
+                break
+            a *= 0.5
+        if not c_new <= cost:
+            return None, "no Gauss-Newton step reduces the cost"
+        return z_new, z_new - z, lam, nu
+
+
+class Optax(FitMethod):
+    """An optax optimizer on the cost 0.5 |r|^2 (jax.value_and_grad), one
+    jitted step per iteration, the bounds by clipping. line_search: the
+    optimizer's update wants value, grad and value_fn (optax.lbfgs and the
+    other line-search methods); then a relative cost change below tol stops
+    it too (else only the gradient, gtol). Optax.lbfgs() and Optax.adam(lr)
+    are the named "lbfgs" and "adam"."""
+
+    def __init__(self, optimizer, name: str = "optax", line_search: bool = False):
+        self.optimizer, self.name, self.line_search = optimizer, name, bool(line_search)
+
+    @classmethod
+    def lbfgs(cls):
+        import optax
+        return cls(optax.lbfgs(), name="lbfgs", line_search=True)
+
+    @classmethod
+    def adam(cls, learning_rate: float = 1e-2):
+        import optax
+        return cls(optax.adam(learning_rate), name="adam")
+
+    def run(self, problem, z0, settings, ck, saved):
+        import optax
+
+        max_iter, tol, gtol = settings.max_iter, settings.tol, settings.gtol
+        lo, hi = problem.z_bounds()
+        opt, line_search = self.optimizer, self.line_search
+        data = problem.data
+
+        def cost_fn(z):
+            r = problem.residuals(z, data)
+            return 0.5 * jnp.dot(r, r)
+
+        value_and_grad = optax.value_and_grad_from_state(cost_fn) if line_search else jax.value_and_grad(cost_fn)
+
+        @jax.jit
+        def step(z, state):
+            if line_search:
+                value, grad = value_and_grad(z, state=state)
+                updates, state = opt.update(grad, state, z, value=value, grad=grad, value_fn=cost_fn)
+            else:
+                value, grad = value_and_grad(z)
+                updates, state = opt.update(grad, state, z)
+            z_new = jnp.clip(optax.apply_updates(z, updates), lo, hi)
+            return z_new, state, value, jnp.max(jnp.abs(grad)), jnp.max(jnp.abs(z_new - z))
+
+        z = jnp.asarray(z0)
+        state = opt.init(z)
+        it, history = 0, []
+        if saved is not None:
+            z = jnp.asarray(saved["z"])
+            leaves, tree = jax.tree.flatten(state)
+            state = jax.tree.unflatten(tree, [jnp.asarray(saved[f"leaf{i}"]).astype(jnp.asarray(l).dtype)
+                                              for i, l in enumerate(leaves)])
+            it, history = int(saved["iteration"]), list(saved["history"])
+        status, message = "max_iterations", MAX_ITER_MESSAGE.format(max_iter)
+        bar = _bar(settings.progress, max_iter, it, f"fit {self.name}")
+        prev = None
+        try:
+            with _SigintGuard() as guard:
+                while it < max_iter:
+                    z, state, value, gmax, stepmax = step(z, state)
+                    value, gmax, stepmax = float(value), float(gmax), float(stepmax)
+                    it += 1
+                    history.append({"iteration": it, "cost": value, "step": stepmax, "lambda": None,
+                                    "accepted": True})
+                    leaves = jax.tree.leaves(state)
+                    ck.save(z=np.asarray(z), iteration=it, history=history, z_start=z0,
+                            **{f"leaf{i}": np.asarray(l) for i, l in enumerate(leaves)})
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix(loss=f"{value:.6g}", step=f"{stepmax:.2e}")
+                    if settings.callback is not None:
+                        settings.callback(it, np.asarray(z), value)
+                    guard.check()
+                    if gmax < gtol or (prev is not None and abs(prev - value) <= tol * max(value, 1e-300)
+                                       and line_search):
+                        status, message = "converged", "gradient or cost change below tolerance"
+                        break
+                    prev = value
+        except KeyboardInterrupt:
+            status, message = "interrupted", "stopped by the user; resume from the checkpoint"
+            leaves = jax.tree.leaves(state)
+            ck.save(z=np.asarray(z), iteration=it, history=history, z_start=z0,
+                    **{f"leaf{i}": np.asarray(l) for i, l in enumerate(leaves)})
+        finally:
+            if bar is not None:
+                bar.close()
+        z = np.asarray(z)
+        cost = float(problem.cost(jnp.asarray(z)))
+        return FitResult(problem, z, cost, it, status, self.name, history, message=message)
+
+
+class Optimistix(FitMethod):
+    """An optimistix least-squares solver in one jitted call (no progress bar,
+    checkpoint or resume): a cross-check of the Python loop. solver None:
+    optimistix.LevenbergMarquardt(rtol=tol, atol=tol), the named "optimistix-lm"."""
+
+    def __init__(self, solver=None, name: str | None = None):
+        self.solver = solver
+        self.name = name or ("optimistix-lm" if solver is None else f"optimistix-{type(solver).__name__}")
+
+    def run(self, problem, z0, settings, ck, saved):
+        import optimistix as optx
+
+        max_iter, tol = settings.max_iter, settings.tol
+        solver = self.solver if self.solver is not None else optx.LevenbergMarquardt(rtol=tol, atol=tol)
+
+        @jax.jit
+        def run(z0):
+            sol = optx.least_squares(lambda z, _: problem.residuals(z), solver, z0, max_steps=max_iter, throw=False)
+            return sol.value, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+
+        z, steps, ok = run(jnp.asarray(z0))
+        z = np.asarray(z)
+        cost = float(problem.cost(jnp.asarray(z)))
+        status = "converged" if bool(ok) else ("max_iterations" if int(steps) >= max_iter else "failed")
+        return FitResult(problem, z, cost, int(steps), status, self.name,
+                         [{"iteration": int(steps), "cost": cost, "step": None, "lambda": None, "accepted": True}],
+                         message=f"optimistix.{type(solver).__name__}" + (
+                             "; " + MAX_ITER_MESSAGE.format(max_iter) if status == "max_iterations" else ""))
+
+
+def method_of(method, lam0: float = 1e-3, learning_rate: float = 1e-2) -> FitMethod:
+    """The FitMethod for fit()'s `method`: a FitMethod as it is, or a name in
+    METHODS ("lm" -> LevenbergMarquardt(lam0), "gn" -> GaussNewton(),
+    "lbfgs" -> Optax.lbfgs(), "adam" -> Optax.adam(learning_rate),
+    "optimistix-lm" -> Optimistix())."""
+    if isinstance(method, FitMethod):
+        return method
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
+    return {"lm": lambda: LevenbergMarquardt(lam0), "gn": lambda: GaussNewton(lam0), "lbfgs": Optax.lbfgs,
+            "adam": lambda: Optax.adam(learning_rate), "optimistix-lm": Optimistix}[method]()
