@@ -398,20 +398,23 @@ class OutputError(Loss):
 
     def simulate_all(self, z):
         """Per log, its Trajectory at z (t from 0, on the log's own grid; the
-        controls as simulated, the switch-rebuilt rudder rate included)."""
+        controls as simulated, the switch-rebuilt rudder rate included). Log by
+        log through the same path as the residuals, not vmapped (a plain
+        rollout, as a user would run it)."""
         z = jnp.asarray(np.asarray(z, dtype=float))
-        states = self._states(z)
-        ship = self.params.ship_at(z[: self.params.size])
-        controls = {}
+        zc = z[: self.params.size]
+        ship = self.params.ship_at(zc)
+        out = {}
         for batch in self._batches:
-            _, ctrl = self.batch_inputs(batch, ship, z)
+            simulate_log, start = self._log_simulation(batch), self._log_start(batch)
+            zl = self._local_z(batch, z)
             for b, i in enumerate(batch.log_index):
-                controls[i] = ctrl[b]
-        out = []
-        for i, p in enumerate(self.prepared):
-            out.append(jaxship.Trajectory(jnp.arange(p.steps + 1) * p.dt, State.from_vector(states[i][: p.steps + 1]),
-                                          Control.from_vector(controls[i][: p.steps])))
-        return out
+                inputs = jax.tree.map(lambda a, b=b: jnp.asarray(a[b]), batch.inputs)
+                n = self.prepared[i].steps
+                x = simulate_log(zc, zl[b], inputs)[: n + 1]
+                out[i] = jaxship.Trajectory(jnp.arange(n + 1) * self.dt, State.from_vector(x),
+                                            Control.from_vector(start(ship, zl[b], inputs)[1][:n]))
+        return [out[i] for i in range(len(self.prepared))]
 
     def with_params(self, ship=None, free=None, logs=None, priors=None):
         """A copy with another ship / free set / logs (same dt, method, initial-state choice)."""
