@@ -63,6 +63,7 @@ from jaxship.errors import JaxshipError, ParameterError
 if TYPE_CHECKING:   # annotations only
     from jax.typing import ArrayLike
 
+# the method names fit() accepts; method_of maps each to its FitMethod object
 METHODS = ("lm", "gn", "lbfgs", "adam", "optimistix-lm")
 
 # converged: a tolerance was met; max_iterations: stopped at the iteration
