@@ -4,7 +4,7 @@ path (residuals, block jacobian, predict, simulate_all agree on one
 problem with estimated initial states and switch instants); named batch
 structures; fit methods as objects with one interface."""
 
-import math
+import importlib
 from pathlib import Path
 
 import jax.numpy as jnp
@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 import identification as idf
-from identification import fit as fit_mod
 from identification import losses
 from identification.trials import read_trial
 
+fit_mod = importlib.import_module("identification.fit")   # the module (identification.fit is also the function)
+
 DATA = Path(__file__).resolve().parents[1] / "datasets" / "sr108"
-DEG = math.pi / 180.0
 FREE = ["Y_v", "N_r"]
 
 # every name identification.losses exported before the split (and the modules that now own them)
@@ -31,7 +31,6 @@ OLD_NAMES = {"STATE_SCALES": "parameters", "redundant_terms": "parameters", "fre
 
 
 def test_every_old_name_imports_from_losses_and_is_the_owning_modules():
-    import importlib
     for name, owner in OLD_NAMES.items():
         module = importlib.import_module(f"identification.{owner}")
         assert getattr(losses, name) is getattr(module, name), name
