@@ -62,7 +62,8 @@ def test_output_error_simulates_a_log_by_one_path(switched):
     res_fn, jac_fn = problem.compiled()
     r = np.asarray(res_fn(jnp.asarray(z)))
     J, r_jac = (np.asarray(a) for a in jac_fn(jnp.asarray(z)))
-    np.testing.assert_array_equal(r, r_jac)                      # the same function, traced twice
+    # the same function, compiled twice (alone and under jacfwd): equal to rounding
+    np.testing.assert_allclose(r, r_jac, rtol=1e-12, atol=1e-12)
     preds = problem.predict(z)
     trajs = problem.simulate_all(z)
     off = 0
