@@ -23,9 +23,9 @@ Every name this module exported before the split is still importable from it.
 from __future__ import annotations
 
 from identification.checks import check_dt, check_positive
-from identification.equation_error import EquationError, _fill, _rudder_angle, smooth_derivative
+from identification.equation_error import EquationError, _fill, _rudder_angle, smooth_derivative  # noqa: F401
 from identification.initial_state import ESTIMABLE_INITIAL, initial_fields
-from identification.loss_base import Loss, _Loss
+from identification.loss_base import Loss, _Loss  # noqa: F401  (_Loss: the old name)
 from identification.multiple_shooting import MultipleShooting
 from identification.output_error import Batch, LogInputs, OutputError
 from identification.parameters import (
@@ -37,8 +37,6 @@ __all__ = ["Loss", "OutputError", "MultipleShooting", "EquationError", "FilterEr
            "free_names", "relative_prior", "redundant_terms", "initial_fields", "check_positive", "check_dt",
            "smooth_derivative", "STATE_SCALES", "ESTIMABLE_INITIAL", "OPEN_INSET", "Batch", "LogInputs",
            "PreparedLog", "PrescribedInputs"]
-
-_ = (_Loss, _fill, _rudder_angle)   # old private names, still importable from here
 
 
 def __getattr__(name):
