@@ -20,5 +20,8 @@ def check_positive(value, name, what="must be a finite number > 0"):
 
 
 def check_dt(dt, name="dt"):
-    """A simulation step must be a finite number > 0 (ParameterError naming it)."""
-    return check_positive(dt, name, "the simulation step must be a finite number of seconds > 0")
+    """A simulation step must be a finite number of seconds > 0: the one time-step check
+    (jaxship.checks.valid_dt; ParameterError naming it)."""
+    from jaxship.checks import valid_dt
+
+    return float(valid_dt(dt, name))

@@ -26,6 +26,7 @@ import numpy as np
 
 from identification.loss_base import Loss
 from identification.parameters import ParameterSet, free_names
+from identification.trials.inputs import replay_steering
 from jaxship.state import Control, State
 
 
@@ -68,8 +69,8 @@ class EquationError(Loss):
                 raise ValueError(f"{log.path or log.name}: equation-error needs measured {list(self.NEED)}; "
                                  f"missing {missing} (use output-error instead)")
             t = log.t
-            sm = {c: smooth_derivative(t, _fill(t, log.columns[c]), window) for c in self.NEED}
-            delta = _rudder_angle(log, ship)
+            sm = {c: smooth_derivative(t, fill_gaps(t, log.columns[c]), window) for c in self.NEED}
+            delta = rudder_angle(log, ship)
             n = log.columns["n"] if "n" in log.columns else log.columns["n_c"]
             zeros = np.zeros_like(t)
             st = np.stack([sm["u"][0], sm["v"][0], sm["r"][0], zeros, zeros, zeros, sm["p"][0], sm["phi"][0],
@@ -97,23 +98,15 @@ class EquationError(Loss):
         return ((pred - self.rates) / self.scale).ravel()
 
 
-def _fill(t, y):
+def fill_gaps(t, y):
+    """y with its non-finite samples filled by linear interpolation in t."""
     ok = np.isfinite(y)
     return np.interp(t, t[ok], y[ok])
 
 
-def _rudder_angle(log, ship):
+def rudder_angle(log, ship):
+    """The log's measured rudder angle, or, where it has only the command, the command replayed
+    through the one steering machine (jaxship.actuators, exact: identification.trials.inputs)."""
     if "delta" in log.columns and np.isfinite(log.columns["delta"]).all():
         return np.asarray(log.columns["delta"], dtype=float)
-    # replay the commanded rudder through the steering machine (Euler, sub-stepped)
-    P = {k: float(ship.params[k]) for k in ("delta_max", "delta_dot_max", "T_rudder")}
-    dc = np.clip(np.asarray(log.columns["delta_c"], dtype=float), -P["delta_max"], P["delta_max"])
-    out = np.zeros_like(dc)
-    d = 0.0
-    for i in range(len(dc)):
-        out[i] = d
-        if i + 1 < len(dc):
-            h = (log.t[i + 1] - log.t[i]) / 20
-            for _ in range(20):
-                d += h * min(max((dc[i] - d) / P["T_rudder"], -P["delta_dot_max"]), P["delta_dot_max"])
-    return out
+    return replay_steering(log.t, log.columns["delta_c"], ship, 0.0)

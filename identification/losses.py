@@ -23,7 +23,7 @@ Every name this module exported before the split is still importable from it.
 from __future__ import annotations
 
 from identification.checks import check_dt, check_positive
-from identification.equation_error import EquationError, _fill, _rudder_angle, smooth_derivative  # noqa: F401
+from identification.equation_error import EquationError, smooth_derivative
 from identification.initial_state import ESTIMABLE_INITIAL, initial_fields
 from identification.loss_base import Loss, _Loss  # noqa: F401  (_Loss: the old name)
 from identification.multiple_shooting import MultipleShooting

@@ -26,7 +26,7 @@ OLD_NAMES = {"STATE_SCALES": "parameters", "redundant_terms": "parameters", "fre
              "check_positive": "checks", "check_dt": "checks", "ESTIMABLE_INITIAL": "initial_state",
              "initial_fields": "initial_state", "_Loss": "loss_base", "OutputError": "output_error",
              "MultipleShooting": "multiple_shooting", "smooth_derivative": "equation_error",
-             "EquationError": "equation_error", "_fill": "equation_error", "_rudder_angle": "equation_error",
+             "EquationError": "equation_error",
              "FilterError": "filter_error", "PreparedLog": "trials.prepare", "PrescribedInputs": "trials.prepare"}
 
 
