@@ -89,8 +89,8 @@ def test_kvlcc2_dat_errors(tmp_path, content, needle):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--dt", "0"], r"dt \(--dt\) = 0.0"),
-    (["--dt", "-0.5"], r"dt \(--dt\) = -0.5"),
+    (["--dt", "0"], r"dt \(--dt\) must be > 0 s .*got 0.0"),    # the one time-step check (jaxship.checks)
+    (["--dt", "-0.5"], r"dt \(--dt\) must be > 0 s .*got -0.5"),
     (["--duration", "-5"], r"duration \(--duration\) = -5.0"),
     (["--max-iter", "-1"], "max_iter"),
     (["--start-offset", "1.5"], "start_offset"),
