@@ -7,6 +7,7 @@ import math
 
 from jaxship import atomic
 from jaxship.cli.common import add_ship_argument, finite_float, nonnegative_float, positive_float, seed
+from jaxship.manoeuvres import registry
 
 HELP = """\
 Run a standard manoeuvre and print its metrics (angles in degrees, lengths in m
@@ -18,7 +19,7 @@ and a plot.
   jaxship manoeuvre sr108 turning --rudder 35 --both-sides   both sides in one report, and their difference
   jaxship manoeuvre sr108-mss zigzag 20/20               zigzag delta/psi
   jaxship manoeuvre sr108 imo --fn 0.2 --json imo.json   the whole IMO set
-  jaxship manoeuvre sr108 pullout | spiral | reverse-spiral | initial | stopping
+  jaxship manoeuvre sr108 pullout | spiral | reverse-spiral | initial | stopping | williamson
   jaxship manoeuvre sr108 turning --current 1.5/90       turning in a current (the circle drifts)
   jaxship manoeuvre sr108 zigzag 10/10 --wind 20/90      zigzag in a beam wind (Isherwood loads)
   jaxship manoeuvre sr108 course-keeping --sea 3/10/45   autopilot statistics in a sea state
@@ -37,7 +38,8 @@ has reached the switch angle. rk4, dt 0.1 s by default. See docs/manoeuvres.md.
 A commanded rudder beyond the ship's limit is capped, and the output says so.
 """
 
-KINDS = ("turning", "zigzag", "pullout", "spiral", "reverse-spiral", "initial", "stopping", "imo", "course-keeping")
+# the registered manoeuvres (jaxship.manoeuvres.registry), then the two that are not one trial
+KINDS = registry.names() + ("imo", "course-keeping")
 
 
 def add_parser(sub):
@@ -46,7 +48,9 @@ def add_parser(sub):
     add_ship_argument(p)
     p.add_argument("kind", choices=KINDS, help="the manoeuvre")
     p.add_argument("spec", nargs="?", help="zigzag rudder/switch angles in deg, e.g. 10/10 or 20/20")
-    p.add_argument("--rudder", type=finite_float, help="rudder angle, deg (turning 35, initial 10, pullout 20)")
+    rudders = ", ".join(f"{m.name} {m.defaults['rudder']:g}" for m in registry.all_manoeuvres()
+                        if "rudder" in m.defaults)
+    p.add_argument("--rudder", type=finite_float, help=f"rudder angle, deg ({rudders})")
     p.add_argument("--side", choices=("starboard", "port"), default="starboard",
                    help="turning side, or zigzag first rudder side (default starboard)")
     p.add_argument("--both-sides", action="store_true",
@@ -67,6 +71,8 @@ def add_parser(sub):
     p.add_argument("--sea", metavar="HS/TP/FROM", help="sea state: Hs m / Tp s / compass deg the waves come from")
     p.add_argument("--seed", type=seed, default=0, help="seed of the wave and gust realisations, 0 .. 2**32-1 (default 0)")
     p.add_argument("--rrd", action="store_true", help="course-keeping: add rudder-roll damping to the autopilot")
+    for flag, kw in registry.cli_options():   # the manoeuvres' own options, from the registry
+        p.add_argument(flag, **kw)
     p.add_argument("--json", metavar="FILE.json", help="write the metrics (or the IMO report) as JSON")
     p.add_argument("--csv", metavar="FILE.csv", help="write the trajectory as CSV")
     p.add_argument("--plot", metavar="FILE.png", help="draw the trial's plot (imo: FILE_*.png for each trial)")
@@ -129,7 +135,6 @@ def run(args):
     from jaxship.plots import manoeuvres as plots
 
     ship = jaxship.load_ship(args.ship)
-    side = 1.0 if args.side == "starboard" else -1.0
     if args.kind == "imo":
         x0, rpm = _approach(ship, args, default_steady=True)
         rep = imo.report(ship, x0=x0, n=rpm, dt=args.dt or M.DEFAULT_DT, method=args.method)
@@ -147,83 +152,42 @@ def run(args):
             print(f"wrote {args.csv} (starboard turning circle)")
         return 0
 
-    if args.kind == "stopping" and not M.supports_astern(ship):
-        print(f"jaxship manoeuvre: stopping not evaluated: {M.astern_reason(ship)}")
+    man = None if args.kind == "course-keeping" else registry.get(args.kind)
+    reason = None if man is None else man.reason_unsupported(ship)
+    if reason is not None:
+        print(f"jaxship manoeuvre: {args.kind} not evaluated: {reason}")
         if args.json:
-            atomic.write_json(args.json, {"ship": ship.name, "manoeuvre": "stopping", "status": "not evaluated",
-                                          "reason": M.astern_reason(ship)})
+            atomic.write_json(args.json, {"ship": ship.name, "manoeuvre": args.kind, "status": "not evaluated",
+                                          "reason": reason})
         return 3
 
     env = _environment(args)
     if args.kind == "course-keeping":
         return _course_keeping(ship, args, env)
-    if env is not None and args.kind not in ("turning", "initial", "zigzag"):
-        raise ValueError(f"--current/--wind/--sea apply to turning, initial, zigzag and course-keeping, "
+    if env is not None and not man.environment:
+        with_env = [m.name for m in registry.all_manoeuvres() if m.environment] + ["course-keeping"]
+        raise ValueError(f"--current/--wind/--sea apply to {', '.join(with_env[:-1])} and {with_env[-1]}, "
                          f"not to {args.kind}")
     x0, rpm = _approach(ship, args, default_steady=False)
     from jaxship import checks
 
     checks.check_rpm(ship, rpm, "--rpm")
-    dt = args.dt or (0.5 if "spiral" in args.kind else M.DEFAULT_DT)
-    common = dict(x0=x0, n=rpm, dt=dt, execute_time=args.execute, method=args.method)
     U0 = float(x0.u)
+    st = registry.settings(args.kind, ship, **_options(args, man, U0))
+    dt = st["dt"]
+    common = dict(x0=x0, n=rpm, dt=dt, execute_time=args.execute, method=args.method)
     head = f"{ship.name}: {args.kind}"
     fig_path = args.plot
     if args.both_sides and args.kind != "turning":
         raise ValueError(f"--both-sides applies to turning (the imo report always runs both sides), not to {args.kind}")
     if args.both_sides:
         return _turning_both_sides(ship, args, env, common, U0, rpm, dt)
-    if args.kind in ("turning", "initial"):
-        rudder = args.rudder if args.rudder is not None else (35.0 if args.kind == "turning" else 10.0)
-        duration = args.duration or (1200.0 if args.kind == "turning" else 200.0)
-        traj = M.turning(ship, rudder, duration=duration, side=side, env=env, **common)
-        if args.kind == "turning":
-            m = metrics.turning_metrics(traj, ship, args.execute)
-        else:
-            m = metrics.initial_turning_metrics(traj, 10.0, args.execute, ship)
-        head += f" {abs(rudder):g} deg {args.side if rudder >= 0 else _OTHER[args.side]}"
-        if fig_path:
-            if args.kind == "turning":
-                plots.turning_plot(traj, m, ship, fig_path, title=_titled(head, env), execute_time=args.execute)
-            else:
-                plots.histories_plot(traj, fig_path, title=_titled(head, env))
-    elif args.kind == "zigzag":
-        spec = args.spec or "10/10"
-        try:
-            d, s = (float(a) for a in spec.split("/"))
-        except ValueError:
-            raise ValueError(f"zigzag spec {spec!r}: give rudder/switch angles in degrees, e.g. 10/10") from None
-        duration = args.duration or 600.0
-        traj = M.zigzag(ship, d, s, duration=duration, first_side=side, env=env, **common)
-        m = metrics.zigzag_metrics(traj, s, side, args.execute, ship=ship)
-        head += f" {d:g}/{s:g} {args.side} first"
-        if fig_path:
-            plots.zigzag_plot(traj, s, m, fig_path, title=_titled(head, env), execute_time=args.execute)
-    elif args.kind == "pullout":
-        rudder = args.rudder if args.rudder is not None else 20.0
-        turn = 600.0
-        traj = M.pull_out(ship, rudder, turn_time=turn, duration=args.duration, side=side, **common)
-        m = metrics.pull_out_metrics(traj, args.execute + turn)
-        head += f" from {rudder:g} deg {args.side}"
-        if fig_path:
-            plots.histories_plot(traj, fig_path, title=head)
-    elif args.kind == "spiral":   # the two spiral branches differ only in runner, metric and hold (deliberate)
-        hold = args.hold or 500.0
-        traj, angles = M.spiral(ship, hold_time=hold, **common)
-        m = metrics.spiral_metrics(traj, angles, hold, args.execute)
-        if fig_path:
-            plots.spiral_plot(m, None, fig_path, title=head)
-    elif args.kind == "reverse-spiral":
-        hold = args.hold or 300.0
-        traj, rates = M.reverse_spiral(ship, hold_time=hold, **common)
-        m = metrics.reverse_spiral_metrics(traj, rates, hold, args.execute)
-        if fig_path:
-            plots.spiral_plot(None, m, fig_path, title=head)
-    else:  # stopping with a model that has astern thrust
-        traj = M.stopping(ship, duration=args.duration or 1200.0, **common)
-        m = metrics.stopping_metrics(traj, args.execute, ship)
-        if fig_path:
-            plots.histories_plot(traj, fig_path, title=head)
+    traj = man.run(ship, x0, rpm, st, env=env)
+    m = man.metrics(traj, ship, st)
+    if man.title is not None:
+        head += man.title(st, args.side)
+    if fig_path:
+        plots.plot_manoeuvre(args.kind, traj, m, ship, fig_path, title=_titled(head, env), settings=st)
 
     m = metrics.to_python(m)
     print(f"{head}; start u = {U0:.4g} m/s, {rpm:g} rpm; {args.method} dt = {dt:g} s")
@@ -253,6 +217,14 @@ def run(args):
         track_with_environment(traj, env, title=head, path=track_path)
         print(f"  wrote {track_path}")
     return 0
+
+
+def _options(args, man, U0):
+    """The registry settings' options from the command line (None: the manoeuvre's default)."""
+    side = 1.0 if args.side == "starboard" else -1.0
+    own = {dest: getattr(args, dest) for dest in registry.option_dests(man)}
+    return dict(rudder=args.rudder, spec=args.spec, side=side, execute_time=args.execute, duration=args.duration,
+                dt=args.dt, hold=args.hold, method=args.method, u0=U0, **own)
 
 
 def _environment_label(env):

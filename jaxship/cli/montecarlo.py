@@ -14,7 +14,10 @@ from jaxship import csvio
 from jaxship.cli.common import add_open_loop_options, nonnegative_float, positive_float, seed, ship_help, step_count
 from jaxship.state import STATE_UNITS
 
-KINDS = ("turning", "zigzag", "pullout", "spiral", "reverse-spiral", "initial", "stopping", "imo")
+from jaxship.manoeuvres import registry
+
+# the registered manoeuvres (jaxship.manoeuvres.registry), then the IMO set
+KINDS = registry.names() + ("imo",)
 
 HELP = """\
 Draw --n samples of the ship's coefficients, run each, and summarise.
@@ -34,7 +37,8 @@ prime coefficients are non-dimensional), state:u [m/s], final_u [m/s] ...
 final_n [rpm].
 
 With --manoeuvre KIND (turning, zigzag, pullout, spiral, reverse-spiral,
-initial, stopping, imo; the options and defaults of `jaxship manoeuvre`):
+initial, stopping, imo, and every other registered manoeuvre; the options and
+defaults of `jaxship manoeuvre`):
 each sample runs the manoeuvre and its metrics inside the compiled chunk.
 --out gets the drawn values and every scalar metric; it prints the median
 and the 95% band of the main metrics and, where IMO MSC.137(76) has a
@@ -86,6 +90,8 @@ def add_parser(sub):
                    help="--manoeuvre: time the rudder is ordered, s (>= 0)")
     p.add_argument("--hold", type=float, default=None, help="--manoeuvre spirals: hold time per step, s")
     p.add_argument("--method", choices=("rk4", "euler"), default="rk4", help="integrator (default rk4)")
+    for flag, kw in registry.cli_options():   # the manoeuvres' own options, from the registry
+        p.add_argument(flag, **kw)
     p.add_argument("--track-points", type=int, default=201, help="--manoeuvre: track samples kept per run (201)")
     p.add_argument("--seed", type=seed, default=0, help="random seed, 0 .. 2**32-1 (default 0)")
     p.add_argument("--chunk", type=int, default=None,
@@ -289,10 +295,12 @@ def _manoeuvre(args, ship, sampler, out, source, pindex):
 
     from jaxship import montecarlo as mc
 
+    man = None if args.manoeuvre == "imo" else registry.get(args.manoeuvre)
+    own = {} if man is None else {dest: getattr(args, dest) for dest in registry.option_dests(man)}
     fn = mc.manoeuvre_metric(args.manoeuvre, ship, rudder=args.rudder, spec=args.spec, side=args.side,
                              rpm=args.rpm, steady=args.steady, u0=args.u0, dt=args.dt, duration=args.duration,
                              execute_time=args.execute, hold=args.hold, method=args.method,
-                             track_points=args.track_points)
+                             track_points=args.track_points, **own)
     chunk = args.chunk or (25 if args.manoeuvre == "imo" else 200)
     res = mc.run(fn, sampler, n=args.n, chunk_size=chunk, out_dir=args.out_dir, progress=True,
                  label=f"manoeuvre {args.manoeuvre}")
@@ -304,7 +312,9 @@ def _manoeuvre(args, ship, sampler, out, source, pindex):
     print(f"{ship.name}: {args.manoeuvre} x {args.n} samples ({source}) "
           f"({len(res.computed)} of {res.n_chunks} chunks computed now)")
     _report_recomputed(res)
-    order = [k for k in MAIN_METRICS if k in mb] + [k for k in mb if k not in MAIN_METRICS and args.manoeuvre == "imo"]
+    # the metrics the manoeuvre names for its summary (registry); imo: the main ones, then all others
+    main = MAIN_METRICS if man is None else man.summary_metrics
+    order = [k for k in main if k in mb] + [k for k in mb if k not in main and man is None]
     if order:
         print(f"  {'metric':28s} {'median':>11s} {'95% band':>25s} {'finite':>8s}")
     for k in order:
@@ -344,8 +354,10 @@ def _manoeuvre(args, ship, sampler, out, source, pindex):
             if (~bad).any():
                 mcplots.fan_chart(outputs["track"], f"{prefix}_fan.png", title=title, finite=~bad)
                 print(f"  wrote {prefix}_fan.png")
+            # with IMO criteria their panels; without, the manoeuvre's own metrics (registry)
+            names = None if man is None or probs else [k for k in man.histogram_metrics if k in metrics][:6]
             mcplots.metric_histograms(metrics, outputs["imo"], f"{prefix}_metrics.png", criteria=fn.criteria,
-                                      title=title)
+                                      title=title, names=names)
             print(f"  wrote {prefix}_metrics.png")
     return _nonfinite_exit(bad, res.samples, args)
 

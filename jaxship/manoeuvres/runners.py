@@ -39,8 +39,6 @@ import numpy as np
 from jaxship import models
 from jaxship.errors import StateError
 from jaxship.linear.trim import speed_at_rpm, straight_state as _straight_state
-from jaxship.manoeuvres.controllers import (pull_out_controller, reverse_spiral_controller, spiral_controller,
-                                            stopping_controller, turning_controller, zigzag_controller)
 from jaxship.simulate import check_finite, simulate
 from jaxship.state import State, Trajectory
 
@@ -107,7 +105,7 @@ def _batch_shape(tree):
 @partial(jax.jit, static_argnames=("kind", "dt", "steps", "method", "batched"))
 def _run_jit(kind, ship, x0, args, fixed, dt, steps, method, batched, env=None):
     def one(ship, x0, args, cs0=None):
-        ctrl, own = _FACTORIES[kind](*fixed, *args)
+        ctrl, own = _factory(kind)(*fixed, *args)
         return simulate(ship, x0, ctrl, dt=dt, steps=steps, method=method,
                         controller_state=own if cs0 is None else cs0, check=False, env=env)
 
@@ -119,7 +117,7 @@ def _run_jit(kind, ship, x0, args, fixed, dt, steps, method, batched, env=None):
     # The controller's initial state comes out of its own vmap, so every leaf is batched from
     # the start: otherwise the scan's batching rule finds the state batched only after a first
     # pass and batches the whole (checkpointed) step a second time, which doubled the trace.
-    cs0 = jax.vmap(lambda a: _FACTORIES[kind](*fixed, *a)[1])(args)
+    cs0 = jax.vmap(lambda a: _factory(kind)(*fixed, *a)[1])(args)
     return jax.vmap(one)(ship, x0, args, cs0)
 
 
@@ -144,7 +142,7 @@ def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, 
             xp = _xp(a)
             return xp.reshape(xp.broadcast_to(xp.asarray(a), batch), (size,))
 
-        native = kind in _NATIVE and env is None and _unbatched_ship(ship)
+        native = _native(kind) and env is None and _unbatched_ship(ship)
         ship_in = ship if native else jax.tree.map(flat, ship)
         x0_in, args_in = jax.tree.map(flat, (x0, args))
         traj = _run_jit(kind, ship_in, x0_in, args_in, fixed, dt=float(dt), steps=steps, method=method,
@@ -159,9 +157,20 @@ def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, 
     return traj
 
 
-# Controllers whose state carries the batch shape: with one ship (unbatched parameters) their
-# batches run natively through simulate, which traces about a third faster than a vmap.
-_NATIVE = ("turning", "zigzag")
+def _factory(kind):
+    """The controller factory of manoeuvre `kind` (a name or alias in jaxship.manoeuvres.registry)."""
+    from jaxship.manoeuvres import registry
+
+    return registry.get(kind).controller
+
+
+def _native(kind):
+    """Whether the controller state of `kind` carries the batch shape: with one ship (unbatched
+    parameters) its batches then run natively through simulate, which traces about a third faster
+    than a vmap (Manoeuvre.native_batch)."""
+    from jaxship.manoeuvres import registry
+
+    return registry.get(kind).native_batch
 
 
 def _unbatched_ship(ship):
@@ -211,37 +220,6 @@ def _xp(*values):
 
 def _n_of(x0, n):
     return x0.n if n is None else n
-
-
-def _turning_factory(rudder, n_c, execute_time):
-    return turning_controller(rudder, n_c, execute_time)
-
-
-def _zigzag_factory(rudder, switch, n_c, first_side, execute_time):
-    return zigzag_controller(rudder, switch, n_c, first_side, execute_time)
-
-
-def _pull_out_factory(rudder, n_c, release_time, execute_time):
-    return pull_out_controller(rudder, n_c, release_time, execute_time)
-
-
-def _spiral_factory(rudders, hold_time, n_c, execute_time):
-    return spiral_controller(rudders, hold_time, n_c, execute_time)
-
-
-def _reverse_spiral_factory(rates, hold_time, n_c, gain, integral_time, delta_max, execute_time):
-    return reverse_spiral_controller(rates, hold_time, n_c, gain, integral_time, delta_max, execute_time)
-
-
-def _stopping_factory(n_ahead, n_astern, execute_time):
-    return stopping_controller(n_ahead, n_astern, execute_time)
-
-
-_FACTORIES = {
-    "stopping": _stopping_factory,
-    "turning": _turning_factory, "zigzag": _zigzag_factory, "pull_out": _pull_out_factory,
-    "spiral": _spiral_factory, "reverse_spiral": _reverse_spiral_factory,
-}
 
 
 def turning(ship: Ship, rudder_deg: float | ArrayLike = 35.0, u0: float = 8.0, n: float = 80.0, dt: float = DEFAULT_DT,
@@ -335,8 +313,9 @@ def reverse_spiral(ship: Ship, rates_deg_s: ArrayLike | None = None, hold_time: 
     gain defaults to 4 L/U0 s per rad/s, integral_time to 2 L/U0 s (scaled with the
     ship's time constant L/U). Returns (Trajectory, rates_deg_s)."""
     x0 = _x0(ship, x0, u0, n)
-    U0 = float(np.max(np.asarray(x0.u)))
-    L = float(np.max(np.asarray(ship.params["L"])))
+    if gain is None or integral_time is None:   # the ship's time constant L/U0 (concrete values only)
+        U0 = float(np.max(np.asarray(x0.u)))
+        L = float(np.max(np.asarray(ship.params["L"])))
     if rates_deg_s is None:
         rates_deg_s = np.array([0.6, 0.45, 0.3, 0.2, 0.1, 0.05, 0.0, -0.05, -0.1, -0.2, -0.3, -0.45, -0.6])
     rates = np.asarray(rates_deg_s, dtype=float)

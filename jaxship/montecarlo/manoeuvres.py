@@ -8,8 +8,9 @@ the compiled chunk (nothing per step leaves the device).
     res.outputs["imo"]["tactical diameter <= 5 L"]        # {"measured": (n,), "limit": (n,)}
     res.outputs["track"]["x"]                             # (n, track_points)
 
-Kinds, arguments and defaults are those of `jaxship manoeuvre` (runners.py,
-metrics.py, imo.py; docs/manoeuvres.md): turning (35 deg, 1200 s), initial
+Kinds, arguments and defaults are those of `jaxship manoeuvre`: both read the
+manoeuvre registry (jaxship.manoeuvres.registry; each kind's settings, runner,
+metrics and IMO criteria are its library module's; docs/manoeuvres.md): turning (35 deg, 1200 s), initial
 (10 deg, 200 s), zigzag (spec "10/10", 600 s), pullout (20 deg, 600 s turn,
 600 s after release), spiral and reverse-spiral (dt 0.5 s, holds 500 / 300 s),
 stopping (crash stop; only models with astern thrust), and imo (the eight
@@ -37,15 +38,16 @@ import numpy as np
 
 from jaxship.manoeuvres import imo as imo_rules
 from jaxship.manoeuvres import metrics as M
+from jaxship.manoeuvres import registry
 from jaxship.manoeuvres import runners as R
 from jaxship.montecarlo.core import exact
 from jaxship.state import State
 
-KINDS = ("turning", "zigzag", "pullout", "spiral", "reverse-spiral", "initial", "stopping", "imo")
+# the registered manoeuvres (jaxship.manoeuvres.registry), then the IMO set
+KINDS = registry.names() + ("imo",)
 TRACK_FIELDS = ("t", "x", "y", "psi", "u", "v", "r", "phi", "delta")
 _BIG = 1e6   # a zigzag switch heading that is never reached: a turning circle
-
-DEFAULT_DURATION = {"turning": 1200.0, "initial": 200.0, "zigzag": 600.0, "stopping": 1200.0, "imo": 1200.0}
+IMO_DURATION = 1200.0
 
 
 def _side(side):
@@ -58,17 +60,6 @@ def _side(side):
     return float(side)
 
 
-def _zigzag_spec(spec):
-    spec = spec or "10/10"
-    try:
-        d, s = (float(a) for a in str(spec).split("/"))
-    except ValueError:
-        raise ValueError(f"zigzag spec {spec!r}: give rudder/switch angles in degrees, e.g. 10/10") from None
-    if not (d > 0 and s > 0):
-        raise ValueError(f"zigzag spec {spec!r}: both angles must be positive")
-    return d, s
-
-
 def _decimate(traj, points):
     steps = int(np.shape(traj.t)[-1]) - 1
     idx = np.unique(np.round(np.linspace(0, steps, max(2, int(points)))).astype(int))
@@ -76,73 +67,46 @@ def _decimate(traj, points):
 
 
 def manoeuvre_metric(kind, ship, *, rudder=None, spec=None, side=1, rpm=None, steady=False, u0=None, dt=None,
-                     duration=None, execute_time=0.0, hold=None, method="rk4", track_points=201):
+                     duration=None, execute_time=0.0, hold=None, method="rk4", track_points=201, **options):
     """fn(ship, x0) for montecarlo.run: manoeuvre `kind` of one sample (see the
     module docstring). ship is the nominal ship (for the checks that need
     concrete values: astern thrust, the reverse spiral's autopilot gains from
     L and u0). rpm: commanded shaft speed (default: the sample's x0.n).
+    options: the manoeuvre's own settings (registry.Manoeuvre.cli_options).
     Returns fn with fn.kind, fn.criteria (the IMO criteria in report order)
     and fn.mc_spec (everything that determines its result, for the manifest)."""
-    if kind not in KINDS:
-        raise ValueError(f"manoeuvre {kind!r}: choose one of {', '.join(KINDS)}")
-    if kind == "stopping" and not R.supports_astern(ship):
-        raise R.ManoeuvreNotSupported(f"stopping: {R.astern_reason(ship)}")
+    if kind != "imo" and kind not in registry.names():
+        raise ValueError(f"manoeuvre {kind!r}: choose one of {', '.join(registry.names() + ('imo',))}")
+    man = None if kind == "imo" else registry.get(kind)
+    reason = None if man is None else man.reason_unsupported(ship)
+    if reason is not None:
+        raise R.ManoeuvreNotSupported(f"{kind}: {reason}")
     sgn = _side(side)
-    dt = float(dt if dt is not None else (0.5 if "spiral" in kind else R.DEFAULT_DT))
-    if not (dt > 0 and math.isfinite(dt)):
+    if dt is not None and not (float(dt) > 0 and math.isfinite(float(dt))):
         raise ValueError(f"dt must be a positive number of seconds, got {dt}")
     execute = float(execute_time)
     if method not in ("rk4", "euler"):
         raise ValueError(f"method must be rk4 or euler, got {method!r}")
     if int(track_points) < 2:
         raise ValueError(f"track_points must be at least 2, got {track_points}")
-    criteria = []
-    extra = {}
-
-    if kind in ("turning", "initial"):
-        rudder = float(rudder if rudder is not None else (35.0 if kind == "turning" else 10.0))
-        duration = float(duration or DEFAULT_DURATION[kind])
-        if kind == "turning":
-            criteria = ["advance <= 4.5 L", "tactical diameter <= 5 L"]
-        else:
-            criteria = ["track reach at 10 deg heading change <= 2.5 L"]
-    elif kind == "zigzag":
-        d_deg, s_deg = _zigzag_spec(spec)
-        extra = {"rudder": d_deg, "switch": s_deg}
-        duration = float(duration or DEFAULT_DURATION[kind])
-        if (d_deg, s_deg) == (10.0, 10.0):
-            criteria = ["10/10 first overshoot", "10/10 second overshoot"]
-        elif (d_deg, s_deg) == (20.0, 20.0):
-            criteria = ["20/20 first overshoot <= 25 deg"]
-    elif kind == "pullout":
-        rudder = float(rudder if rudder is not None else 20.0)
-        turn = 600.0
-        release = execute + turn
-        duration = float(duration or release + 600.0)
-        extra = {"release": release}
-    elif kind == "spiral":
-        hold = float(hold or 500.0)
-        angles = R.spiral_schedule()
-        duration = execute + hold * len(angles)
-        extra = {"angles": [float(a) for a in angles]}
-    elif kind == "reverse-spiral":
-        hold = float(hold or 300.0)
-        rates = np.array([0.6, 0.45, 0.3, 0.2, 0.1, 0.05, 0.0, -0.05, -0.1, -0.2, -0.3, -0.45, -0.6])
-        duration = execute + hold * len(rates)
-        U0 = float(u0) if u0 is not None else 8.0
-        L = float(ship.params["L"])
-        extra = {"rates": [float(a) for a in rates], "gain": 4.0 * L / U0, "integral_time": 2.0 * L / U0}
-    elif kind == "stopping":
-        duration = float(duration or DEFAULT_DURATION[kind])
-        criteria = ["stopping: track reach <= 15 L"]
-    else:  # imo
+    if man is None:   # imo: the eight trials of jaxship.imo.report
         rudder = float(rudder if rudder is not None else 35.0)
-        duration = float(duration or DEFAULT_DURATION[kind])
-        criteria = [f"{c} ({s})" for s in ("starboard", "port")
-                    for c in ("advance <= 4.5 L", "tactical diameter <= 5 L")]
+        duration = float(duration or IMO_DURATION)
+        dt = float(dt if dt is not None else R.DEFAULT_DT)
+        criteria = [f"{c} ({s})" for s in ("starboard", "port") for c in ("advance <= 4.5 L", "tactical diameter <= 5 L")]
         criteria += [f"track reach at 10 deg heading change <= 2.5 L ({s})" for s in ("starboard", "port")]
         criteria += [f"10/10 {w} overshoot ({s} first)" for s in ("starboard", "port") for w in ("first", "second")]
         criteria += [f"20/20 first overshoot <= 25 deg ({s} first)" for s in ("starboard", "port")]
+        extra = {}
+    else:
+        st = registry.settings(kind, ship, rudder=rudder, spec=spec, side=sgn, execute_time=execute,
+                               duration=duration, dt=dt, hold=hold, method=method, u0=u0, **options)
+        # the manifest records the resolved rudder and hold where the manoeuvre has them as defaults
+        rudder = st["rudder"] if "rudder" in man.defaults else rudder
+        hold = st["hold"] if "hold" in man.defaults else hold
+        duration, dt = st["duration"], st["dt"]
+        criteria = [c.name for c in (man.criteria(st) if man.criteria else ())]
+        extra = {k: st[k] for k in man.manifest}
     steps = R._steps(duration, dt)
 
     def start(ship_s, x0):
@@ -160,43 +124,11 @@ def manoeuvre_metric(kind, ship, *, rudder=None, spec=None, side=1, rpm=None, st
         x0, n = start(ship_s, x0)
         L = ship_s.params["L"]
         V = jnp.hypot(x0.u, x0.v)
-        imo = {}
-        if kind in ("turning", "initial"):
-            traj = run("turning", ship_s, x0, (f(math.radians(rudder) * sgn), n, f(execute)))
-            if kind == "turning":
-                m = M.turning_metrics(traj, ship_s, execute)
-                imo[criteria[0]] = {"measured": m["advance_L"], "limit": f(imo_rules.ADVANCE_LIMIT_L)}
-                imo[criteria[1]] = {"measured": m["tactical_diameter_L"], "limit": f(imo_rules.TACTICAL_LIMIT_L)}
-            else:
-                m = M.initial_turning_metrics(traj, 10.0, execute, ship_s)
-                imo[criteria[0]] = {"measured": m["track_reach_L"], "limit": f(imo_rules.INITIAL_TURNING_LIMIT_L)}
-        elif kind == "zigzag":
-            traj = run("zigzag", ship_s, x0, (f(math.radians(d_deg)), f(math.radians(s_deg)), n, f(sgn), f(execute)))
-            m = M.zigzag_metrics(traj, s_deg, sgn, execute, ship=ship_s)
-            if criteria and criteria[0].startswith("10/10"):
-                imo[criteria[0]] = {"measured": m["overshoot_1_deg"], "limit": imo_rules.first_overshoot_limit_10(L / V)}
-                imo[criteria[1]] = {"measured": m["overshoot_2_deg"],
-                                    "limit": imo_rules.second_overshoot_limit_10(L / V)}
-            elif criteria:
-                imo[criteria[0]] = {"measured": m["overshoot_1_deg"], "limit": f(imo_rules.ZIGZAG20_FIRST_LIMIT_DEG)}
-        elif kind == "pullout":
-            traj = run("pull_out", ship_s, x0, (f(math.radians(rudder) * sgn), n, f(extra["release"]), f(execute)))
-            m = M.pull_out_metrics(traj, extra["release"])
-        elif kind == "spiral":
-            traj = run("spiral", ship_s, x0, (f(hold), n, f(execute)), fixed=(jnp.deg2rad(f(angles)),))
-            m = M.spiral_metrics(traj, angles, hold, execute)
-        elif kind == "reverse-spiral":
-            traj = run("reverse_spiral", ship_s, x0,
-                       (f(hold), n, f(extra["gain"]), f(extra["integral_time"]), f(ship_s.params["delta_max"]),
-                        f(execute)), fixed=(jnp.deg2rad(f(rates)),))
-            m = M.reverse_spiral_metrics(traj, rates, hold, execute)
-        elif kind == "stopping":
-            traj = run("stopping", ship_s, x0, (n, -jnp.abs(n), f(execute)))
-            m = M.stopping_metrics(traj, execute, ship_s)
-            imo[criteria[0]] = {"measured": m["track_reach_L"], "limit": f(imo_rules.STOPPING_LIMIT_L)}
-        else:
+        if man is None:
             return _imo(ship_s, x0, n, L, V)
-        return {"metrics": m, "imo": imo, "track": _decimate(traj, track_points)}
+        traj = man.run(ship_s, x0, n, st)
+        m = man.metrics(traj, ship_s, st)
+        return {"metrics": m, "imo": man.judge(m, L, V, st), "track": _decimate(traj, track_points)}
 
     def _imo(ship_s, x0, n, L, V):
         rudders = f([rudder] * 2 + [10.0, 10.0, 20.0, 20.0, 10.0, 10.0])

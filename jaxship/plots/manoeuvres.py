@@ -5,6 +5,8 @@ ship outlines at intervals and advance, transfer and tactical diameter marked.
 zigzag_plot: heading change and rudder against time, switch headings and the
 overshoots annotated. histories_plot: rudder, yaw rate, roll and speed against
 time. spiral_plot: the r-delta curve of a Dieudonné and/or reverse spiral.
+plot_manoeuvre: the figure of any registered manoeuvre (its Manoeuvre.plot in
+jaxship.manoeuvres.registry: a manoeuvre brings its own figure).
 Each returns the figure and saves it when given a path. Units follow
 jaxship.state.DISPLAY_UNITS through jaxship.plots.style.
 """
@@ -17,7 +19,19 @@ from jaxship import metrics as _metrics
 from jaxship.plots import style
 from jaxship.plots.style import label, values, values_from
 
-__all__ = ["turning_plot", "zigzag_plot", "histories_plot", "spiral_plot", "imo_plots"]
+__all__ = ["turning_plot", "zigzag_plot", "histories_plot", "spiral_plot", "imo_plots", "plot_manoeuvre"]
+
+
+def plot_manoeuvre(kind, traj, m, ship, path=None, title="", settings=None):
+    """The figure of registered manoeuvre `kind` (registry.get(kind).plot; the time histories
+    where it brings none). settings: registry.settings(kind, ship, ...) (default: its defaults)."""
+    from jaxship.manoeuvres import registry
+
+    man = registry.get(kind)
+    settings = registry.settings(kind, ship) if settings is None else settings
+    if man.plot is None:
+        return histories_plot(traj, path, title=title)
+    return man.plot(traj, m, ship, path, title, settings)
 
 
 def _np(traj):
