@@ -1,5 +1,5 @@
 """Every built-in ship, and a linear ship, through the trials and the trim and
-linearisation tools: the IMO report, the turning circle (direction and
+linearisation tools: every registered manoeuvre (the registry's matrix), the IMO report, the turning circle (direction and
 mirror symmetry where the ship is symmetric), the refused crash stop with the
 model's own reason, analytic against jacobian A, B, and the one trim solver.
 
@@ -20,6 +20,7 @@ import pytest
 
 import jaxship
 from jaxship import imo, linear, models
+from jaxship.manoeuvres import registry
 from jaxship import manoeuvres as M
 from jaxship.errors import StateError
 from jaxship.state import Control
@@ -191,3 +192,37 @@ def test_cli_imo_runs_for_every_builtin_ship(name, capsys, tmp_path):
     import json
     data = json.loads(out_json.read_text())
     assert data["ship"] == name and data["passed"] + data["failed"] == 12
+
+
+# --- the matrix: every registered manoeuvre on every ship -------------------------------------
+# Short and cheap: explicit Euler (a third of rk4's compile time) at dt 0.2 s (within every
+# ship's Euler stability limit), 30 s, spiral holds of 2 s, execute at 1 s: one compilation per
+# ship and manoeuvre (ships of one model share it), through the path the CLI and Monte-Carlo take
+# (registry settings, run, metrics, IMO judge).
+MATRIX_OPTIONS = dict(dt=0.2, duration=30.0, hold=2.0, execute_time=1.0, method="euler")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", registry.names())
+@pytest.mark.parametrize("name", SHIPS)
+def test_every_registered_manoeuvre_runs_on_every_ship(name, kind):
+    ship, op = ship_of(name), approach(name)
+    man = registry.get(kind)
+    reason = man.reason_unsupported(ship)
+    if reason is not None:   # refused with the model's own reason (stopping without astern thrust)
+        assert ship.model.NAME in reason
+        return
+    n = float(op.state.n)
+    s = registry.settings(kind, ship, u0=float(op.state.u), **MATRIX_OPTIONS)
+    traj = man.run(ship, op.state, n, s)
+    steps = int(round(s["duration"] / s["dt"]))
+    assert np.shape(traj.t) == (steps + 1,)
+    for field in ("u", "v", "r", "psi", "x", "y", "delta"):
+        assert np.all(np.isfinite(np.asarray(getattr(traj, field)))), (kind, field)
+    # the trial's controller acted: the rudder or the shaft was ordered away from the approach
+    assert np.ptp(np.asarray(traj.delta_c)) > 0 or np.ptp(np.asarray(traj.n_c)) > 0
+    m = man.metrics(traj, ship, s)
+    assert m and all(np.shape(v) == () or np.ndim(v) == 1 for v in m.values())
+    L, V = float(ship.params["L"]), float(np.hypot(op.state.u, op.state.v))
+    judged = man.judge(m, L, V, s)
+    assert list(judged) == [c.name for c in (man.criteria(s) if man.criteria else ())]

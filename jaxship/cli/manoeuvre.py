@@ -46,7 +46,7 @@ def add_parser(sub):
     p = sub.add_parser("manoeuvre", help="standard manoeuvres and the IMO report", description=HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     add_ship_argument(p)
-    p.add_argument("kind", choices=KINDS, help="the manoeuvre")
+    p.add_argument("kind", choices=registry.names() + ("imo", "course-keeping"), help="the manoeuvre")
     p.add_argument("spec", nargs="?", help="zigzag rudder/switch angles in deg, e.g. 10/10 or 20/20")
     rudders = ", ".join(f"{m.name} {m.defaults['rudder']:g}" for m in registry.all_manoeuvres()
                         if "rudder" in m.defaults)

@@ -81,7 +81,7 @@ def add_parser(sub):
     # per-mode defaults (open loop: rudder 10 deg, 60 s, dt 0.1; manoeuvres: those of `jaxship manoeuvre`)
     p.set_defaults(rudder=None, duration=None, dt=None)
     p.add_argument("--u0-sd", type=float, default=0.0, help="standard deviation of the initial speed, m/s (default 0)")
-    p.add_argument("--manoeuvre", choices=KINDS, help="run this standard manoeuvre per sample instead of an open-loop run")
+    p.add_argument("--manoeuvre", choices=registry.names() + ("imo",), help="run this standard manoeuvre per sample instead of an open-loop run")
     p.add_argument("--spec", help="--manoeuvre zigzag: rudder/switch angles in deg (default 10/10)")
     p.add_argument("--side", choices=("starboard", "port"), default="starboard", help="turning / first zigzag side")
     p.add_argument("--steady", action="store_true",
