@@ -36,7 +36,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxship.manoeuvres import imo as imo_rules
 from jaxship.manoeuvres import metrics as M
 from jaxship.manoeuvres import registry
 from jaxship.manoeuvres import runners as R
@@ -58,6 +57,15 @@ def _side(side):
     if float(side) not in (1.0, -1.0):
         raise ValueError(f"side must be +1 (starboard) or -1 (port), got {side!r}")
     return float(side)
+
+
+_SIDES = ("starboard", "port")
+
+
+def _imo_criteria(kind, spec=None):
+    """The IMO criteria of registered manoeuvre `kind` at its default settings (or `spec`)."""
+    man = registry.get(kind)
+    return man.criteria({"rudder": None, **(man.parse_spec(spec) if spec else {})})
 
 
 def _decimate(traj, points):
@@ -93,10 +101,10 @@ def manoeuvre_metric(kind, ship, *, rudder=None, spec=None, side=1, rpm=None, st
         rudder = float(rudder if rudder is not None else 35.0)
         duration = float(duration or IMO_DURATION)
         dt = float(dt if dt is not None else R.DEFAULT_DT)
-        criteria = [f"{c} ({s})" for s in ("starboard", "port") for c in ("advance <= 4.5 L", "tactical diameter <= 5 L")]
-        criteria += [f"track reach at 10 deg heading change <= 2.5 L ({s})" for s in ("starboard", "port")]
-        criteria += [f"10/10 {w} overshoot ({s} first)" for s in ("starboard", "port") for w in ("first", "second")]
-        criteria += [f"20/20 first overshoot <= 25 deg ({s} first)" for s in ("starboard", "port")]
+        criteria = [f"{c.name} ({s})" for s in _SIDES for c in _imo_criteria("turning")]
+        criteria += [f"{c.name} ({s})" for s in _SIDES for c in _imo_criteria("initial")]
+        criteria += [f"{c.name} ({s} first)" for s in _SIDES for c in _imo_criteria("zigzag", "10/10")]
+        criteria += [f"{c.name} ({s} first)" for s in _SIDES for c in _imo_criteria("zigzag", "20/20")]
         extra = {}
     else:
         st = registry.settings(kind, ship, rudder=rudder, spec=spec, side=sgn, execute_time=execute,
@@ -143,19 +151,14 @@ def manoeuvre_metric(kind, ship, *, rudder=None, spec=None, side=1, rpm=None, st
         z10 = M.zigzag_metrics(take(slice(2, 4)), 10.0, execute_time=execute, ship=ship_s)
         z20 = M.zigzag_metrics(take(slice(4, 6)), 20.0, execute_time=execute, ship=ship_s)
         im = M.initial_turning_metrics(take(slice(6, 8)), 10.0, execute, ship_s)
-        lim1, lim2 = imo_rules.first_overshoot_limit_10(L / V), imo_rules.second_overshoot_limit_10(L / V)
         imo, m = {}, {}
-        for i, s in enumerate(("starboard", "port")):
-            rows = [(f"advance <= 4.5 L ({s})", tm["advance_L"][i], f(imo_rules.ADVANCE_LIMIT_L)),
-                    (f"tactical diameter <= 5 L ({s})", tm["tactical_diameter_L"][i], f(imo_rules.TACTICAL_LIMIT_L)),
-                    (f"track reach at 10 deg heading change <= 2.5 L ({s})", im["track_reach_L"][i],
-                     f(imo_rules.INITIAL_TURNING_LIMIT_L)),
-                    (f"10/10 first overshoot ({s} first)", z10["overshoot_1_deg"][i], lim1),
-                    (f"10/10 second overshoot ({s} first)", z10["overshoot_2_deg"][i], lim2),
-                    (f"20/20 first overshoot <= 25 deg ({s} first)", z20["overshoot_1_deg"][i],
-                     f(imo_rules.ZIGZAG20_FIRST_LIMIT_DEG))]
-            for name, measured, limit in rows:
-                imo[name] = {"measured": measured, "limit": limit}
+        # the criteria of each trial are its registry entry's (jaxship.manoeuvres.library)
+        judged = [(tm, _imo_criteria("turning"), ""), (im, _imo_criteria("initial"), ""),
+                  (z10, _imo_criteria("zigzag", "10/10"), " first"), (z20, _imo_criteria("zigzag", "20/20"), " first")]
+        for i, s in enumerate(_SIDES):
+            for trial, crits, first in judged:
+                for c in crits:
+                    imo[f"{c.name} ({s}{first})"] = {"measured": trial[c.metric][i], "limit": f(c.limit(L, V))}
             short = "stbd" if s == "starboard" else "port"
             m[f"advance_L_{short}"] = tm["advance_L"][i]
             m[f"tactical_diameter_L_{short}"] = tm["tactical_diameter_L"][i]
