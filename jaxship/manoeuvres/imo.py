@@ -119,33 +119,23 @@ def report(ship, x0=None, n=None, u0=None, dt=runners.DEFAULT_DT, method="rk4",
     capped = turning_rudder_deg > dmax + 1e-9
     cap_note = (f"rudder capped: {turning_rudder_deg:g} deg commanded, the ship's limit is {dmax:g} deg"
                 if capped else "")
+    # the criteria of each trial are its registry entry's (jaxship/manoeuvres/library/)
     for i, s in enumerate((1, -1)):
-        name = SIDE_NAMES[s]
-        trial = f"turning circle {turning_rudder_deg:g} deg {name}"
-        rows.append(_row("advance <= 4.5 L", trial, _f(tm["advance_L"][i]), ADVANCE_LIMIT_L, "L", cap_note))
-        rows.append(_row("tactical diameter <= 5 L", trial, _f(tm["tactical_diameter_L"][i]), TACTICAL_LIMIT_L,
-                         "L", cap_note))
+        trial = f"turning circle {turning_rudder_deg:g} deg {SIDE_NAMES[s]}"
+        rows += [_judged(c, trial, tm, i, L, V, cap_note) for c in _criteria("turning")]
     for i, s in enumerate((1, -1)):
-        rows.append(_row("track reach at 10 deg heading change <= 2.5 L",
-                         f"initial turning 10 deg {SIDE_NAMES[s]}", _f(im["track_reach_L"][i]),
-                         INITIAL_TURNING_LIMIT_L, "L"))
-    lim1, lim2 = float(first_overshoot_limit_10(LV)), float(second_overshoot_limit_10(LV))
+        rows += [_judged(c, f"initial turning 10 deg {SIDE_NAMES[s]}", im, i, L, V) for c in _criteria("initial")]
     for i, s in enumerate((1, -1)):
-        trial = f"zigzag 10/10 {SIDE_NAMES[s]} first"
-        rows.append(_row(f"10/10 first overshoot <= {lim1:.2f} deg (L/V = {LV:.2f} s)", trial,
-                         _f(z10["overshoot_1_deg"][i]), lim1, "deg"))
-        rows.append(_row(f"10/10 second overshoot <= {lim2:.2f} deg (L/V = {LV:.2f} s)", trial,
-                         _f(z10["overshoot_2_deg"][i]), lim2, "deg"))
+        rows += [_judged(c, f"zigzag 10/10 {SIDE_NAMES[s]} first", z10, i, L, V) for c in _criteria("zigzag", "10/10")]
     for i, s in enumerate((1, -1)):
-        rows.append(_row("20/20 first overshoot <= 25 deg", f"zigzag 20/20 {SIDE_NAMES[s]} first",
-                         _f(z20["overshoot_1_deg"][i]), ZIGZAG20_FIRST_LIMIT_DEG, "deg",
-                         f"rudder capped: 20 deg commanded, the ship's limit is {dmax:g} deg" if dmax < 20 else ""))
+        note = f"rudder capped: 20 deg commanded, the ship's limit is {dmax:g} deg" if dmax < 20 else ""
+        rows += [_judged(c, f"zigzag 20/20 {SIDE_NAMES[s]} first", z20, i, L, V, note)
+                 for c in _criteria("zigzag", "20/20")]
     stop_note = ""
     if runners.supports_astern(ship):
         stop = runners.stopping(ship, x0=x0, n=n_c, dt=dt, method=method)
         sm = metrics.stopping_metrics(stop, ship=ship)
-        rows.append(_row("stopping: track reach <= 15 L", "crash stop", _f(sm["track_reach_L"]),
-                         STOPPING_LIMIT_L, "L"))
+        rows += [_judged(c, "crash stop", sm, None, L, V) for c in _criteria("stopping")]
     else:
         stop_note = runners.astern_reason(ship)
         rows.append({"criterion": "stopping: track reach <= 15 L", "trial": "crash stop", "measured": None,
@@ -173,6 +163,27 @@ def report(ship, x0=None, n=None, u0=None, dt=runners.DEFAULT_DT, method="rk4",
         },
         "_trajectories": {"turning": turn, "zigzag": zz, "initial_turning": it},
     }
+
+
+def _criteria(kind, spec=None):
+    """The IMO criteria of registered manoeuvre `kind` (at its default settings, or `spec`)."""
+    from jaxship.manoeuvres import registry
+
+    man = registry.get(kind)
+    return man.criteria({"rudder": None, **(man.parse_spec(spec) if spec else {})})
+
+
+def _judged(criterion, trial, trial_metrics, i, L, V, note=""):
+    """A report row: the criterion's metric (entry i of a batch, or the scalar) against its limit.
+    A limit that depends on L/V is stated in the criterion's text, with L/V."""
+    value = trial_metrics[criterion.metric]
+    measured = _f(value if i is None else value[i])
+    limit = float(criterion.limit(L, V))
+    unit = "deg" if criterion.metric.endswith("_deg") else "L"
+    text = criterion.name
+    if "<=" not in text:
+        text = f"{text} <= {limit:.2f} deg (L/V = {L / V:.2f} s)"
+    return _row(text, trial, measured, limit, unit, note)
 
 
 SAME_SIDES_REL = 1e-9    # port and starboard values this close (relative) are the same: "neither" is worse
