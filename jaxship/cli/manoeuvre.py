@@ -19,7 +19,7 @@ and a plot.
   jaxship manoeuvre sr108 turning --rudder 35 --both-sides   both sides in one report, and their difference
   jaxship manoeuvre sr108-mss zigzag 20/20               zigzag delta/psi
   jaxship manoeuvre sr108 imo --fn 0.2 --json imo.json   the whole IMO set
-  jaxship manoeuvre sr108 pullout | spiral | reverse-spiral | initial | stopping | williamson
+  jaxship manoeuvre sr108 pullout | spiral | reverse-spiral | initial | stopping
   jaxship manoeuvre sr108 turning --current 1.5/90       turning in a current (the circle drifts)
   jaxship manoeuvre sr108 zigzag 10/10 --wind 20/90      zigzag in a beam wind (Isherwood loads)
   jaxship manoeuvre sr108 course-keeping --sea 3/10/45   autopilot statistics in a sea state
@@ -36,6 +36,8 @@ straight-running steady state. The rudder is ordered at --execute s (default 0).
 Zigzag: the rudder is reversed at the first sample at which the heading change
 has reached the switch angle. rk4, dt 0.1 s by default. See docs/manoeuvres.md.
 A commanded rudder beyond the ship's limit is capped, and the output says so.
+KIND is any manoeuvre of the registry (jaxship.manoeuvres.registry; each is one
+module in jaxship/manoeuvres/library/), or imo, or course-keeping.
 """
 
 # the registered manoeuvres (jaxship.manoeuvres.registry), then the two that are not one trial
