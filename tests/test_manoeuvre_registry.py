@@ -39,6 +39,8 @@ def test_every_library_module_registers_and_the_kinds_of_today_keep_their_order(
     assert registry.get("reverse_spiral") is registry.get("reverse-spiral")
     with pytest.raises(ValueError, match="choose one of"):
         registry.get("circle")
+    with pytest.raises(ValueError, match="'turning' has no option deviation"):   # not dropped silently
+        registry.settings("turning", jaxship.load_ship("sr108"), deviation=50.0)
 
 
 def test_cli_and_montecarlo_choices_come_from_the_registry():

@@ -174,6 +174,12 @@ def settings(name, ship, **options) -> dict:
     m = get(name)
     opts = {"rudder": None, "spec": None, "side": 1.0, "execute_time": 0.0, "duration": None, "dt": None,
             "hold": None, "method": "rk4", "u0": None}
+    unknown = sorted(set(options) - set(opts) - set(option_dests(m)))
+    if unknown:   # a misspelt or foreign option would otherwise be dropped without a word
+        from jaxship.errors import ParameterError
+
+        own = ", ".join(option_dests(m)) or "none"
+        raise ParameterError(f"manoeuvre {m.name!r} has no option {', '.join(unknown)} (its own options: {own})")
     opts.update(options)
     s = dict(m.settings(ship, opts))
     s.setdefault("dt", float(opts["dt"] if opts["dt"] is not None else m.defaults.get("dt", DEFAULT_DT)))
