@@ -9,7 +9,7 @@ import pytest
 
 import jaxship
 from identification.trials import PreparedLog, read_kvlcc2_dat
-from jaxship.metrics import zigzag_metrics
+from jaxship.manoeuvres.metrics import zigzag_metrics
 from jaxship.state import Control, State, Trajectory
 
 DEG = math.pi / 180.0

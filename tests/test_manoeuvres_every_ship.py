@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 import jaxship
-from jaxship import imo, linear, models
+from jaxship import linear, models
+from jaxship.manoeuvres import imo
 from jaxship.manoeuvres import registry
 from jaxship import manoeuvres as M
 from jaxship.errors import StateError

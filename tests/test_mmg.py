@@ -320,7 +320,7 @@ def test_turning_metrics_end_at_the_pull_out():
     values come from the turn, not from the straight track after it. A circle of radius 500 m at
     5 m/s (hand-worked: steady diameter 1000 m, r = 0.01 rad/s) for 800 s, then the rudder to 0
     and r decaying to 0: auto-detected end gives 1000 m; end_time=None (the old behaviour) is far off."""
-    from jaxship.metrics import turning_metrics
+    from jaxship.manoeuvres.metrics import turning_metrics
     from jaxship.state import Control, Trajectory
 
     dt, U, R = 0.5, 5.0, 500.0
@@ -387,7 +387,7 @@ def test_validate_a_zigzag_closed_loop_is_the_manoeuvre_runner():
     from identification import validation
     from identification.trials.log import TrialLog
     from jaxship.manoeuvres import runners
-    from jaxship.metrics import zigzag_metrics
+    from jaxship.manoeuvres.metrics import zigzag_metrics
 
     dt, n0, u0 = 1.0, 91.6, 6.94
     x0 = SHIP.initial_state(u=u0, n=n0)

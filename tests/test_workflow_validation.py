@@ -12,7 +12,7 @@ import pytest
 import jaxship
 from identification import workflow
 from identification.trials import from_trajectory
-from jaxship.metrics import turning_metrics
+from jaxship.manoeuvres.metrics import turning_metrics
 from jaxship.state import Control
 
 DEG = math.pi / 180.0
@@ -70,7 +70,7 @@ def test_validate_rudder_zigzag_predicts_the_manoeuvre_closed_loop(tmp_path, sr1
     from identification import validation
     from identification.trials.log import TrialLog
     from jaxship.manoeuvres import runners
-    from jaxship.metrics import zigzag_metrics
+    from jaxship.manoeuvres.metrics import zigzag_metrics
 
     dt = 1.0
     x0 = sr108.initial_state(u=7.0, n=100.0)

@@ -26,7 +26,7 @@ from identification import report as report_mod, validation, workflow
 from identification.trials import (describe, from_trajectory, read_kvlcc2_dat, read_trial, write_kvlcc2_dat,
                                    write_trial)
 from jaxship.manoeuvres import runners
-from jaxship.metrics import zigzag_metrics
+from jaxship.manoeuvres.metrics import zigzag_metrics
 
 CASES = ((20.0, 10.0, 1.0), (10.0, 5.0, -1.0), (35.0, 5.0, 1.0), (5.0, 1.0, -1.0))   # rudder, switch, first side
 OLD_RULE = (20.0, 10.0, 40.0, 0.0)      # the largest rudder rounded to 10 deg (Python rounds 0.5 to 0): read before

@@ -133,7 +133,8 @@ def _print_metrics(m):
 
 def run(args):
     import jaxship
-    from jaxship import csvio, imo, manoeuvres as M, metrics
+    from jaxship import csvio, manoeuvres as M
+    from jaxship.manoeuvres import imo, metrics
     from jaxship.plots import manoeuvres as plots
 
     ship = jaxship.load_ship(args.ship)
@@ -260,7 +261,8 @@ def _turning_both_sides(ship, args, env, common, U0, rpm, dt):
     """The turning circle to starboard and to port at |--rudder|: both sides' figures in one table,
     with port - starboard and port / starboard - 1. The two runs are the one-side command's run with
     side +1 and -1 (one compilation, which `--rudder 35` and `--rudder -35` then reuse)."""
-    from jaxship import csvio, imo, manoeuvres as M, metrics
+    from jaxship import csvio, manoeuvres as M
+    from jaxship.manoeuvres import imo, metrics
     from jaxship.plots import manoeuvres as plots
 
     rudder = abs(args.rudder if args.rudder is not None else 35.0)

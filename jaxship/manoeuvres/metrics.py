@@ -40,7 +40,8 @@ __all__ = ["DEG", "first_crossing", "at", "parabolic_peak", "track_length", "tur
 # Building blocks
 # --------------------------------------------------------------------------
 
-def _execute_index(t, execute_time):
+def execute_index(t, execute_time):
+    """The first sample index at or after the execute time (rounding absorbed)."""
     return jnp.argmax(t >= execute_time - _T_EPS)
 
 
@@ -64,7 +65,8 @@ def at(a, k, w):
     return a[k] + w * (a[k + 1] - a[k])
 
 
-def _nan_unless(found, value):
+def nan_unless(found, value):
+    """value where found, NaN elsewhere (a metric the trial did not reach)."""
     return jnp.where(found, value, jnp.nan)
 
 
@@ -114,7 +116,7 @@ def _hashable(a):
     return a
 
 
-def _batched(fn):
+def batched(fn):
     """jit fn(traj, dyn, *static) and map it over leading batch axes of the
     trajectory (time is the last axis). dyn is a dict of arrays that are
     scalars or carry the trajectory's batch shape (None entries are dropped);
@@ -151,7 +153,7 @@ def _broadcast(v, batch):
     return np.broadcast_to(np.asarray(v), batch)
 
 
-def _rudder_info(traj, delta_max, mask):
+def rudder_info(traj, delta_max, mask):
     dc = jnp.where(mask, jnp.abs(traj.delta_c), 0.0)
     da = jnp.where(mask, jnp.abs(traj.delta), 0.0)
     out = {"rudder_commanded_max_deg": jnp.max(dc) * DEG, "rudder_actual_max_deg": jnp.max(da) * DEG}
@@ -217,11 +219,11 @@ def _turn_end_index(t, traj, psi, ke, end_time, tolerance):
     return jnp.where(jnp.any(left), jnp.argmax(left) - 1, n - 1)
 
 
-@_batched
+@batched
 def _turning(traj, dyn, execute_time, steady_window, end_time="auto", tolerance=math.radians(1.0)):
     L, delta_max = dyn.get("L"), dyn.get("delta_max")
     t = traj.t
-    ke = _execute_index(t, execute_time)
+    ke = execute_index(t, execute_time)
     psi = jnp.unwrap(traj.psi)
     kend = _turn_end_index(t, traj, psi, ke, end_time, tolerance)
     psi_e, x_e, y_e = psi[ke], traj.x[ke], traj.y[ke]
@@ -239,14 +241,14 @@ def _turning(traj, dyn, execute_time, steady_window, end_time="auto", tolerance=
            "approach_heading_deg": psi_e * DEG}
     for deg in (90.0, 180.0, 360.0):
         k, w, found = first_crossing(change, math.radians(deg), ke)
-        out[f"time_to_{int(deg)}_s"] = _nan_unless(found, at(t, k, w) - t[ke])
+        out[f"time_to_{int(deg)}_s"] = nan_unless(found, at(t, k, w) - t[ke])
         if deg == 90.0:
-            out["advance_m"] = _nan_unless(found, at(along, k, w))
-            out["transfer_m"] = _nan_unless(found, at(across, k, w))
+            out["advance_m"] = nan_unless(found, at(along, k, w))
+            out["transfer_m"] = nan_unless(found, at(across, k, w))
             out["found_90"] = found
         elif deg == 180.0:
-            out["tactical_diameter_m"] = _nan_unless(found, at(across, k, w))
-            out["advance_at_180_m"] = _nan_unless(found, at(along, k, w))
+            out["tactical_diameter_m"] = nan_unless(found, at(across, k, w))
+            out["advance_at_180_m"] = nan_unless(found, at(along, k, w))
             out["found_180"] = found
 
     t_end = t[kend]
@@ -270,7 +272,7 @@ def _turning(traj, dyn, execute_time, steady_window, end_time="auto", tolerance=
             out[key[:-2] + "_L"] = out[key] / L
         out["steady_rate_prime"] = r_s * L / U_s
     if hasattr(traj, "control"):
-        out.update(_rudder_info(traj, delta_max, after))
+        out.update(rudder_info(traj, delta_max, after))
     return out
 
 
@@ -304,12 +306,12 @@ def zigzag_metrics(traj, switch_deg, first_side=None, execute_time=0.0, max_over
                    None if first_side is None else float(first_side), float(execute_time), int(max_overshoots))
 
 
-@_batched
+@batched
 def _zigzag(traj, dyn, first_side, execute_time, M):
     delta_max, switch = dyn.get("delta_max"), dyn["switch"]
     t = traj.t
     n = t.shape[-1]
-    ke = _execute_index(t, execute_time)
+    ke = execute_index(t, execute_time)
     psi = jnp.unwrap(traj.psi)
     dpsi = psi - psi[ke]
     if first_side is None:
@@ -365,7 +367,7 @@ def _zigzag(traj, dyn, first_side, execute_time, M):
         "peak_yaw_rate_deg_s": _signed_peak(traj.r, after) * DEG,
     }
     if hasattr(traj, "control"):
-        out.update(_rudder_info(traj, delta_max, after))
+        out.update(rudder_info(traj, delta_max, after))
     return out
 
 
@@ -381,11 +383,11 @@ def initial_turning_metrics(traj, heading_deg=10.0, execute_time=0.0, ship=None,
                     math.radians(heading_deg), float(execute_time))
 
 
-@_batched
+@batched
 def _initial(traj, dyn, change_rad, execute_time):
     L, delta_max = dyn.get("L"), dyn.get("delta_max")
     t = traj.t
-    ke = _execute_index(t, execute_time)
+    ke = execute_index(t, execute_time)
     psi = jnp.unwrap(traj.psi)
     psi_e = psi[ke]
     side = jnp.where(psi[-1] >= psi_e, 1.0, -1.0)
@@ -397,15 +399,15 @@ def _initial(traj, dyn, change_rad, execute_time):
     along = dx * jnp.cos(psi_e) + dy * jnp.sin(psi_e)
     across = side * (-dx * jnp.sin(psi_e) + dy * jnp.cos(psi_e))
     out = {"heading_change_deg": jnp.asarray(change_rad * DEG), "side": side, "found": found,
-           "time_s": _nan_unless(found, at(t, k, w) - t[ke]),
-           "track_reach_m": _nan_unless(found, at(s, k, w) - s[ke]),
-           "advance_m": _nan_unless(found, at(along, k, w)),
-           "transfer_m": _nan_unless(found, at(across, k, w)),
+           "time_s": nan_unless(found, at(t, k, w) - t[ke]),
+           "track_reach_m": nan_unless(found, at(s, k, w) - s[ke]),
+           "advance_m": nan_unless(found, at(along, k, w)),
+           "transfer_m": nan_unless(found, at(across, k, w)),
            "approach_speed_m_s": _speed(traj)[ke]}
     if L is not None:
         out["track_reach_L"] = out["track_reach_m"] / L
     if hasattr(traj, "control"):
-        out.update(_rudder_info(traj, delta_max, after))
+        out.update(rudder_info(traj, delta_max, after))
     return out
 
 
@@ -417,7 +419,7 @@ def pull_out_metrics(traj, release_time, window=60.0):
     return _pull_out(traj, {}, float(release_time), float(window))
 
 
-@_batched
+@batched
 def _pull_out(traj, dyn, release_time, window):
     t = traj.t
     r0 = _window_mean(t, traj.r, release_time - window, release_time - _T_EPS * 10)
@@ -454,7 +456,7 @@ def spiral_metrics(traj, angles_deg, hold_time, execute_time=0.0, window=None):
     return _spiral(traj, {}, angles, float(hold_time), float(execute_time), float(window))
 
 
-@_batched
+@batched
 def _spiral(traj, dyn, angles, hold_time, execute_time, window):
     angles = np.asarray(angles, dtype=float)
     n_seg = len(angles)
@@ -484,7 +486,7 @@ def reverse_spiral_metrics(traj, rates_deg_s, hold_time, execute_time=0.0, windo
 
 # Same shape as _spiral above, deliberately: the two spirals average different
 # signals (r per rudder angle; delta per commanded rate) over the same holds.
-@_batched
+@batched
 def _reverse_spiral(traj, dyn, rates, hold_time, execute_time, window):
     rates = np.asarray(rates, dtype=float)
     n_seg = len(rates)
@@ -511,11 +513,11 @@ def stopping_metrics(traj, execute_time=0.0, ship=None, L=None):
     return _stopping(traj, {"L": _ship_L(ship, L)}, float(execute_time))
 
 
-@_batched
+@batched
 def _stopping(traj, dyn, execute_time):
     L = dyn.get("L")
     t = traj.t
-    ke = _execute_index(t, execute_time)
+    ke = execute_index(t, execute_time)
     psi_e = traj.psi[ke]
     after = jnp.arange(t.shape[-1]) >= ke
     k, w, found = first_crossing(jnp.where(after, -traj.u, -jnp.inf), 0.0, ke)
@@ -523,10 +525,10 @@ def _stopping(traj, dyn, execute_time):
     dx, dy = traj.x - traj.x[ke], traj.y - traj.y[ke]
     along = dx * jnp.cos(psi_e) + dy * jnp.sin(psi_e)
     lateral = -dx * jnp.sin(psi_e) + dy * jnp.cos(psi_e)
-    out = {"found": found, "time_to_stop_s": _nan_unless(found, at(t, k, w) - t[ke]),
-           "track_reach_m": _nan_unless(found, at(s, k, w) - s[ke]),
-           "head_reach_m": _nan_unless(found, at(along, k, w)),
-           "lateral_deviation_m": _nan_unless(found, at(lateral, k, w))}
+    out = {"found": found, "time_to_stop_s": nan_unless(found, at(t, k, w) - t[ke]),
+           "track_reach_m": nan_unless(found, at(s, k, w) - s[ke]),
+           "head_reach_m": nan_unless(found, at(along, k, w)),
+           "lateral_deviation_m": nan_unless(found, at(lateral, k, w))}
     if L is not None:
         out["track_reach_L"] = out["track_reach_m"] / L
     return out

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxship import metrics as _metrics
+from jaxship.manoeuvres import metrics as _metrics
 from jaxship.plots import style
 from jaxship.plots.style import label, values, values_from
 

@@ -38,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxship.manoeuvres import runners
-from jaxship.manoeuvres.metrics import DEG, _batched, _execute_index, _nan_unless, _rudder_info, at, first_crossing
+from jaxship.manoeuvres.metrics import DEG, batched, execute_index, nan_unless, rudder_info, at, first_crossing
 from jaxship.manoeuvres.registry import Manoeuvre, register
 from jaxship.state import Control
 
@@ -102,11 +102,11 @@ def williamson_metrics(traj, side=1.0, execute_time=0.0, tolerance_deg=1.0, ship
                        math.radians(float(tolerance_deg)))
 
 
-@_batched
+@batched
 def _williamson(traj, dyn, execute_time, tolerance):
     side, L, delta_max = jnp.sign(dyn["side"]), dyn.get("L"), dyn.get("delta_max")
     t = traj.t
-    ke = _execute_index(t, execute_time)
+    ke = execute_index(t, execute_time)
     psi = jnp.unwrap(traj.psi)
     psi_e = psi[ke]
     after = jnp.arange(t.shape[-1]) >= ke
@@ -116,15 +116,15 @@ def _williamson(traj, dyn, execute_time, tolerance):
     across = side * (-dx * jnp.sin(psi_e) + dy * jnp.cos(psi_e))   # + towards the first side
     until = after & ((jnp.arange(t.shape[-1]) <= k + 1) | ~found)
     out = {"side": side, "reciprocal_found": found,
-           "time_to_reciprocal_s": _nan_unless(found, at(t, k, w) - t[ke]),
-           "lateral_offset_m": _nan_unless(found, at(across, k, w)),
+           "time_to_reciprocal_s": nan_unless(found, at(t, k, w) - t[ke]),
+           "lateral_offset_m": nan_unless(found, at(across, k, w)),
            "max_excursion_m": jnp.max(jnp.where(until, across, -jnp.inf)),
            "max_heading_change_deg": jnp.max(jnp.where(after, h, -jnp.inf)) * DEG}
     if L is not None:
         out["lateral_offset_L"] = out["lateral_offset_m"] / L
         out["max_excursion_L"] = out["max_excursion_m"] / L
     if hasattr(traj, "control"):
-        out.update(_rudder_info(traj, delta_max, after))
+        out.update(rudder_info(traj, delta_max, after))
     return out
 
 
