@@ -42,9 +42,9 @@ def size_of(batch) -> int:
 
 
 def _xp(a):
-    """NumPy for concrete NumPy/Python values (an eager jnp reshape is a compilation of its own:
-    CLI start-up time), jnp for JAX arrays and tracers."""
-    return jnp if isinstance(a, (jax.Array, jax.core.Tracer)) else np
+    """jnp for traced values, NumPy for concrete ones (an eager jnp reshape is a compilation, or a
+    cache read, of its own: start-up time of every CLI command)."""
+    return jnp if isinstance(a, jax.core.Tracer) else np
 
 
 def flatten(a, batch, extra=0):

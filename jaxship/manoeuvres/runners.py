@@ -36,7 +36,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxship import models
+from jaxship import batching, checks, models
 from jaxship.errors import StateError
 from jaxship.linear.trim import speed_at_rpm, straight_state as _straight_state
 from jaxship.simulate import check_finite, simulate
@@ -84,22 +84,14 @@ def approach_state(ship, n, u_guess=8.0):
 def _steps(duration, dt):
     from jaxship.errors import ParameterError
 
-    for name, value in (("dt", dt), ("duration", duration)):
-        v = float(value)
-        if not math.isfinite(v) or v <= 0:
-            raise ParameterError(f"{name} must be finite and > 0 s, got {value}")
+    checks.valid_dt(dt)   # the one time-step check (jaxship.checks)
+    v = float(duration)
+    if not math.isfinite(v) or v <= 0:
+        raise ParameterError(f"duration must be finite and > 0 s, got {duration}")
     steps = int(round(float(duration) / float(dt)))
     if steps < 1:
         raise ParameterError(f"duration ({duration} s) must be at least one time step dt ({dt} s)")
     return steps
-
-
-def _batch_shape(tree):
-    shapes = [np.shape(a) for a in jax.tree.leaves(tree)]
-    try:
-        return np.broadcast_shapes(*shapes) if shapes else ()
-    except ValueError:
-        raise ValueError(f"batched arguments have incompatible leading shapes {sorted(set(shapes))}") from None
 
 
 @partial(jax.jit, static_argnames=("kind", "dt", "steps", "method", "batched"))
@@ -129,26 +121,16 @@ def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, 
     env: a jaxship.Environment (current, wind, waves) shared by the whole batch, or None."""
     steps = _steps(duration, dt)
     if check and all(_concrete(f) is not None for f in x0):
-        from jaxship import checks
-
-        if checks.needs_check(ship, dt):   # a dt near the fastest mode: warn above the stability limit
-            checks.check_step(ship, x0, dt, method, stacklevel=4)
-    tree = (ship, x0, args)
-    batch = _batch_shape(tree)
-    if batch:
-        size = int(np.prod(batch))
-
-        def flat(a):   # NumPy for concrete values: eager jnp reshapes would each compile
-            xp = _xp(a)
-            return xp.reshape(xp.broadcast_to(xp.asarray(a), batch), (size,))
-
+        checks.time_step(ship, x0, dt, method, stacklevel=5)   # warns above the stability limit
+    batch = batching.broadcast([np.shape(a) for a in jax.tree.leaves((ship, x0, args))], "batched arguments")
+    if batch:   # flattened to one axis (jaxship.batching: NumPy for concrete values, no eager compiles)
         native = _native(kind) and env is None and _unbatched_ship(ship)
-        ship_in = ship if native else jax.tree.map(flat, ship)
-        x0_in, args_in = jax.tree.map(flat, (x0, args))
+        ship_in = ship if native else batching.flatten_tree(ship, batch)
+        x0_in, args_in = batching.flatten_tree((x0, args), batch)
         traj = _run_jit(kind, ship_in, x0_in, args_in, fixed, dt=float(dt), steps=steps, method=method,
                         batched="native" if native else True, env=env)
         if len(batch) > 1:
-            traj = jax.tree.map(lambda a: jnp.reshape(a, batch + a.shape[1:]), traj)
+            traj = batching.unflatten(traj, batch)
     else:
         traj = _run_jit(kind, ship, x0, args, fixed, dt=float(dt), steps=steps, method=method, batched=False,
                         env=env)
