@@ -42,7 +42,7 @@ from jaxship import atomic, environment
 from jaxship.state import Control
 
 ROOT = Path(__file__).resolve().parents[1]
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 OUT = ROOT / "benchmarks" / "results" / "filter_error_study.json"
 COMMAND = "python -m benchmarks.filter_error_study"
 # family: (ship, free coefficients, approach (u m/s, n rpm))
@@ -51,7 +51,7 @@ FAMILIES = {
     "bj": ("sr108-bj", ("Y_v", "N_v", "N_r"), None),
     "mmg": ("kvlcc2-mmg", ("Y_v", "N_v", "N_r"), None),
 }
-SIGMAS = {"psi": 0.1 * DEG, "r": 0.02 * DEG, "u": 0.02}
+SIGMAS = {"psi": 0.1 * DEG_TO_RAD, "r": 0.02 * DEG_TO_RAD, "u": 0.02}
 WIND = (15.0, 45.0)         # mean speed m/s, from deg (NORSOK gusts on it)
 SEA = (2.5, 8.0, 30.0)      # Hs m, Tp s, from deg (JONSWAP)
 GEN_DT, FIT_DT, SAMPLE_DT = 0.1, 1.0, 1.0
@@ -88,7 +88,7 @@ def generate(ship, seed, duration, approach_point):
     u0, n0 = approach_point
     steps = int(round(duration / GEN_DT))
     t = np.arange(steps) * GEN_DT
-    rudder = np.where((t // 40.0) % 2 == 0, 10.0, -10.0) * DEG
+    rudder = np.where((t // 40.0) % 2 == 0, 10.0, -10.0) * DEG_TO_RAD
     rudder[t < 10.0] = 0.0
     env = environment.from_options(wind=WIND, sea=SEA, seed=seed, gusts=True)
     x0 = ship.initial_state(u=u0, n=n0)

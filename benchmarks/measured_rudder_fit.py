@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 KNOT = 1852.0 / 3600.0
 EARTH_RADIUS_M = 6371008.8
 FINE_DT = 0.02          # s, generator step
@@ -147,11 +147,11 @@ def zigzag(rudder_deg, heading_deg, start_s):
         if state["side"] == 0.0:
             if t < start_s <= t + FINE_DT:
                 state["side"] = 1.0
-                return rudder_deg * DEG, start_s
+                return rudder_deg * DEG_TO_RAD, start_s
             return 0.0, None
-        if state["side"] * x[5] >= heading_deg * DEG:
+        if state["side"] * x[5] >= heading_deg * DEG_TO_RAD:
             state["side"] = -state["side"]
-        return state["side"] * rudder_deg * DEG, None
+        return state["side"] * rudder_deg * DEG_TO_RAD, None
     return command
 
 
@@ -164,7 +164,7 @@ def prbs(seed, duration, min_step_deg=3.0):
         level = r.uniform(-10.0, 10.0)
         if abs(level - last) < min_step_deg:
             continue
-        sw.append((t, level * DEG))
+        sw.append((t, level * DEG_TO_RAD))
         last = level
         t += r.uniform(8, 30) + 0.13
     return sw
@@ -173,7 +173,7 @@ def prbs(seed, duration, min_step_deg=3.0):
 def manoeuvres(seed):
     return {"zz10": (zigzag(10.0, 10.0, 6.21), 300.0),
             "zz10_5": (zigzag(10.0, 5.0, 5.83), 300.0),
-            "turn10": (scheduled([(7.77, 10 * DEG), (160.31, -10 * DEG)]), 320.0),
+            "turn10": (scheduled([(7.77, 10 * DEG_TO_RAD), (160.31, -10 * DEG_TO_RAD)]), 320.0),
             "prbs": (scheduled(prbs(3 + seed, 400.0)), 400.0)}
 
 
@@ -189,8 +189,8 @@ def logger_rows(states, rng, lat0=53.5, lon0=9.9):
     g = lambda s: rng.normal(0.0, s, n)  # noqa: E731
     sog = np.hypot(vn, ve) + g(NOISE["sog_m_s"])
     cog = np.degrees(np.arctan2(ve, vn)) + g(NOISE["cog_deg"])
-    lat = lat0 + (xn + g(NOISE["pos_m"])) / EARTH_RADIUS_M / DEG
-    lon = lon0 + (ye + g(NOISE["pos_m"])) / (EARTH_RADIUS_M * math.cos(lat0 * DEG)) / DEG
+    lat = lat0 + (xn + g(NOISE["pos_m"])) / EARTH_RADIUS_M / DEG_TO_RAD
+    lon = lon0 + (ye + g(NOISE["pos_m"])) / (EARTH_RADIUS_M * math.cos(lat0 * DEG_TO_RAD)) / DEG_TO_RAD
     cols = [lat, lon, (np.degrees(psi) + g(NOISE["hdg_deg"])) % 360.0, sog / KNOT, cog % 360.0,
             np.degrees(r) * 60.0 + g(NOISE["rot_deg_min"]), np.degrees(phi) + g(NOISE["roll_deg"]),
             np.degrees(delta) + g(NOISE["rudder_deg"]), rpm + g(NOISE["rpm"])]

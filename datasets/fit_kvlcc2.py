@@ -76,7 +76,7 @@ from identification import starting_values as sv, workflow
 from jaxship.plots import trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 OUT = ROOT / "jaxship" / "ships" / "kvlcc2-bj.toml"
 IMG = ROOT / "docs" / "img"
 COMMAND = "python -m datasets.fit_kvlcc2"
@@ -190,7 +190,7 @@ def main(argv=None):
     results = {"command": COMMAND, "dt": args.dt, "status": res.status, "iterations": res.result.iterations,
                "free": list(res.free), "priors": list(res.priors), "poorly_identified": list(res.ident.poorly),
                "weighted_rms_start": res.rms_start, "weighted_rms_end": res.rms_end, "rudder_rate_deg_s": rate,
-               "r_offsets_deg_s": {Path(lg.path).name: lg.meta["r_offset_rad_s"] / DEG for lg in train + test},
+               "r_offsets_deg_s": {Path(lg.path).name: lg.meta["r_offset_rad_s"] / DEG_TO_RAD for lg in train + test},
                "fitted": res.fitted, "predicted": res.validation, "start_predicted": res.start_validation}
     img = Path(args.img)
     img.mkdir(parents=True, exist_ok=True)

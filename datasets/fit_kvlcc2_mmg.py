@@ -78,7 +78,7 @@ from identification import losses, starting_values as sv, validation, workflow
 from jaxship import models
 
 ROOT = Path(__file__).resolve().parents[1]
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 COMMAND = "python -m datasets.fit_kvlcc2_mmg"
 OUT = ROOT / "jaxship" / "ships" / "kvlcc2-mmg-fit.toml"
 IMG = ROOT / "docs" / "img"
@@ -149,9 +149,9 @@ def start_ship(d, train, calibration="rpm"):
     prop, kt_err = marin_propeller(d)
     U0, n0 = sv.approach(train)
     trim = approach_rudder(train)
-    ship = pub.replace(delta_0=np.float64(0.0), delta_dot_max=np.float64(sv.rudder_rate(train) * DEG))
+    ship = pub.replace(delta_0=np.float64(0.0), delta_dot_max=np.float64(sv.rudder_rate(train) * DEG_TO_RAD))
     marin = ship.replace(**{k: np.float64(v) for k, v in prop.items()})
-    info = {"calibration": calibration, "U0_m_s": U0, "n0_rpm": n0, "approach_rudder_deg": trim / DEG,
+    info = {"calibration": calibration, "U0_m_s": U0, "n0_rpm": n0, "approach_rudder_deg": trim / DEG_TO_RAD,
             "kt_fit_max_err": kt_err, "published_speed_m_s": straight_speed(pub, n0),
             "marin_propeller_published_R0_speed_m_s": straight_speed(marin, n0, trim),
             "marin_propeller": prop, "R_0_balanced_marin_propeller": balanced_R0(marin, U0, n0, trim),
@@ -178,7 +178,7 @@ def turning_predictions(ship, n0, trim, duration=1500.0, dt=0.5):
 
     u0 = straight_speed(ship, n0, trim)
     x0 = ship.initial_state(u=u0, n=n0, delta=trim)
-    out = {"approach_speed_m_s": u0, "n_rpm": n0, "approach_rudder_deg": trim / DEG}
+    out = {"approach_speed_m_s": u0, "n_rpm": n0, "approach_rudder_deg": trim / DEG_TO_RAD}
     L = float(ship.params["L"])
     for side, name in ((1, "starboard"), (-1, "port")):
         traj = runners.turning(ship, rudder_deg=35.0, side=side, n=n0, dt=dt, duration=duration, x0=x0)
@@ -318,7 +318,7 @@ def started_comments(res, train, test, info):
 # residuals are psi, r, u). Not the default: in the leave-one-out it improved two held-out logs and worsened
 # two (docs/kvlcc2.md).
 CLOSED_LOOP_FREE = ("R_0", "Y_v", "Y_r", "N_v", "N_r", "epsilon", "kappa", "l_R", "gamma_neg", "gamma_pos")
-CLOSED_LOOP_CHANNELS = {"psi": 0.5 * DEG, "r": 0.01 * DEG, "u": 0.05}     # the output-error fit's weights (SI)
+CLOSED_LOOP_CHANNELS = {"psi": 0.5 * DEG_TO_RAD, "r": 0.01 * DEG_TO_RAD, "u": 0.05}     # the output-error fit's weights (SI)
 
 
 def fit_closed_loop(ship, prior_ship, logs, prior_sd=PRIOR_SD, names=CLOSED_LOOP_FREE, max_nfev=40, dt=0.5):
@@ -389,7 +389,7 @@ def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, 
         res.ship = jaxship.load_ship(out)   # predictions use the ship as written
     fitted = res.ship
     U0, n0 = info["U0_m_s"], info["n0_rpm"]
-    info["fitted_speed_m_s"] = straight_speed(fitted, n0, info["approach_rudder_deg"] * DEG)
+    info["fitted_speed_m_s"] = straight_speed(fitted, n0, info["approach_rudder_deg"] * DEG_TO_RAD)
     info["fitted_speed_error_frac"] = info["fitted_speed_m_s"] / U0 - 1.0
     info["captive_check"] = captive_check(fitted, prior_sd)
     return res, info, train_logs, test_logs
@@ -523,7 +523,7 @@ def main(argv=None):
     print(f"{res.status} after {res.result.iterations} iterations in {info['fit_s']:.1f} s; straight speed at "
           f"{info['n0_rpm']:.1f} rpm {info['fitted_speed_m_s']:.4f} vs approach {info['U0_m_s']:.4f} m/s "
           f"({100 * info['fitted_speed_error_frac']:+.2f}%); priors on {list(res.priors)}; poorly {res.ident.poorly}")
-    results["turning"] = turning_predictions(res.ship, info["n0_rpm"], info["approach_rudder_deg"] * DEG)
+    results["turning"] = turning_predictions(res.ship, info["n0_rpm"], info["approach_rudder_deg"] * DEG_TO_RAD)
     print(json.dumps(results["turning"], indent=1))
     print(json.dumps(results["captive_check"], indent=1))
     print(validation.text(results["fitted"], "fitted"))

@@ -5,7 +5,7 @@ Nomoto simulations, and write jaxship/ships/sr108-bj.toml.
 
 This is NOT Blanke & Jensen's ship (no public coefficient set of theirs
 exists). It is the Blanke & Jensen structure (jaxship/models/blanke_jensen.py,
-seed eq. 32-38) with coefficients identified by jaxship's own identification
+paper eq. 32-38) with coefficients identified by jaxship's own identification
 tools (identification.OutputError + Levenberg-Marquardt) from simulations of
 the Son & Nomoto SR108 model (jaxship/ships/sr108.toml).
 
@@ -45,7 +45,7 @@ from identification import starting_values, workflow
 from jaxship import linear
 
 ROOT = Path(__file__).resolve().parents[1]
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 RPM = 80.0
 OUT = ROOT / "jaxship" / "ships" / "sr108-bj.toml"
 COMMAND = "python -m datasets.fit_sr108_bj"
@@ -54,7 +54,7 @@ TRAINING = {
     "zigzag_10_10": None,
     "zigzag_20_20": None,
     "prbs_30": ("pseudo-random rudder, levels within +-30 deg held 8-40 s", 600.0,
-                lambda: generate.prbs_controller(30 * DEG, RPM, 205, 600.0, generate.EXECUTE)),
+                lambda: generate.prbs_controller(30 * DEG_TO_RAD, RPM, 205, 600.0, generate.EXECUTE)),
 }
 
 # The identified terms (Blanke & Jensen names: Y_vabsr is Y'_{v|r|} v'|r'|).
@@ -75,7 +75,7 @@ HEADER = {
 def comments(res):
     return [
         "NOT Blanke & Jensen's ship. No public numeric coefficient set of Blanke & Jensen's ship exists.",
-        "This is a Blanke & Jensen-STRUCTURE coefficient set (jaxship/models/blanke_jensen.py, seed eq. 32-38)",
+        "This is a Blanke & Jensen-STRUCTURE coefficient set (jaxship/models/blanke_jensen.py, paper eq. 32-38)",
         "identified by jaxship's own identification tools (identification.OutputError, Levenberg-Marquardt)",
         "from simulations of the Son & Nomoto SR108 model (jaxship/ships/sr108.toml).",
         f"Produced by: {COMMAND}   (datasets/fit_sr108_bj.py; regenerates this file)",

@@ -48,9 +48,9 @@ jaxship.enable_x64()   # the logs are float64 (importing identification above ha
 
 ROOT = Path(__file__).resolve().parents[1]
 
-DEG = math.pi / 180.0
-SIGMAS = {"x": 1.0, "y": 1.0, "psi": 0.1 * DEG, "r": 0.01 * DEG, "p": 0.02 * DEG, "phi": 0.02 * DEG,
-          "u": 0.02, "v": 0.02, "delta": 0.1 * DEG, "n": 0.1}
+DEG_TO_RAD = math.pi / 180.0
+SIGMAS = {"x": 1.0, "y": 1.0, "psi": 0.1 * DEG_TO_RAD, "r": 0.01 * DEG_TO_RAD, "p": 0.02 * DEG_TO_RAD, "phi": 0.02 * DEG_TO_RAD,
+          "u": 0.02, "v": 0.02, "delta": 0.1 * DEG_TO_RAD, "n": 0.1}
 CHANNELS = ("u", "v", "r", "x", "y", "psi", "p", "phi", "delta", "n")
 RPM = 80.0
 EXECUTE = 10.0
@@ -93,13 +93,13 @@ def prbs_controller(amplitude, n_c, seed, duration, execute_time, min_hold=8.0, 
 TRIALS = {
     # name: (manoeuvre text, duration s, factory(ship, x0) -> (controller, cs0))
     "turning_35_stbd": ("turning circle 35 deg starboard", 400.0,
-                        lambda: manoeuvres.turning_controller(35 * DEG, RPM, EXECUTE)),
+                        lambda: manoeuvres.turning_controller(35 * DEG_TO_RAD, RPM, EXECUTE)),
     "zigzag_10_10": ("zigzag 10/10, first to starboard", 500.0,
-                     lambda: manoeuvres.zigzag_controller(10 * DEG, 10 * DEG, RPM, +1, EXECUTE)),
+                     lambda: manoeuvres.zigzag_controller(10 * DEG_TO_RAD, 10 * DEG_TO_RAD, RPM, +1, EXECUTE)),
     "zigzag_20_20": ("zigzag 20/20, first to port", 500.0,
-                     lambda: manoeuvres.zigzag_controller(20 * DEG, 20 * DEG, RPM, -1, EXECUTE)),
+                     lambda: manoeuvres.zigzag_controller(20 * DEG_TO_RAD, 20 * DEG_TO_RAD, RPM, -1, EXECUTE)),
     "prbs_15": ("pseudo-random rudder, levels within +-15 deg held 8-40 s", 600.0,
-                lambda: prbs_controller(15 * DEG, RPM, SEEDS["prbs_15"], 600.0, EXECUTE)),
+                lambda: prbs_controller(15 * DEG_TO_RAD, RPM, SEEDS["prbs_15"], 600.0, EXECUTE)),
 }
 
 

@@ -28,7 +28,7 @@ from pathlib import Path
 from identification.trials import prepare_log, read_kvlcc2_dat
 
 ROOT = Path(__file__).resolve().parents[1]
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 DEFAULT_DIR = ROOT.parent / "shared" / "datasets" / "kvlcc2_marin"
 ZIGZAGS = {"zz_10": "MARIN_FREE_KVLCC2_zz_10_m.dat", "zz_20": "MARIN_FREE_KVLCC2_zz_20_m.dat",
            "zz_-10": "MARIN_FREE_KVLCC2_zz_-10_m.dat", "zz_-20": "MARIN_FREE_KVLCC2_zz_-20_m.dat"}
@@ -37,7 +37,7 @@ PREDICT = (ZIGZAGS["zz_-10"], ZIGZAGS["zz_-20"])
 YML = "model_scale_ship_data.yml"
 CHANNELS = ("psi", "r", "phi", "p", "u", "v")
 # weights of the fitted channels (SI): scales of the model error we accept, not noise
-FIT_SIGMAS = {"psi": 0.5 * DEG, "r": 0.01 * DEG, "phi": 0.03 * DEG, "p": 0.01 * DEG, "u": 0.05, "v": 0.05}
+FIT_SIGMAS = {"psi": 0.5 * DEG_TO_RAD, "r": 0.01 * DEG_TO_RAD, "phi": 0.03 * DEG_TO_RAD, "p": 0.01 * DEG_TO_RAD, "u": 0.05, "v": 0.05}
 # Model-scale particulars (model_scale_ship_data.yml); read from the file, these are the keys used.
 YML_KEYS = ("L", "B", "T", "CB", "rho", "x_G", "m", "I_z", "volume", "scale_factor", "x_r", "A_R", "H_R")
 

@@ -44,7 +44,7 @@ def make(out: Path = HERE) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     ship = jaxship.load_ship("sr108")
     x0 = approach_state(ship, 80.0)
-    sensors = {**synthetic.SIGMAS, "phi": 0.05 * synthetic.DEG}
+    sensors = {**synthetic.SIGMAS, "phi": 0.05 * synthetic.DEG_TO_RAD}
     paths = []
     for name, amplitude, seed in TRIALS:
         log = synthetic.logger_log(ship, synthetic.zigzag_schedule(amplitude, 44, 5.3, 150), x0, rate_hz=2.0,

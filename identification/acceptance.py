@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 FREE = ["Y_v", "Y_r", "N_v", "N_r", "Y_vvv", "Y_rrr", "Y_vrr", "N_vvv", "N_rrr", "N_vvr"]
 FACTORS = [1.12, 0.9, 1.15, 0.88, 0.8, 1.3, 1.25, 1.4, 0.7, 1.2]
 
@@ -48,7 +48,7 @@ def write(out_dir, seed=0) -> list:
     x0 = approach_state(truth, 80.0)
     schedules = {"zz10": synthetic.zigzag_schedule(10, 50, 6.21, 300, 0.29),
                  "zz20": synthetic.zigzag_schedule(20, 60, 5.83, 300, 0.41),
-                 "turn35": synthetic.schedule([(0.0, 0.0), (7.77, 35 * DEG), (160.31, -35 * DEG)], 320),
+                 "turn35": synthetic.schedule([(0.0, 0.0), (7.77, 35 * DEG_TO_RAD), (160.31, -35 * DEG_TO_RAD)], 320),
                  "prbs": prbs(25, 400, 3 + seed)}
     paths = []
     for i, (name, sched) in enumerate(schedules.items()):

@@ -17,7 +17,7 @@ import jaxship
 from jaxship import ships
 from jaxship.ship import Ship
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 
 
 def ship_from_data(data, origin="starting values") -> Ship:
@@ -74,7 +74,7 @@ def rudder_rate(logs, threshold_deg_s=1.0):
     """Median |d delta/dt| (deg/s) over the rudder's ramps (samples moving faster than threshold_deg_s)."""
     rates = []
     for lg in logs:
-        d = np.asarray(lg.columns["delta"]) / DEG
+        d = np.asarray(lg.columns["delta"]) / DEG_TO_RAD
         # over 1 s windows: a printed rudder is quantised to 0.01-0.1 deg
         k = max(1, int(round(1.0 / float(np.median(np.diff(lg.t))))))
         r = np.abs(d[k:] - d[:-k]) / (lg.t[k:] - lg.t[:-k])
@@ -124,7 +124,7 @@ def blanke_jensen_from_son_nomoto(sn, op, terms, header):
                        "N_rdot": -P["J_z"]},
         "surge": {"X_u": X_u, "X_n": X_n, **{t: 0.0 for t in terms if t.startswith("X_") and t != "X_u"}},
         "restoring": {"GZ_phi3": 0.0},
-        "steering": {"delta_max_deg": P["delta_max"] / DEG, "delta_dot_max_deg": P["delta_dot_max"] / DEG,
+        "steering": {"delta_max_deg": P["delta_max"] / DEG_TO_RAD, "delta_dot_max_deg": P["delta_dot_max"] / DEG_TO_RAD,
                      "T_rudder": P["T_rudder"]},
         "shaft": {k: P[k] for k in ("n_max", "T_m_coeff", "T_m_low", "n_low")},
     }

@@ -23,9 +23,9 @@ from identification.trials.log import TrialLog
 from jaxship.simulate import simulate
 from jaxship.state import STATE_FIELDS, Control
 
-DEG = math.pi / 180.0
-SIGMAS = {"x": 1.0, "y": 1.0, "psi": 0.1 * DEG, "r": 0.01 * DEG, "p": 0.02 * DEG, "phi": 0.02 * DEG,
-          "u": 0.02, "v": 0.02, "delta": 0.1 * DEG, "n": 0.1}
+DEG_TO_RAD = math.pi / 180.0
+SIGMAS = {"x": 1.0, "y": 1.0, "psi": 0.1 * DEG_TO_RAD, "r": 0.01 * DEG_TO_RAD, "p": 0.02 * DEG_TO_RAD, "phi": 0.02 * DEG_TO_RAD,
+          "u": 0.02, "v": 0.02, "delta": 0.1 * DEG_TO_RAD, "n": 0.1}
 
 
 def schedule(switches, duration):
@@ -38,7 +38,7 @@ def zigzag_schedule(amplitude_deg=15.0, period_s=36.0, start_s=5.3, duration=200
     sw = [(0.0, 0.0)]
     t, sign, k = start_s, 1.0, 0
     while t < duration:
-        sw.append((t, sign * amplitude_deg * DEG))
+        sw.append((t, sign * amplitude_deg * DEG_TO_RAD))
         k += 1
         t = start_s + k * period_s / 2 + (jitter_s * k) % 0.5
         sign = -sign
@@ -48,7 +48,7 @@ def zigzag_schedule(amplitude_deg=15.0, period_s=36.0, start_s=5.3, duration=200
 def prbs_switches(amplitude, duration, seed, start, hold=(8.0, 40.0), hold_offset=0.0, scale=1.0) -> list:
     """A pseudo-random rudder sequence: [(time_s, level), ...] from `start` until
     `duration`, levels uniform in [-amplitude, amplitude] times `scale` (e.g.
-    an amplitude in deg and scale DEG), each held a time uniform in `hold`
+    an amplitude in deg and scale DEG_TO_RAD), each held a time uniform in `hold`
     plus `hold_offset` (s). Seeded (numpy default_rng(seed)): per step one
     level, then one hold, in that order, so a seed is one sequence, bit for
     bit (datasets.generate's shipped prbs_15 log and the acceptance logs)."""
@@ -63,7 +63,7 @@ def prbs_switches(amplitude, duration, seed, start, hold=(8.0, 40.0), hold_offse
 def prbs_schedule(amplitude_deg, duration, seed, start_s=5.37, hold_s=(8.0, 30.0), hold_offset_s=0.13):
     """prbs_switches as a command schedule (rad), zero rudder before the first
     switch; by default switching off a 2 Hz sample grid (identification.acceptance)."""
-    return schedule([(0.0, 0.0)] + prbs_switches(amplitude_deg, duration, seed, start_s, hold_s, hold_offset_s, DEG),
+    return schedule([(0.0, 0.0)] + prbs_switches(amplitude_deg, duration, seed, start_s, hold_s, hold_offset_s, DEG_TO_RAD),
                     duration)
 
 
@@ -120,14 +120,14 @@ def write_logger_export(path, log, sep=";", dec=",", bom=True, lat0=53.5, lon0=9
     R = 6371008.8
     knot = 1852.0 / 3600.0
     c = log.columns
-    lat = lat0 + c["x"] / R / DEG
-    lon = lon0 + c["y"] / (R * math.cos(lat0 * DEG)) / DEG
+    lat = lat0 + c["x"] / R / DEG_TO_RAD
+    lon = lon0 + c["y"] / (R * math.cos(lat0 * DEG_TO_RAD)) / DEG_TO_RAD
     start = datetime(2024, 5, 1, 12, 0, 0, tzinfo=timezone.utc)
     rows = []
     for k in range(len(log.t)):
         stamp = (start + timedelta(seconds=float(log.t[k]))).isoformat().replace("+00:00", "Z")
-        vals = [log.t[k], (c["psi"][k] / DEG) % 360.0, c["delta"][k] / DEG, c["n"][k], c["u"][k] / knot, lat[k],
-                lon[k], c["phi"][k] / DEG, c["r"][k] / DEG * 60.0]
+        vals = [log.t[k], (c["psi"][k] / DEG_TO_RAD) % 360.0, c["delta"][k] / DEG_TO_RAD, c["n"][k], c["u"][k] / knot, lat[k],
+                lon[k], c["phi"][k] / DEG_TO_RAD, c["r"][k] / DEG_TO_RAD * 60.0]
         text = [repr(float(v)) if decimals is None or name not in decimals else f"{float(v):.{decimals[name]}f}"
                 for name, v in zip(LOGGER_COLUMNS[1:], vals)]
         rows.append(sep.join([stamp] + [v.replace(".", dec) for v in text] + ["jdoe"]))

@@ -58,10 +58,10 @@ from jaxship.manoeuvres.controllers import ZigzagSetUp, zigzag_state0, zigzag_st
 from jaxship.manoeuvres.metrics import turning_metrics, zigzag_metrics
 from jaxship.state import Control, Trajectory
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 RUDDER_INPUTS = ("logged", "zigzag")     # validate's rudder= (jaxship fit --validate-rudder)
 # channels compared in a prediction, and the unit each error is reported in
-PREDICTED = (("psi", "rms_psi_deg", 1 / DEG), ("r", "rms_r_deg_s", 1 / DEG), ("phi", "rms_phi_deg", 1 / DEG),
+PREDICTED = (("psi", "rms_psi_deg", 1 / DEG_TO_RAD), ("r", "rms_r_deg_s", 1 / DEG_TO_RAD), ("phi", "rms_phi_deg", 1 / DEG_TO_RAD),
              ("u", "rms_u_m_s", 1.0))
 ZIGZAG_METRICS = ("overshoot_1_deg", "overshoot_2_deg", "time_to_first_reversal_s", "period_s")
 TURNING_KEYS = ("advance_m", "transfer_m", "tactical_diameter_m", "steady_diameter_m", "speed_loss_frac",
@@ -123,14 +123,14 @@ def is_turning(log, held_deg=1.0, min_change_deg=90.0):
         return False
     t = np.asarray(log.t)
     d = describe.rudder(log)
-    k = int(np.argmax(np.abs(np.unwrap(log.columns["psi"]) - log.columns["psi"][0]) >= min_change_deg * DEG))
+    k = int(np.argmax(np.abs(np.unwrap(log.columns["psi"]) - log.columns["psi"][0]) >= min_change_deg * DEG_TO_RAD))
     if k == 0:
         return False
     held = d[k]
     te = describe.execute_time(log)
     ramp_done = t >= te + 35.0 / 2.0          # no MARIN rudder ramps slower than 2 deg/s
     window = (t <= t[k]) & ramp_done
-    return bool(abs(held) >= 10 * DEG and np.all(np.abs(d[window] - held) <= held_deg * DEG))
+    return bool(abs(held) >= 10 * DEG_TO_RAD and np.all(np.abs(d[window] - held) <= held_deg * DEG_TO_RAD))
 
 
 def _turning_row(ship, log, sim):
@@ -156,13 +156,13 @@ def zigzag_set_up(log):
     d = describe.rudder(log)
     zz = describe.describe_zigzag(log, warn=False)   # validate() issues the warnings
     te = zz.execute_time_s
-    switch = zz.switch_deg * DEG
-    half = 0.5 * zz.rudder_deg * DEG
+    switch = zz.switch_deg * DEG_TO_RAD
+    half = 0.5 * zz.rudder_deg * DEG_TO_RAD
     stbd, port = d[d > half], d[d < -half]
     if stbd.size == 0 or port.size == 0:
         raise ValueError(f"{log.name}: a zigzag needs rudder plateaus on both sides (rudder column "
-                         f"{log.rudder_input!r} has {stbd.size} samples beyond +{half / DEG:g} deg and "
-                         f"{port.size} beyond -{half / DEG:g} deg)")
+                         f"{log.rudder_input!r} has {stbd.size} samples beyond +{half / DEG_TO_RAD:g} deg and "
+                         f"{port.size} beyond -{half / DEG_TO_RAD:g} deg)")
     n = np.asarray(log.columns[log.shaft_input], dtype=float)
     return {"execute_time_s": float(te), "first_side": float(zz.first_side), "switch_rad": float(switch),
             "approach_rudder_rad": describe.approach_rudder(log), "rudder_starboard_rad": float(np.median(stbd)),

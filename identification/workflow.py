@@ -61,7 +61,7 @@ from identification.validation import (  # noqa: F401
     PREDICTED, RUDDER_INPUTS as VALIDATE_RUDDER, ZIGZAG_METRICS, predict, prediction_text, simulate_log,
 )
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 PRIORS = ("none", "relative", "minimal")
 LOSSES = ("output-error", "multiple-shooting", "filter-error")
 INITIAL_STATES = ("auto", "estimate", "given")

@@ -1,4 +1,4 @@
-"""Kinematics: the transformation J(eta) of seed eq. 9-10 and its 4-DOF form.
+"""Kinematics: the transformation J(eta) of paper eq. 9-10 and its 4-DOF form.
 
 eta = [x y z phi theta psi] (m, rad) in the earth frame (x north, y east,
 z down); nu = [u v w p q r] in the body frame. eta_dot = J(eta) nu, with

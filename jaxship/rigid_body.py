@@ -1,4 +1,4 @@
-"""Rigid-body equations of motion in 6 and 4 DOF (seed eq. 4-6, 14-19).
+"""Rigid-body equations of motion in 6 and 4 DOF (paper eq. 4-6, 14-19).
 
 Body frame at the origin O_B (SNAME axes: x forward, y starboard, z down),
 centre of gravity at r_G = (x_G, y_G, z_G), principal axes so no products of

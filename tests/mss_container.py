@@ -10,7 +10,7 @@ numbers rather than from jaxship's code. Used as a test oracle for the
 
 Two keyword options reach what container.m fixes (so tests can use ships where
 a wrong sign or a reciprocal shows): xG (prime, container.m has 0; enters as
-the seed's eq. 31 row operation N - xG Y, Y hydrodynamic) and T_rudder (s, the servo time
+the paper's eq. 31 row operation N - xG Y, Y hydrodynamic) and T_rudder (s, the servo time
 constant; container.m's delta_dot = delta_c - delta is T_rudder = 1).
 """
 
@@ -123,8 +123,8 @@ def container(x, ui, xG=0.0, T_rudder=1.0):
     N = (Nv * v + Nr * r + Np * p + Nphi * phi + Nvvv * v**3 + Nrrr * r**3 + Nvvr * v**2 * r
          + Nvrr * v * r**2 + Nvvphi * v**2 * phi + Nvphiphi * v * phi**2 + Nrrphi * r**2 * phi
          + Nrphiphi * r * phi**2 + (xR + aH * xH) * FN * math.cos(delta))
-    # seed eq. 31: N - Y x_G, with Y the hydrodynamic force of eq. 22 (moments taken about the
-    # geometric centre, seed p. 206), not the inertial -(m + mx) u r that container.m adds to its Y
+    # paper eq. 31: N - Y x_G, with Y the hydrodynamic force of eq. 22 (moments taken about the
+    # geometric centre, paper p. 206), not the inertial -(m + mx) u r that container.m adds to its Y
     N = N - xG * (Y + (m + mx) * u * r)
 
     detM = m22 * m33 * m44 - m32**2 * m44 - m42**2 * m33

@@ -1,4 +1,4 @@
-"""Blanke & Jensen structure (seed eq. 32-38) with hand-made coefficient sets
+"""Blanke & Jensen structure (paper eq. 32-38) with hand-made coefficient sets
 whose answers are known. None of these sets is Blanke & Jensen's ship."""
 
 import math

@@ -228,7 +228,7 @@ def test_non_finite_rollout_reports_the_step(sr108_mss):
         assert re.search(rf"\b{f}\b", str(err.value)), (f, str(err.value))
 
 
-# --- rigid body and kinematics (seed eq. 4-6, 9-10, 14-19) ----------------------------------
+# --- rigid body and kinematics (paper eq. 4-6, 9-10, 14-19) ----------------------------------
 
 def test_6dof_equations_reduce_to_4dof():
     rng = np.random.default_rng(3)

@@ -1,4 +1,4 @@
-"""Son & Nomoto SR108: against MSS container.m, the seed's rpm-Froude table,
+"""Son & Nomoto SR108: against MSS container.m, the paper's rpm-Froude table,
 symmetry, and the physics a naval architect would check first."""
 
 import math
@@ -96,9 +96,9 @@ def test_off_centre_gravity_and_slow_servo_match_container_m_trajectory(sr108_ms
 @pytest.mark.parametrize("rpm,froude,speed,printed_fn", [(79.10, 0.20, 8.2824, 0.1999), (118.64, 0.30, 12.4226, 0.2998),
                                                          (158.19, 0.40, 16.5638, 0.3998)])
 def test_seed_rpm_gives_listed_froude_number(name, rpm, froude, speed, printed_fn):
-    """Seed Table 3 b): straight ahead, these shaft speeds give Fn 0.2, 0.3, 0.4. README:
+    """The paper's Table 3 b): straight ahead, these shaft speeds give Fn 0.2, 0.3, 0.4. README:
     8.2824, 12.4226, 16.5638 m/s (Fn 0.1999, 0.2998, 0.3998): held to the digits printed,
-    and the seed's Froude numbers to 0.07% (the model gives 0.052%, 0.060%, 0.058% low)."""
+    and the paper's Froude numbers to 0.07% (the model gives 0.052%, 0.060%, 0.058% low)."""
     ship = jaxship.load_ship(name)
     x0 = ship.initial_state(u=10.0, n=rpm)
     traj = jaxship.simulate(ship, x0, jaxship.Control(0.0, rpm), dt=1.0, steps=3000)

@@ -125,7 +125,7 @@ def test_one_prbs_generator_behind_the_shipped_log_and_the_acceptance_logs():
         assert "default_rng" not in path.read_text(), path        # the sequence comes from synthetic.prbs_switches
     # the shipped prbs_15 log's switches: its rudder command changes exactly there
     log = read_trial(DATA / "prbs_15.csv")
-    switches = synthetic.prbs_switches(15 * generate.DEG, 600.0, generate.SEEDS["prbs_15"], generate.EXECUTE)
+    switches = synthetic.prbs_switches(15 * generate.DEG_TO_RAD, 600.0, generate.SEEDS["prbs_15"], generate.EXECUTE)
     times = np.array([t for t, _ in switches])
     changed = log.t[1:][np.diff(log.columns["delta_c"]) != 0]
     # commands are held at the 1 Hz log rate: each switch appears at the first sample at or after it
@@ -136,5 +136,5 @@ def test_one_prbs_generator_behind_the_shipped_log_and_the_acceptance_logs():
     sched = acceptance.prbs(25, 400, 3)
     assert sched["switches"][0] == (0.0, 0.0) and sched["switches"][1][0] == 5.37
     assert all(abs(v) <= 25 * math.pi / 180 for _, v in sched["switches"])
-    assert sched["switches"][1:] == [(t, v * synthetic.DEG) for t, v in synthetic.prbs_switches(25, 400, 3, 5.37,
+    assert sched["switches"][1:] == [(t, v * synthetic.DEG_TO_RAD) for t, v in synthetic.prbs_switches(25, 400, 3, 5.37,
                                                                                                  (8.0, 30.0), 0.13)]

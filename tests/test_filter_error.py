@@ -18,7 +18,7 @@ from identification.trials import from_trajectory
 from jaxship.state import Control
 from tests.helpers import ONE_SHIP_PER_MODEL, approach, ship_by_name
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 
 
 def _linear_case(T=40, seed=0):
@@ -80,9 +80,9 @@ def test_kalman_filter_and_smoother_match_dynamax():
 def _log(ship, seconds=12.0, dt=1.0, every=1):
     u, n = approach(ship)
     steps = int(round(seconds / dt))
-    ctrl = Control(jnp.where(jnp.arange(steps) < steps // 2, 10 * DEG, -10 * DEG), jnp.full(steps, n))
+    ctrl = Control(jnp.where(jnp.arange(steps) < steps // 2, 10 * DEG_TO_RAD, -10 * DEG_TO_RAD), jnp.full(steps, n))
     traj = jaxship.simulate(ship, ship.initial_state(u=u, n=n), ctrl, dt=dt, steps=steps)
-    sig = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "u": 0.02}
+    sig = {"psi": 0.1 * DEG_TO_RAD, "r": 0.01 * DEG_TO_RAD, "u": 0.02}
     return from_trajectory(traj, tuple(sig), every=every, sigmas=sig, seed=3, meta={"name": "zz"})
 
 

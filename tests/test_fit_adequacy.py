@@ -16,7 +16,7 @@ from identification import adequacy, synthetic, workflow
 from identification import report as report_mod
 from identification.trials.inputs import choose_rudder, early_switches
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 FREE = ["Y_v", "Y_r", "N_v", "N_r"]
 FACTORS = [1.15, 0.88, 1.2, 0.85]
 
@@ -173,7 +173,7 @@ def test_rebuilt_infers_commands_from_the_measured_rudder_only(case):
     rebuilt, note = choose_rudder(rudder_only, "rebuilt", ship)
     plan = rebuilt.meta["switch_plan"]
     levels = np.array([s[1] for s in sched["switches"]])
-    np.testing.assert_allclose(plan["levels"], levels, atol=0.1 * DEG)    # plateau medians (0.1 deg sensor)
+    np.testing.assert_allclose(plan["levels"], levels, atol=0.1 * DEG_TO_RAD)    # plateau medians (0.1 deg sensor)
     true_t = np.ceil(np.array([s[0] for s in sched["switches"][1:]]) / 0.02 - 1e-9) * 0.02
     assert np.all(np.abs(plan["start"] - true_t) < 0.03)                 # the rudder-only prefit
     assert np.all((plan["lo"] < true_t) & (true_t <= plan["hi"]))
@@ -181,7 +181,7 @@ def test_rebuilt_infers_commands_from_the_measured_rudder_only(case):
     assert choose_rudder(rudder_only, "auto", ship)[1]["rudder_input"] == "rebuilt"
     # a rudder moved smoothly (an autopilot, a helmsman) is no steering machine's response to steps: kept
     cols = dict(rudder_only.columns)
-    cols["delta"] = 10 * DEG * np.sin(2 * np.pi * log.t / 30.0) + np.random.default_rng(0).normal(0, 0.1 * DEG,
+    cols["delta"] = 10 * DEG_TO_RAD * np.sin(2 * np.pi * log.t / 30.0) + np.random.default_rng(0).normal(0, 0.1 * DEG_TO_RAD,
                                                                                                    len(log.t))
     smooth = type(log)(log.t, cols, dict(log.meta), None)
     kept = choose_rudder(smooth, "auto", ship)[1]

@@ -1,4 +1,4 @@
-"""The heeled rigid-body equations of Blanke & Jensen (seed eq. 32) written out by
+"""The heeled rigid-body equations of Blanke & Jensen (paper eq. 32) written out by
 hand, at states where every term is alive: heel phi != 0, yaw rate r != 0,
 roll rate p != 0, and the centre of gravity off the origin (x_G, z_G != 0).
 

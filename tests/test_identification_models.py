@@ -18,7 +18,7 @@ from identification.uncertainty import suggest_manoeuvre
 from jaxship import models
 from jaxship.state import Control
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 SHIPS = jaxship.builtin_ships()
 # the costly fits and elasticities: once per model (tests/helpers.py says why)
 ONE_SHIP_PER_MODEL = tuple(n for i, n in enumerate(SHIPS)
@@ -36,7 +36,7 @@ def approach(ship):
 def turn(ship, seconds, dt, rudder_deg=15.0):
     u, n = approach(ship)
     steps = int(round(seconds / dt))
-    ctrl = Control(jnp.full(steps, rudder_deg * DEG), jnp.full(steps, n))
+    ctrl = Control(jnp.full(steps, rudder_deg * DEG_TO_RAD), jnp.full(steps, n))
     return jaxship.simulate(ship, ship.initial_state(u=u, n=n), ctrl, dt=dt, steps=steps)
 
 
@@ -83,7 +83,7 @@ def test_output_error_fit_with_default_free_set(name):
     """100 s turn made by the ship itself, three channels; start 2% off: one or two LM steps."""
     ship = jaxship.load_ship(name)
     traj = turn(ship, 100.0, 1.0)
-    sig = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "u": 0.02}
+    sig = {"psi": 0.1 * DEG_TO_RAD, "r": 0.01 * DEG_TO_RAD, "u": 0.02}
     log = from_trajectory(traj, ("psi", "r", "u"), every=2, sigmas=sig, meta={"name": "turn"})
     free = models.default_free(ship)
     start = ship.replace(**{n: ship.params[n] * 1.02 for n in free})
@@ -109,7 +109,7 @@ def test_suggest_manoeuvre_any_model(name):
 @pytest.mark.slow
 def test_workflow_fits_validates_and_writes(tmp_path, sr108):
     """Two coefficients from one 80 s turn; a second turn the other way is validated, not fitted."""
-    sig = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "phi": 0.02 * DEG, "u": 0.02}   # u: the approach speed
+    sig = {"psi": 0.1 * DEG_TO_RAD, "r": 0.01 * DEG_TO_RAD, "phi": 0.02 * DEG_TO_RAD, "u": 0.02}   # u: the approach speed
     train = from_trajectory(turn(sr108, 80.0, 0.5, 20.0), tuple(sig), every=2, sigmas=sig, meta={"name": "stbd"})
     check = from_trajectory(turn(sr108, 80.0, 0.5, -15.0), tuple(sig), every=2, sigmas=sig, meta={"name": "port"})
     out, rep = tmp_path / "fitted.toml", tmp_path / "report.json"

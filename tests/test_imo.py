@@ -64,11 +64,11 @@ def test_capped_rudder_is_flagged_and_stopping_not_evaluated(mss_report):
 @pytest.mark.slow
 def test_report_trials_equal_the_runners(mss_report, sr108_mss):
     import jax
-    from jaxship.manoeuvres import runners as M
+    from jaxship.manoeuvres import runners
     runs = mss_report["_trajectories"]
-    one = M.turning(sr108_mss, 35.0, side=-1, dt=0.5, duration=400.0)
+    one = runners.turning(sr108_mss, 35.0, side=-1, dt=0.5, duration=400.0)
     np.testing.assert_allclose(np.asarray(runs["turning"].psi[1]), np.asarray(one.psi), rtol=1e-12, atol=1e-12)
-    z = M.zigzag(sr108_mss, 10.0, 10.0, dt=0.5, duration=400.0, first_side=-1)
+    z = runners.zigzag(sr108_mss, 10.0, 10.0, dt=0.5, duration=400.0, first_side=-1)
     np.testing.assert_allclose(np.asarray(jax.tree.map(lambda a: a[1], runs["zigzag"]).psi), np.asarray(z.psi),
                                rtol=1e-12, atol=1e-12)
 

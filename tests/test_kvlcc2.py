@@ -12,7 +12,7 @@ from identification.trials import PreparedLog, read_kvlcc2_dat
 from jaxship.manoeuvres.metrics import zigzag_metrics
 from jaxship.state import Control, State, Trajectory
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 HEADING_RMS_BOUND_DEG = 5.0       # measured 3.97
 OVERSHOOT_1_TOL_DEG = 1.5         # measured -0.89 (7.23 simulated, 8.12 measured)
 
@@ -34,7 +34,7 @@ def unseen(kvlcc2_dir):
     meas = Trajectory(t, State(u=c["u"], v=c["v"], r=c["r"], x=0 * t, y=0 * t, psi=c["psi"], p=c["p"],
                                phi=c["phi"], delta=c["delta"], n=c["n"]), Control(c["delta"], c["n"]))
     d = c["delta"]
-    k = int(np.argmax(np.abs(d - np.mean(d[:5])) > 0.5 * DEG))
+    k = int(np.argmax(np.abs(d - np.mean(d[:5])) > 0.5 * DEG_TO_RAD))
     return log, sim, meas, float(t[k - 1])
 
 
@@ -50,7 +50,7 @@ def test_ship_file_loads_and_is_the_identified_set():
 def test_unseen_zigzag_heading_rms(unseen):
     log, sim, _, _ = unseen
     psi = np.interp(np.asarray(sim.t), log.t, log.columns["psi"])
-    rms = float(np.sqrt(np.mean((np.asarray(sim.psi) - psi) ** 2))) / DEG
+    rms = float(np.sqrt(np.mean((np.asarray(sim.psi) - psi) ** 2))) / DEG_TO_RAD
     assert rms < HEADING_RMS_BOUND_DEG, f"heading RMS {rms:.2f} deg on zz_-10"
     assert rms > 0.05  # a real prediction, not a replay of the log
 

@@ -1,4 +1,4 @@
-"""The linear 5-state model (seed eq. 39-42): jacobian against analytic A, B,
+"""The linear 5-state model (paper eq. 39-42): jacobian against analytic A, B,
 finite differences, operating points, control quantities, the linear ship."""
 
 import math

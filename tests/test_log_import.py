@@ -18,7 +18,7 @@ from identification.trials.importer import check, estimate_sigma, import_log
 from jaxship.cli import main
 from jaxship.errors import TrialLogError
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 KNOT = 1852.0 / 3600.0
 R_EARTH = 6371008.8
 LAT0, LON0 = 53.5, 9.9
@@ -80,27 +80,27 @@ def _raw_log(t, psi, r=None, psi_unit="rad"):
 
 def test_heading_in_degrees_declared_rad_is_caught_by_the_yaw_rate():
     t = np.arange(0.0, 300.0, 1.0)
-    r = 0.3 * DEG * np.sin(2 * np.pi * t / 60.0)
+    r = 0.3 * DEG_TO_RAD * np.sin(2 * np.pi * t / 60.0)
     psi = np.cumsum(r)                            # rad, consistent with r
     validate(_raw_log(t, psi, r))
     with pytest.raises(TrialLogError, match="psi.*57.3|degrees"):
-        validate(_raw_log(t, psi / DEG, r))       # degrees in a rad column: slow enough for a rate limit
+        validate(_raw_log(t, psi / DEG_TO_RAD, r))       # degrees in a rad column: slow enough for a rate limit
 
 
 def test_genuine_100hz_log_with_compass_noise_passes():
     rng = np.random.default_rng(0)
     t = np.arange(0.0, 120.0, 0.01)
-    r = 0.5 * DEG * np.sin(2 * np.pi * t / 40.0)
-    psi = np.cumsum(r) * 0.01 + rng.normal(0, 0.1 * DEG, len(t))
+    r = 0.5 * DEG_TO_RAD * np.sin(2 * np.pi * t / 40.0)
+    psi = np.cumsum(r) * 0.01 + rng.normal(0, 0.1 * DEG_TO_RAD, len(t))
     for _ in range(3):
-        validate(_raw_log(t, psi + rng.normal(0, 0.1 * DEG, len(t)), r + rng.normal(0, 0.01 * DEG, len(t))))
+        validate(_raw_log(t, psi + rng.normal(0, 0.1 * DEG_TO_RAD, len(t)), r + rng.normal(0, 0.01 * DEG_TO_RAD, len(t))))
 
 
 def test_million_row_log_validates_and_writer_round_trips_exactly(tmp_path):
     n = 1_000_000
     rng = np.random.default_rng(1)
     t = 1.5e9 + 0.01 * np.arange(n)               # epoch seconds at 100 Hz
-    psi = rng.normal(0, 0.1 * DEG, n)
+    psi = rng.normal(0, 0.1 * DEG_TO_RAD, n)
     validate(_raw_log(t, psi))                    # the heading-rate check judges >= 2 s windows
     small = TrialLog(t[:2000], {"delta_c": np.zeros(2000), "n_c": np.full(2000, 80.0), "psi": psi[:2000]},
                      {"sigmas": {"psi": 1e-3}})

@@ -204,7 +204,7 @@ def test_overshoot_gradient_matches_finite_difference(sr108_mss):
 
 
 def test_steady_speed_matches_seed_froude(sr108):
-    # Seed Table 3 b): 79.10 rpm gives Fn 0.2 (U about 8.28 m/s).
+    # The paper's Table 3 b): 79.10 rpm gives Fn 0.2 (U about 8.28 m/s).
     x = M.approach_state(sr108, 79.10)
     assert sr108.froude(float(x.u)) == pytest.approx(0.20, abs=0.001)
     assert abs(float(sr108.derivatives(x, Control(0.0, 79.10)).u)) < 1e-12

@@ -17,7 +17,7 @@ from jaxship.state import State
 from tests.mmg_numpy import mmg3_accelerations
 
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 SHIP = jaxship.load_ship("kvlcc2-mmg")
 ACC = jax.jit(lambda P, s: jnp.stack(mmg.body_accelerations(P, s)))
 
@@ -38,17 +38,17 @@ def _random_states(rng, k):
         regime = i % 4
         U = {0: rng.uniform(5.0, 9.0), 1: rng.uniform(2.0, 8.0), 2: rng.uniform(0.05, 1.0),
              3: rng.uniform(4.0, 9.0)}[regime]
-        beta = rng.uniform(-30, 30) * DEG if regime == 1 else rng.uniform(-8, 8) * DEG
+        beta = rng.uniform(-30, 30) * DEG_TO_RAD if regime == 1 else rng.uniform(-8, 8) * DEG_TO_RAD
         r_prime = rng.uniform(-1.2, 1.2) if regime == 1 else rng.uniform(-0.3, 0.3)
         n = {0: rng.uniform(60, 120), 1: rng.uniform(60, 120), 2: rng.uniform(60, 120), 3: rng.uniform(5, 30)}[regime]
         out.append(dict(u=U * math.cos(beta), v=-U * math.sin(beta), r=r_prime * U / L,
-                        delta=rng.uniform(-35, 35) * DEG, n=n))
+                        delta=rng.uniform(-35, 35) * DEG_TO_RAD, n=n))
     return out
 
 
 # the single-screw terms switched on (a right-handed propeller), with a static offset as well: sizes a few
 # times what the MARIN fits give, so that every term is well above the 1e-10 of the comparison
-ASYM = {"rotation": 1.0, "swirl_delta": 2.0 * DEG, "kappa_side": 0.15, "delta_0": 0.4 * DEG}
+ASYM = {"rotation": 1.0, "swirl_delta": 2.0 * DEG_TO_RAD, "kappa_side": 0.15, "delta_0": 0.4 * DEG_TO_RAD}
 
 
 def test_three_dof_equals_independent_numpy_transcription():
@@ -129,9 +129,9 @@ def test_left_handed_propeller_is_the_mirror_image_of_the_right_handed():
         mirrored = dict(st, v=-st["v"], r=-st["r"], delta=-st["delta"])
         b = np.asarray(ACC(left, _state(**mirrored, p=-0.001, phi=-0.02)))
         np.testing.assert_allclose(b, a * np.array([1, -1, -1, -1]), rtol=1e-12, atol=1e-15)
-    st = dict(u=7.5, v=-1.0, r=0.004, delta=10 * DEG, n=90.0)
+    st = dict(u=7.5, v=-1.0, r=0.004, delta=10 * DEG_TO_RAD, n=90.0)
     a = np.asarray(ACC(right, _state(**st)))
-    b = np.asarray(ACC(right, _state(**dict(st, v=1.0, r=-0.004, delta=-10 * DEG))))
+    b = np.asarray(ACC(right, _state(**dict(st, v=1.0, r=-0.004, delta=-10 * DEG_TO_RAD))))
     assert abs(b[3] + a[3]) > 1e-2 * abs(a[3])
 
 
@@ -160,16 +160,16 @@ def test_single_screw_terms_follow_the_propeller_loading():
         return prm["epsilon"] * u_P * math.sqrt(eta * (1.0 + kappa * (s - 1.0)) ** 2 + 1.0 - eta)
 
     q = 0.5 * prm["rho"] * prm["A_R"] * prm["f_alpha"]
-    swirl = {**P, "rotation": jnp.float64(1.0), "swirl_delta": jnp.float64(2.0 * DEG)}
+    swirl = {**P, "rotation": jnp.float64(1.0), "swirl_delta": jnp.float64(2.0 * DEG_TO_RAD)}
     side = {**P, "rotation": jnp.float64(1.0), "kappa_side": jnp.float64(0.1)}
     offsets, ratios = [], []
     for n in (n_unloaded, 60.0, 90.0, 120.0):
         s = slip_factor(n)
         got = float(fn(swirl, _state(u, 0.0, 0.0, 0.0, n)))
-        want = q * u_R(prm["kappa"], s) ** 2 * math.sin(-2.0 * DEG * (1.0 - 1.0 / s))
+        want = q * u_R(prm["kappa"], s) ** 2 * math.sin(-2.0 * DEG_TO_RAD * (1.0 - 1.0 / s))
         assert got == pytest.approx(want, rel=1e-10, abs=1e-9 * q * u**2)
         offsets.append(-got)
-        plus, minus = (float(fn(side, _state(u, 0.0, 0.0, d, n))) for d in (10 * DEG, -10 * DEG))
+        plus, minus = (float(fn(side, _state(u, 0.0, 0.0, d, n))) for d in (10 * DEG_TO_RAD, -10 * DEG_TO_RAD))
         ratio = -plus / minus
         assert ratio == pytest.approx((u_R(prm["kappa"] * 1.1, s) / u_R(prm["kappa"] * 0.9, s)) ** 2, rel=1e-10)
         ratios.append(ratio)
@@ -193,7 +193,7 @@ def test_transcription_differs_when_a_coefficient_differs():
     P = SHIP.params
     prm = {k: float(v) for k, v in P.items()}
     prm["gamma_pos"] *= 1.01
-    st = dict(u=7.5, v=-1.0, r=0.004, delta=10 * DEG, n=90.0)   # beta_R > 0: gamma_pos in use
+    st = dict(u=7.5, v=-1.0, r=0.004, delta=10 * DEG_TO_RAD, n=90.0)   # beta_R > 0: gamma_pos in use
     ours = np.asarray(ACC(P, _state(**st)))[[0, 1, 3]]
     ref = np.array(mmg3_accelerations(prm, st["u"], st["v"], st["r"], st["delta"], st["n"] / 60.0))
     assert np.max(np.abs(ours - ref) / np.abs(ref)) > 1e-4
@@ -210,9 +210,9 @@ def test_mirror_symmetry():
         mirrored = dict(st, v=-st["v"], r=-st["r"], delta=-st["delta"])
         b = np.asarray(ACC(sym, _state(**mirrored, p=-0.001, phi=-0.02)))
         np.testing.assert_allclose(b, a * np.array([1, -1, -1, -1]), rtol=1e-12, atol=1e-15)
-    st = dict(u=7.5, v=-1.0, r=0.004, delta=10 * DEG, n=90.0)
+    st = dict(u=7.5, v=-1.0, r=0.004, delta=10 * DEG_TO_RAD, n=90.0)
     a = np.asarray(ACC(P, _state(**st)))
-    b = np.asarray(ACC(P, _state(**dict(st, v=1.0, r=-0.004, delta=-10 * DEG))))
+    b = np.asarray(ACC(P, _state(**dict(st, v=1.0, r=-0.004, delta=-10 * DEG_TO_RAD))))
     assert abs(b[3] + a[3]) > 1e-3 * abs(a[3])     # published gamma_neg != gamma_pos: not mirror-symmetric
 
 
@@ -221,7 +221,7 @@ def test_jacobian_against_finite_differences():
     """jax.jacfwd of the accelerations in (u, v, r, p, phi, delta, n) and in a few coefficients
     equals central differences (relative 1e-6)."""
     P = SHIP.params
-    x0 = np.array([7.6, -0.8, 0.003, 0.001, 0.02, 12 * DEG, 92.0])
+    x0 = np.array([7.6, -0.8, 0.003, 0.001, 0.02, 12 * DEG_TO_RAD, 92.0])
 
     @jax.jit
     def f(x, c):
@@ -253,10 +253,10 @@ def test_roll_restoring_period_and_heel_signs():
     heeled = np.asarray(ACC(P, _state(8.0, 0.0, 0.0, 0.0, 91.6, phi=0.01)))
     assert (heeled[2] - base[2]) / 0.01 == pytest.approx(-g * GM / kxx**2, rel=1e-12)
     assert 2 * math.pi * kxx / math.sqrt(g * GM) == pytest.approx(18.1, abs=0.05)
-    assert float(ACC(P, _state(8.0, 0.0, 0.0, 10 * DEG, 91.6))[2]) > 0
+    assert float(ACC(P, _state(8.0, 0.0, 0.0, 10 * DEG_TO_RAD, 91.6))[2]) > 0
     # steady starboard turn (drift out, r > 0, rudder to starboard): outward (port) heel moment
     L = float(P["L"])
-    assert float(ACC(P, _state(6.0, -1.2, 0.5 * 6.1 / L, 35 * DEG, 91.6))[2]) < 0
+    assert float(ACC(P, _state(6.0, -1.2, 0.5 * 6.1 / L, 35 * DEG_TO_RAD, 91.6))[2]) < 0
 
 
 @pytest.mark.slow
@@ -296,7 +296,7 @@ def test_redundant_products_are_exact():
     """The named products are exact: scaling epsilon, gamma by s and f_alpha by 1/s^2 changes no force;
     nor do the a_H/(f_alpha, t_R, x_H) and A_R/f_alpha exchanges."""
     P = dict(SHIP.params)
-    st = _state(7.0, -0.9, 0.004, 15 * DEG, 92.0, p=0.001, phi=0.02)
+    st = _state(7.0, -0.9, 0.004, 15 * DEG_TO_RAD, 92.0, p=0.001, phi=0.02)
     a = np.asarray(ACC(P, st))
     s = 1.3
     Q = {**P, "epsilon": P["epsilon"] * s, "gamma_neg": P["gamma_neg"] * s, "gamma_pos": P["gamma_pos"] * s,
@@ -330,7 +330,7 @@ def test_turning_metrics_end_at_the_pull_out():
     psi = np.concatenate([[0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * dt)])
     x = np.concatenate([[0.0], np.cumsum(U * np.cos(psi[1:]) * dt)])
     y = np.concatenate([[0.0], np.cumsum(U * np.sin(psi[1:]) * dt)])
-    delta = np.where((t >= 20.0) & (t < 800.0), 35 * DEG, 0.0)
+    delta = np.where((t >= 20.0) & (t < 800.0), 35 * DEG_TO_RAD, 0.0)
     z = np.zeros_like(t)
     st = State(u=U + z, v=z, r=r, x=x, y=y, psi=psi, p=z, phi=z, delta=delta, n=z + 90.0)
     traj = Trajectory(t, st, Control(delta, st.n))
@@ -354,8 +354,8 @@ def test_validate_a_turning_log_with_a_pull_out():
 
     dt = 1.0
     t = np.arange(0.0, 1200.0 + dt / 2, dt)
-    ramp = np.clip((t - 10.0) * 2.32 * DEG, 0.0, 35 * DEG)
-    delta = np.where(t < 900.0, ramp, np.maximum(35 * DEG - (t - 900.0) * 2.32 * DEG, 0.0))
+    ramp = np.clip((t - 10.0) * 2.32 * DEG_TO_RAD, 0.0, 35 * DEG_TO_RAD)
+    delta = np.where(t < 900.0, ramp, np.maximum(35 * DEG_TO_RAD - (t - 900.0) * 2.32 * DEG_TO_RAD, 0.0))
     u0 = 6.94
     base = TrialLog(t=t, columns={"delta": delta, "n": np.full_like(t, 91.6)}, meta={
         "initial_state": {"u": u0, "n": 91.6}, "manoeuvre": "turning 35 then pull-out"}, path="synthetic_turn.csv")

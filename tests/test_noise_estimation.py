@@ -14,8 +14,8 @@ from identification import adequacy, noise, synthetic, workflow
 from identification.trials import TrialLog, from_trajectory
 from jaxship.errors import ParameterError
 
-DEG = math.pi / 180.0
-SIGMAS = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "phi": 0.02 * DEG, "u": 0.02}
+DEG_TO_RAD = math.pi / 180.0
+SIGMAS = {"psi": 0.1 * DEG_TO_RAD, "r": 0.01 * DEG_TO_RAD, "phi": 0.02 * DEG_TO_RAD, "u": 0.02}
 
 
 # --- the estimator ---------------------------------------------------------------------------------

@@ -16,8 +16,8 @@ import identification as idf
 from identification import losses
 from identification.trials.switches import rudder_on_grid
 
-DEG = math.pi / 180.0
-RATE, T, DMAX = 5 * DEG, 1.0, 35 * DEG          # sr108's steering machine
+DEG_TO_RAD = math.pi / 180.0
+RATE, T, DMAX = 5 * DEG_TO_RAD, 1.0, 35 * DEG_TO_RAD          # sr108's steering machine
 
 
 def _euler(t, command, delta0, substeps=2):
@@ -37,20 +37,20 @@ def _euler(t, command, delta0, substeps=2):
 @pytest.mark.slow
 def test_exact_replay_matches_a_fine_numpy_integration():
     ts = np.array([3.13, 9.71, 10.2])             # two switches 0.49 s apart share a step
-    levels = np.array([0.0, 20.0, -10.0, 40.0]) * DEG   # 40 deg is clipped to delta_max
+    levels = np.array([0.0, 20.0, -10.0, 40.0]) * DEG_TO_RAD   # 40 deg is clipped to delta_max
     d = np.asarray(rudder_on_grid(0.0, 0.5, 40, 0.0, levels, ts, DMAX, RATE, T,
                                   plan={"lo": ts - 0.5, "hi": ts + 0.01}))
     tf = np.arange(0.0, 20.0 + 1e-9, 0.002)
     cmd = levels[np.searchsorted(ts, tf + 1e-12, side="right")]
     ref = np.interp(0.5 * np.arange(41), tf, _euler(tf, cmd, 0.0))
-    assert np.max(np.abs(d - ref)) < 0.002 * DEG
+    assert np.max(np.abs(d - ref)) < 0.002 * DEG_TO_RAD
 
 
 @pytest.mark.slow
 def test_switch_derivative_is_minus_the_rate_limit_on_the_ramp():
     # from rest at 0, a 20 deg command at t_s: on the ramp delta(t) = RATE (t - t_s), so d delta / d t_s = -RATE
     def at_grid(t_s):
-        return rudder_on_grid(0.0, 0.5, 10, 0.0, jnp.array([0.0, 20 * DEG]), t_s[None], DMAX, RATE, T,
+        return rudder_on_grid(0.0, 0.5, 10, 0.0, jnp.array([0.0, 20 * DEG_TO_RAD]), t_s[None], DMAX, RATE, T,
                               plan={"lo": np.array([1.0]), "hi": np.array([1.5])})
     t_s = jnp.array(1.23)
     deriv = np.asarray(jax.jacfwd(at_grid)(t_s))

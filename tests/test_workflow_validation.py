@@ -15,21 +15,21 @@ from identification.trials import from_trajectory
 from jaxship.manoeuvres.metrics import turning_metrics
 from jaxship.state import Control
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 
 
 def turn(ship, seconds, rudder_deg, dt=0.5):
     u = 7.0
     n = float(ship.params.get("n_max", 100.0)) * 0.8 if "n_max" in ship.params else 100.0
     steps = int(round(seconds / dt))
-    ctrl = Control(jnp.full(steps, rudder_deg * DEG), jnp.full(steps, n))
+    ctrl = Control(jnp.full(steps, rudder_deg * DEG_TO_RAD), jnp.full(steps, n))
     x0 = ship.initial_state(u=u, n=n)
     return jaxship.simulate(ship, x0, ctrl, dt=dt, steps=steps)
 
 
 @pytest.mark.slow
 def test_validate_reports_turning_figures_and_plots(tmp_path, sr108):
-    sig = {"psi": 0.1 * DEG, "r": 0.01 * DEG, "u": 0.02, "x": 1.0, "y": 1.0}
+    sig = {"psi": 0.1 * DEG_TO_RAD, "r": 0.01 * DEG_TO_RAD, "u": 0.02, "x": 1.0, "y": 1.0}
     # (both 200 s: one compiled simulation)
     train = from_trajectory(turn(sr108, 200.0, 20.0), ("psi", "r", "u"), every=4, sigmas=sig,
                             meta={"name": "stbd"})

@@ -79,7 +79,7 @@ from identification.trials.log import TrialLog
 from jaxship.errors import TrialLogError
 from jaxship.state import DIMENSION
 
-DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 EARTH_RADIUS_M = 6371008.8     # mean Earth radius (IUGG); equirectangular local plane
 KNOT = 1852.0 / 3600.0
 
@@ -90,10 +90,10 @@ UNIT_ALIASES = {
     "m": ("length", 1.0), "km": ("length", 1000.0), "nm": ("length", 1852.0),
     "m/s": ("speed", 1.0), "kn": ("speed", KNOT), "kt": ("speed", KNOT), "kts": ("speed", KNOT),
     "knot": ("speed", KNOT), "knots": ("speed", KNOT), "km/h": ("speed", 1000.0 / 3600.0),
-    "rad": ("angle", 1.0), "deg": ("angle", DEG), "degree": ("angle", DEG), "degrees": ("angle", DEG),
-    "°": ("angle", DEG),
-    "rad/s": ("rate", 1.0), "deg/s": ("rate", DEG), "°/s": ("rate", DEG), "deg/min": ("rate", DEG / 60.0),
-    "°/min": ("rate", DEG / 60.0), "rad/min": ("rate", 1.0 / 60.0),
+    "rad": ("angle", 1.0), "deg": ("angle", DEG_TO_RAD), "degree": ("angle", DEG_TO_RAD), "degrees": ("angle", DEG_TO_RAD),
+    "°": ("angle", DEG_TO_RAD),
+    "rad/s": ("rate", 1.0), "deg/s": ("rate", DEG_TO_RAD), "°/s": ("rate", DEG_TO_RAD), "deg/min": ("rate", DEG_TO_RAD / 60.0),
+    "°/min": ("rate", DEG_TO_RAD / 60.0), "rad/min": ("rate", 1.0 / 60.0),
     "rpm": ("shaft", 1.0), "1/min": ("shaft", 1.0), "rps": ("shaft", 60.0), "1/s": ("shaft", 60.0),
     "hz": ("shaft", 60.0),
 }
@@ -351,8 +351,8 @@ def import_log(raw_path, map_path=None, mapping=None):
             raise TrialLogError(f"{raw_path}: lat/lon outside +-90/360 deg: decimal degrees expected")
         lat0, lon0 = lat[ok[0]], lon[ok[0]]
         dlon = (lon - lon0 + 180.0) % 360.0 - 180.0
-        cols["x"] = (lat - lat0) * DEG * EARTH_RADIUS_M
-        cols["y"] = dlon * DEG * EARTH_RADIUS_M * math.cos(lat0 * DEG)
+        cols["x"] = (lat - lat0) * DEG_TO_RAD * EARTH_RADIUS_M
+        cols["y"] = dlon * DEG_TO_RAD * EARTH_RADIUS_M * math.cos(lat0 * DEG_TO_RAD)
         units_in["x"], units_in["y"] = f"{lat_c} [deg, north of the first fix]", f"{lon_c} [deg, east]"
         used |= {lat_c, lon_c}
     elif "easting" in pos or "northing" in pos:

@@ -9,7 +9,7 @@ import math
 from jaxship.cli.common import add_ship_argument, finite_float, positive_float
 
 HELP = """\
-Linearise a ship (seed eq. 39-42) about straight running (default Froude
+Linearise a ship (paper eq. 39-42) about straight running (default Froude
 number 0.2) or a steady turn, and print A (5x5) and B (5x1) for the states
 [v p r phi psi] and the input delta (SI: m/s, rad/s, rad/s, rad, rad; delta in
 rad), the eigenvalues, the roll natural frequency and damping ratio, the

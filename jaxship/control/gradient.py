@@ -21,7 +21,7 @@ import jax.numpy as jnp
 
 from jaxship.control.autopilot import AutopilotGains, heading_autopilot, ssa
 
-_DEG = math.pi / 180.0
+DEG_TO_RAD = math.pi / 180.0
 
 
 def course_keeping_cost(ship, gains: AutopilotGains, env, x0, n_c, dt, steps, psi_ref=0.0, rudder_weight=1.0,
@@ -34,8 +34,8 @@ def course_keeping_cost(ship, gains: AutopilotGains, env, x0, n_c, dt, steps, ps
     ctl, cs = heading_autopilot(gains, psi_ref, n_c, dt, dm, ddm, psi0=psi_ref)
 
     def observe(s, c):
-        return ((ssa(s.psi - psi_ref) / _DEG) ** 2 + rudder_weight * (s.delta / _DEG) ** 2
-                + roll_weight * (s.phi / _DEG) ** 2)
+        return ((ssa(s.psi - psi_ref) / DEG_TO_RAD) ** 2 + rudder_weight * (s.delta / DEG_TO_RAD) ** 2
+                + roll_weight * (s.phi / DEG_TO_RAD) ** 2)
 
     per_sample = simulate(ship, x0, ctl, dt=dt, steps=steps, controller_state=cs, env=env, save=observe,
                                   check=False)

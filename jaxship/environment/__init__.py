@@ -1,4 +1,4 @@
-"""The environment: current, wind and waves (tau_E of the seed's eq. 7).
+"""The environment: current, wind and waves (tau_E of the paper's eq. 7).
 
     env = Environment(current=Current(speed, towards),
                       wind=Wind(speed, from_direction, gust=spectra.norsok_gust(speed, seed)),

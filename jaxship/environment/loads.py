@@ -1,4 +1,4 @@
-"""Forces to accelerations: tau_E (seed eq. 7) added to a model's equations.
+"""Forces to accelerations: tau_E (paper eq. 7) added to a model's equations.
 
 A model returns body accelerations M^-1 tau(state); an external load tau_E =
 [X N, Y N, K N m, N N m] adds M^-1 tau_E. The 4x4 SI map is the model's

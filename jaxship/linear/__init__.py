@@ -1,6 +1,6 @@
 """Linear analysis of a ship: trim, linearisation, control quantities.
 
-    x_dot = A x + B delta,   x = [v p r phi psi]                       (seed eq. 39)
+    x_dot = A x + B delta,   x = [v p r phi psi]                       (paper eq. 39)
 
 SI units: v m/s, p and r rad/s, phi and psi rad, delta rad; rpm for the shaft.
 Signs: SNAME axes; positive rudder gives positive yaw rate (starboard turn);

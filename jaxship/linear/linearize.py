@@ -1,4 +1,4 @@
-"""Linearisation: A, B of the 5-state sway-roll-yaw model of seed eq. 39-42.
+"""Linearisation: A, B of the 5-state sway-roll-yaw model of paper eq. 39-42.
 
     x_dot = A x + B u,   x = [v p r phi psi],   u = [delta]            (eq. 39)
 
@@ -6,7 +6,7 @@ SI units throughout: v m/s, p and r rad/s, phi and psi rad, delta rad (the
 actual rudder angle; the steering machine is outside the 5-state model, as in
 the seed). Signs: SNAME axes, positive rudder gives positive yaw rate,
 positive phi is starboard side down. Surge u is held at the operating point
-(the seed drops the surge equation: its coupling is small at straight running
+(the paper drops the surge equation: its coupling is small at straight running
 and zero to first order there).
 
 Three routes give A and B:

@@ -44,5 +44,5 @@ def linear_ship(lin: Linearization, base: Ship, name=None) -> Ship:
         params[k] = np.float64(np.asarray(base.params[k]))
         groups[k] = "particulars"
     meta = {"name": name or f"{base.name}-linear",
-            "description": f"linear 5-state model of {base.name} (seed eq. 39) about u = {float(s.u):.4g} m/s"}
+            "description": f"linear 5-state model of {base.name} (paper eq. 39) about u = {float(s.u):.4g} m/s"}
     return Ship(linear_model, params, groups, meta)

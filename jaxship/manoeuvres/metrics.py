@@ -29,9 +29,9 @@ import jax.numpy as jnp
 import numpy as np
 
 _T_EPS = 1e-6
-DEG = 180.0 / math.pi
+RAD_TO_DEG = 180.0 / math.pi
 
-__all__ = ["DEG", "first_crossing", "at", "parabolic_peak", "track_length", "turning_metrics", "zigzag_metrics",
+__all__ = ["RAD_TO_DEG", "first_crossing", "at", "parabolic_peak", "track_length", "turning_metrics", "zigzag_metrics",
            "initial_turning_metrics", "pull_out_metrics", "spiral_metrics", "reverse_spiral_metrics",
            "stopping_metrics", "to_python", "to_python_batched"]
 
@@ -156,9 +156,9 @@ def _broadcast(v, batch):
 def rudder_info(traj, delta_max, mask):
     dc = jnp.where(mask, jnp.abs(traj.delta_c), 0.0)
     da = jnp.where(mask, jnp.abs(traj.delta), 0.0)
-    out = {"rudder_commanded_max_deg": jnp.max(dc) * DEG, "rudder_actual_max_deg": jnp.max(da) * DEG}
+    out = {"rudder_commanded_max_deg": jnp.max(dc) * RAD_TO_DEG, "rudder_actual_max_deg": jnp.max(da) * RAD_TO_DEG}
     if delta_max is not None:
-        out["rudder_limit_deg"] = jnp.asarray(delta_max) * DEG
+        out["rudder_limit_deg"] = jnp.asarray(delta_max) * RAD_TO_DEG
         out["rudder_capped"] = jnp.max(dc) > jnp.asarray(delta_max) * (1 + 1e-9)
     else:
         out["rudder_capped"] = jnp.max(dc) - jnp.max(da) > 1e-3
@@ -238,7 +238,7 @@ def _turning(traj, dyn, execute_time, steady_window, end_time="auto", tolerance=
     across = side * (-dx * jnp.sin(psi_e) + dy * jnp.cos(psi_e))
 
     out = {"side": side, "execute_time_s": t[ke], "approach_speed_m_s": U_e,
-           "approach_heading_deg": psi_e * DEG}
+           "approach_heading_deg": psi_e * RAD_TO_DEG}
     for deg in (90.0, 180.0, 360.0):
         k, w, found = first_crossing(change, math.radians(deg), ke)
         out[f"time_to_{int(deg)}_s"] = nan_unless(found, at(t, k, w) - t[ke])
@@ -256,16 +256,16 @@ def _turning(traj, dyn, execute_time, steady_window, end_time="auto", tolerance=
     t_from = jnp.maximum(t_end - steady_window, t[ke])
     r_s = _window_mean(t, traj.r, t_from, t_end)
     U_s = _window_mean(t, U, t_from, t_end)
-    out["steady_rate_deg_s"] = r_s * DEG
+    out["steady_rate_deg_s"] = r_s * RAD_TO_DEG
     out["steady_rate_variation_frac"] = _window_std(t, traj.r, t_from, t_end) / jnp.abs(r_s)
     out["steady_speed_m_s"] = U_s
     out["steady_diameter_m"] = 2.0 * U_s / jnp.abs(r_s)
     out["speed_loss_frac"] = 1.0 - U_s / U_e
-    out["steady_heel_deg"] = _window_mean(t, traj.phi, t_from, t_end) * DEG
-    out["steady_drift_deg"] = _window_mean(t, jnp.arctan2(-traj.v, traj.u), t_from, t_end) * DEG
-    out["peak_heel_deg"] = _signed_peak(traj.phi, after) * DEG
-    out["peak_outward_heel_deg"] = jnp.max(jnp.where(after, -side * traj.phi, -jnp.inf)) * DEG
-    out["peak_inward_heel_deg"] = jnp.max(jnp.where(after, side * traj.phi, -jnp.inf)) * DEG
+    out["steady_heel_deg"] = _window_mean(t, traj.phi, t_from, t_end) * RAD_TO_DEG
+    out["steady_drift_deg"] = _window_mean(t, jnp.arctan2(-traj.v, traj.u), t_from, t_end) * RAD_TO_DEG
+    out["peak_heel_deg"] = _signed_peak(traj.phi, after) * RAD_TO_DEG
+    out["peak_outward_heel_deg"] = jnp.max(jnp.where(after, -side * traj.phi, -jnp.inf)) * RAD_TO_DEG
+    out["peak_inward_heel_deg"] = jnp.max(jnp.where(after, side * traj.phi, -jnp.inf)) * RAD_TO_DEG
     if L is not None:
         out["L_m"] = jnp.asarray(L, dtype=t.dtype)
         for key in ("advance_m", "transfer_m", "tactical_diameter_m", "steady_diameter_m"):
@@ -351,20 +351,20 @@ def _zigzag(traj, dyn, first_side, execute_time, M):
         j = jnp.argmax(jnp.where(mask, e, -jnp.inf))
         peak, off = parabolic_peak(e, j)
         valid = exists[m] & (j < stop - 1) & (j > start)
-        return (jnp.where(valid, (peak - switch) * DEG, jnp.nan),
+        return (jnp.where(valid, (peak - switch) * RAD_TO_DEG, jnp.nan),
                 jnp.where(valid, t[j] + off * (t[jnp.minimum(j + 1, n - 1)] - t[j]), jnp.nan))
 
     over, over_t = jax.vmap(overshoot)(jnp.arange(M))
     after = jnp.arange(n) >= ke
     out = {
-        "switch_deg": jnp.asarray(switch * DEG), "first_side": side0, "execute_time_s": t[ke],
+        "switch_deg": jnp.asarray(switch * RAD_TO_DEG), "first_side": side0, "execute_time_s": t[ke],
         "overshoots_deg": over, "overshoot_times_s": over_t,
         "overshoot_1_deg": over[0], "overshoot_2_deg": over[1] if M > 1 else jnp.nan,
         "reversal_times_s": rev_t[:M], "n_reversals": count,
         "time_to_first_reversal_s": rev_t[0] - t[ke],
         "period_s": rev_t[2] - rev_t[0] if M >= 3 else jnp.nan,
-        "peak_roll_deg": _signed_peak(traj.phi, after) * DEG,
-        "peak_yaw_rate_deg_s": _signed_peak(traj.r, after) * DEG,
+        "peak_roll_deg": _signed_peak(traj.phi, after) * RAD_TO_DEG,
+        "peak_yaw_rate_deg_s": _signed_peak(traj.r, after) * RAD_TO_DEG,
     }
     if hasattr(traj, "control"):
         out.update(rudder_info(traj, delta_max, after))
@@ -398,7 +398,7 @@ def _initial(traj, dyn, change_rad, execute_time):
     dx, dy = traj.x - traj.x[ke], traj.y - traj.y[ke]
     along = dx * jnp.cos(psi_e) + dy * jnp.sin(psi_e)
     across = side * (-dx * jnp.sin(psi_e) + dy * jnp.cos(psi_e))
-    out = {"heading_change_deg": jnp.asarray(change_rad * DEG), "side": side, "found": found,
+    out = {"heading_change_deg": jnp.asarray(change_rad * RAD_TO_DEG), "side": side, "found": found,
            "time_s": nan_unless(found, at(t, k, w) - t[ke]),
            "track_reach_m": nan_unless(found, at(s, k, w) - s[ke]),
            "advance_m": nan_unless(found, at(along, k, w)),
@@ -424,10 +424,10 @@ def _pull_out(traj, dyn, release_time, window):
     t = traj.t
     r0 = _window_mean(t, traj.r, release_time - window, release_time - _T_EPS * 10)
     r1 = _window_mean(t, traj.r, t[-1] - window, t[-1])
-    return {"rate_before_deg_s": r0 * DEG, "residual_rate_deg_s": r1 * DEG, "residual_frac": r1 / r0,
-            "heel_before_deg": _window_mean(t, traj.phi, release_time - window, release_time) * DEG,
-            "residual_heel_deg": _window_mean(t, traj.phi, t[-1] - window, t[-1]) * DEG,
-            "final_rate_deg_s": traj.r[-1] * DEG}
+    return {"rate_before_deg_s": r0 * RAD_TO_DEG, "residual_rate_deg_s": r1 * RAD_TO_DEG, "residual_frac": r1 / r0,
+            "heel_before_deg": _window_mean(t, traj.phi, release_time - window, release_time) * RAD_TO_DEG,
+            "residual_heel_deg": _window_mean(t, traj.phi, t[-1] - window, t[-1]) * RAD_TO_DEG,
+            "final_rate_deg_s": traj.r[-1] * RAD_TO_DEG}
 
 
 def _segment_means(t, a, n_seg, hold_time, execute_time, window):
@@ -467,7 +467,7 @@ def _spiral(traj, dyn, angles, hold_time, execute_time, window):
     a = jnp.asarray(angles)
     d0_down = _zero_crossing_x(a[:turn + 1], r[:turn + 1])
     d0_up = _zero_crossing_x(a[turn:], r[turn:])
-    return {"rudder_deg": a, "rate_deg_s": r * DEG, "speed_m_s": U, "heel_deg": phi * DEG,
+    return {"rudder_deg": a, "rate_deg_s": r * RAD_TO_DEG, "speed_m_s": U, "heel_deg": phi * RAD_TO_DEG,
             "zero_rate_rudder_down_deg": d0_down, "zero_rate_rudder_up_deg": d0_up,
             "loop_width_deg": d0_down - d0_up}
 
@@ -502,8 +502,8 @@ def _reverse_spiral(traj, dyn, rates, hold_time, execute_time, window):
     hi = jnp.max(jnp.where(jnp.concatenate([unstable, jnp.array([False])]) |
                            jnp.concatenate([jnp.array([False]), unstable]), ds, -jnp.inf))
     width = jnp.where(jnp.any(unstable), hi - lo, 0.0)
-    return {"rate_command_deg_s": jnp.asarray(rates), "rate_deg_s": r * DEG, "rudder_deg": d * DEG,
-            "rate_error_deg_s": (r - jnp.deg2rad(jnp.asarray(rates))) * DEG, "loop_width_deg": width * DEG}
+    return {"rate_command_deg_s": jnp.asarray(rates), "rate_deg_s": r * RAD_TO_DEG, "rudder_deg": d * RAD_TO_DEG,
+            "rate_error_deg_s": (r - jnp.deg2rad(jnp.asarray(rates))) * RAD_TO_DEG, "loop_width_deg": width * RAD_TO_DEG}
 
 
 def stopping_metrics(traj, execute_time=0.0, ship=None, L=None):
@@ -558,3 +558,14 @@ def to_python_batched(metrics):
     """A dict of batched jnp values (leading axis N) -> a list of N to_python dicts."""
     size = int(np.shape(np.asarray(next(iter(metrics.values()))))[0])
     return [to_python({k: np.asarray(v)[i] for k, v in metrics.items()}) for i in range(size)]
+
+
+def __getattr__(name):
+    # DEG was this module's name for 180/pi, while ten others used it for pi/180: RAD_TO_DEG now
+    if name == "DEG":
+        import warnings
+
+        warnings.warn("jaxship.manoeuvres.metrics.DEG is deprecated: use RAD_TO_DEG (180/pi)", DeprecationWarning,
+                      stacklevel=2)
+        return RAD_TO_DEG
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

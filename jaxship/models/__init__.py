@@ -43,7 +43,7 @@ Optional hooks (the accessors below give the default when a model has none)
                                 backend tests. Without it the fast backend runs
                                 body_accelerations itself.
     linear_prime(P, s, include_rudder_inflow=True)
-                                prime (M 3x3, F 3x5, G 3, U) of seed eq. 40-42 at
+                                prime (M 3x3, F 3x5, G 3, U) of paper eq. 40-42 at
                                 straight running, for linearize(method="analytic")
     IDENTIFICATION              IdentificationHints: the default free set and the
                                 terms no trial can separate (exact products)
@@ -51,7 +51,7 @@ Optional hooks (the accessors below give the default when a model has none)
                                 whether a crash stop can be simulated, and if not
                                 why (a str with {model} for the model's name)
     inverse_mass_si(P)          the 4x4 SI matrix taking an external load tau_E =
-                                [X N, Y N, K N m, N N m] (seed eq. 7) to the body
+                                [X N, Y N, K N m, N N m] (paper eq. 7) to the body
                                 accelerations [u_dot, v_dot, p_dot, r_dot] it adds
                                 (the model's mass matrix, inverted; prime_inverse_mass_si
                                 converts a prime one). Used by jaxship.environment for

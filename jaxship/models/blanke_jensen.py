@@ -12,7 +12,7 @@ Signs: SNAME axes (x fwd, y stbd, z down); positive rudder should give
        positive yaw rate (the coefficients decide); phi positive starboard down.
 
 Prime system (jaxship.prime) with L and U = sqrt(u^2 + v^2) (eq. 33; our u is
-the full surge speed, the seed's u0 + u): v' = v/U, r' = rL/U, p' = pL/U,
+the full surge speed, the paper's u0 + u): v' = v/U, r' = rL/U, p' = pL/U,
 u' = u/U; angles (phi, delta) stay in radians. Masses / (rho/2 L^3),
 inertias / (rho/2 L^5), x_G' = x_G/L, z_G' = z_G/L.
 
@@ -270,7 +270,7 @@ def linear_prime(P, s, include_rudder_inflow=True):
     F rows Y, K, N; columns v', p', r', phi, psi. The Delta u' terms of eq. 41
     are the u'_a couplings (Y_vu, Y_pu, Y_ru, ...); the Coriolis terms are
     -m u' (Y), +m z_G u' (K), -m x_G u' (N) (eq. 32 with Newton's sign; the
-    seed prints +m x_G Delta u' in the N row). G adds the u'_a and n'_a
+    the paper prints +m x_G Delta u' in the N row). G adds the u'_a and n'_a
     couplings of the delta term. The rudder force is a polynomial in delta
     here, so include_rudder_inflow changes nothing."""
     U, q = prime_variables(P, s)

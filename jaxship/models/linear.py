@@ -1,4 +1,4 @@
-"""The linear 5-state sway-roll-yaw model of seed eq. 39-42 as a model module.
+"""The linear 5-state sway-roll-yaw model of paper eq. 39-42 as a model module.
 
 A linear ship is an ordinary `Ship`, so it runs through `jaxship.simulate`,
 every manoeuvre controller, vmap and grad exactly as the nonlinear models do.

@@ -1,10 +1,10 @@
 """MMG standard method (Yasukawa & Yoshimura 2015), 3-DOF, extended with roll
-in the seed's 4-DOF frame.
+in the paper's 4-DOF frame.
 
 Source: Yasukawa H., Yoshimura Y. (2015), "Introduction of MMG standard method
 for ship maneuvering predictions", J. Mar. Sci. Technol. 20:37-52,
 doi 10.1007/s00773-014-0293-y (eq. numbers below are the paper's, "Y&Y").
-The roll extension is ours, in the seed's 4-DOF frame (seed eq. 14-19), with
+The roll extension is ours, in the paper's 4-DOF frame (paper eq. 14-19), with
 the heeling moments of the hull and rudder lateral forces through vertical
 lever arms (as Yasukawa's own 4-DOF extensions do).
 
@@ -107,7 +107,7 @@ for light loading):
   constants are meant to be identified from free-running trials. On the MARIN KVLCC2 zigzags they
   do not hold up in leave-one-out (docs/kvlcc2.md, section 5); kvlcc2-mmg-asym carries them.
 
-Roll, the 4-DOF extension (seed eq. 14-19 with the body origin's vertical
+Roll, the 4-DOF extension (paper eq. 14-19 with the body origin's vertical
 position at G, so z_G = 0 and the rigid body has no sway-roll coupling; G
 lies d - KG below the waterline):
 

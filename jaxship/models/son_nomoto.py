@@ -207,7 +207,7 @@ def validate_state(P, s):
 
 
 # --------------------------------------------------------------------------
-# Analytic linear form (seed eq. 40-42), for linearize(method="analytic")
+# Analytic linear form (paper eq. 40-42), for linearize(method="analytic")
 # --------------------------------------------------------------------------
 
 def rudder_derivatives(P, U, u_prime, v0, n_rpm):

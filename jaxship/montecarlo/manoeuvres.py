@@ -36,7 +36,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxship.manoeuvres import metrics as M
+from jaxship.manoeuvres import metrics
 from jaxship.manoeuvres import registry
 from jaxship.manoeuvres import runners as R
 from jaxship.montecarlo.core import exact
@@ -147,10 +147,10 @@ def manoeuvre_metric(kind, ship, *, rudder=None, spec=None, side=1, rpm=None, st
                 jnp.full((8,), execute))
         runs = run("zigzag", ship_s, x8, args)
         take = lambda sl: jax.tree.map(lambda a: a[sl], runs)  # noqa: E731
-        tm = M.turning_metrics(take(slice(0, 2)), ship_s, execute)
-        z10 = M.zigzag_metrics(take(slice(2, 4)), 10.0, execute_time=execute, ship=ship_s)
-        z20 = M.zigzag_metrics(take(slice(4, 6)), 20.0, execute_time=execute, ship=ship_s)
-        im = M.initial_turning_metrics(take(slice(6, 8)), 10.0, execute, ship_s)
+        tm = metrics.turning_metrics(take(slice(0, 2)), ship_s, execute)
+        z10 = metrics.zigzag_metrics(take(slice(2, 4)), 10.0, execute_time=execute, ship=ship_s)
+        z20 = metrics.zigzag_metrics(take(slice(4, 6)), 20.0, execute_time=execute, ship=ship_s)
+        im = metrics.initial_turning_metrics(take(slice(6, 8)), 10.0, execute, ship_s)
         imo, m = {}, {}
         # the criteria of each trial are its registry entry's (jaxship.manoeuvres.library)
         judged = [(tm, _imo_criteria("turning"), ""), (im, _imo_criteria("initial"), ""),

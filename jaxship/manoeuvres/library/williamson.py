@@ -38,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxship.manoeuvres import runners
-from jaxship.manoeuvres.metrics import DEG, batched, execute_index, nan_unless, rudder_info, at, first_crossing
+from jaxship.manoeuvres.metrics import RAD_TO_DEG, batched, execute_index, nan_unless, rudder_info, at, first_crossing
 from jaxship.manoeuvres.registry import Manoeuvre, register
 from jaxship.state import Control
 
@@ -119,7 +119,7 @@ def _williamson(traj, dyn, execute_time, tolerance):
            "time_to_reciprocal_s": nan_unless(found, at(t, k, w) - t[ke]),
            "lateral_offset_m": nan_unless(found, at(across, k, w)),
            "max_excursion_m": jnp.max(jnp.where(until, across, -jnp.inf)),
-           "max_heading_change_deg": jnp.max(jnp.where(after, h, -jnp.inf)) * DEG}
+           "max_heading_change_deg": jnp.max(jnp.where(after, h, -jnp.inf)) * RAD_TO_DEG}
     if L is not None:
         out["lateral_offset_L"] = out["lateral_offset_m"] / L
         out["max_excursion_L"] = out["max_excursion_m"] / L
@@ -214,9 +214,9 @@ register(Manoeuvre(
     summary_metrics=("time_to_reciprocal_s", "lateral_offset_m", "lateral_offset_L", "max_excursion_L",
                      "max_heading_change_deg"),
     histogram_metrics=("time_to_reciprocal_s", "lateral_offset_L", "max_excursion_L", "max_heading_change_deg"),
-    cli_options=(("--deviation", {"type": float, "default": None, "metavar": "DEG",
+    cli_options=(("--deviation", {"type": float, "default": None, "metavar": "RAD_TO_DEG",
                                   "help": "heading change at which the rudder goes to the other side, deg (60)"}),
-                 ("--short-of", {"type": float, "default": None, "metavar": "DEG",
+                 ("--short-of", {"type": float, "default": None, "metavar": "RAD_TO_DEG",
                                  "help": "heading hold onto the reciprocal course from this many deg short "
                                          "of it (20)"})),
     manifest=("deviation", "short_of", "k_r"), environment=True))
