@@ -94,20 +94,32 @@ def bj_table(rows):
     return L
 
 
-def compare_section():
-    """The old fast.py against the one rollout, from compare_revisions.json (same process, interleaved)."""
-    c = load_compare()
+# The architecture change of issue 21 (registry, one scan, one batching, split losses) against the
+# commit before it, the whole old package in the same process (compare_revisions' package mode).
+ARCHITECTURE_COMPARE = ROOT / "benchmarks" / "results" / "compare_revisions_823c71f.json"
+
+
+def compare_section(path=None, title=None, old_label="old fast.py"):
+    """Old code against the one rollout, from compare_revisions.json (same process, interleaved)."""
+    c = load_compare(path)
     if not c:
         return []
-    L = [f"## The removed fast.py ({c['revision']}) against the one rollout", "",
+    title = title or f"## The removed fast.py ({c['revision']}) against the one rollout"
+    source = (f"The old fast.py imported against {c['old_dependencies']}." if old_label == "old fast.py"
+              else f"The old side: {c['old_dependencies']}.")
+    L = [title, "",
          f"`{c['command'].strip()}` on {c['date']}: one process, old and new interleaved (shuffled each repetition), "
          f"medians of {c['reps']['latency']} (B = 1), {c['reps']['throughput']} (throughput) and "
          f"{c['reps']['gradient']} (gradient) runs; load average {c['load_average_start'][0]:.1f} -> "
-         f"{c['load_average_end'][0]:.1f}. The old fast.py imported against {c['old_dependencies']}.", "",
-         "| measurement | old fast.py | simulate | new / old |", "| --- | --- | --- | --- |"]
+         f"{c['load_average_end'][0]:.1f}. {source}", "",
+         f"| measurement | {old_label} | simulate | new / old |", "| --- | --- | --- | --- |"]
     lat = c["latency"]
-    for what, label in (("final_state", "600 s trial, final state: `fast.final_state` / `simulate(save=\"final\", backend=\"fast\")`"),
-                        ("simulate", "600 s trial with the trajectory: `fast.simulate` / `simulate(backend=\"fast\")`")):
+    labels = (("final_state", "600 s trial, final state: `fast.final_state` / `simulate(save=\"final\", backend=\"fast\")`"),
+              ("simulate", "600 s trial with the trajectory: `fast.simulate` / `simulate(backend=\"fast\")`"))
+    if old_label != "old fast.py":   # the same simulate call on both sides
+        labels = (("final_state", "600 s trial, final state: `simulate(save=\"final\", backend=\"fast\")`"),
+                  ("simulate", "600 s trial with the trajectory: `simulate(backend=\"fast\")`"))
+    for what, label in labels:
         r = lat[what]
         L.append(f"| {label} | {fmt_time(r['old'])} | {fmt_time(r['new'])} | {r['ratio_new_to_old']:.3f} |")
     for r in c["throughput"]:
@@ -271,6 +283,8 @@ def render(res: dict) -> str:
 
     L += bj_table(rows)
     L += compare_section()
+    L += compare_section(ARCHITECTURE_COMPARE, "## The architecture change (issue 21) against the commit before it",
+                         old_label="823c71f (jaxship_823c71f.simulate)")
     L += cli_section()
 
     if base:
