@@ -4,8 +4,16 @@ tests that cover float32 switch it off locally with `jax.enable_x64(False)`."""
 import os
 from pathlib import Path
 
-import jax
-import pytest
+# The suite compiles far more than it runs (a reverse-mode compile of the 4-DOF scan takes
+# 10-17 s here, its run milliseconds). XLA's CPU backend at optimisation level 0 compiles
+# about a quarter faster (tests/test_backends.py adjoint test, kvlcc2-bj: 52 s -> 39 s); the
+# tests compare results within stated tolerances, never bit for bit across compilations, and
+# the benchmarks (benchmarks/, outside pytest) keep XLA's default level. Subprocesses inherit it.
+if "--xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
