@@ -10,20 +10,15 @@ metrics.initial_turning_metrics). Sources: IMO MSC.137(76) (track reach <= 2.5 L
 
 from jaxship.manoeuvres import imo, metrics, runners
 from jaxship.manoeuvres.controllers import turning_controller
+from jaxship.manoeuvres.library.turning import run, title   # the turning circle's run and header, measured early
 from jaxship.manoeuvres.registry import Criterion, Manoeuvre, register
 
-_OTHER = {"starboard": "port", "port": "starboard"}
 HEADING_CHANGE_DEG = 10.0   # IMO's measuring point
 
 
 def settings(ship, o):
     return {"rudder": float(o["rudder"] if o["rudder"] is not None else 10.0),
             "duration": float(o["duration"] or 200.0)}
-
-
-def run(ship, x0, n, s, env=None):
-    return runners.turning(ship, s["rudder"], x0=x0, n=n, dt=s["dt"], duration=s["duration"], side=s["side"],
-                           execute_time=s["execute_time"], method=s["method"], env=env)
 
 
 def measure(traj, ship, s):
@@ -33,10 +28,6 @@ def measure(traj, ship, s):
 def criteria(s):
     return (Criterion("track reach at 10 deg heading change <= 2.5 L", "track_reach_L",
                       lambda L, V: imo.INITIAL_TURNING_LIMIT_L),)
-
-
-def title(s, side):
-    return f" {abs(s['rudder']):g} deg {side if s['rudder'] >= 0 else _OTHER[side]}"
 
 
 def plot(traj, m, ship, path, title, s):
