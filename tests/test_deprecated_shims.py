@@ -63,3 +63,17 @@ def test_the_library_imports_no_shim():
         "print('ok')\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-3000:]
+
+
+@pytest.mark.slow
+def test_readme_quick_tour_runs_on_the_real_modules(tmp_path):
+    """The README's quick tour (the public API a user meets first) runs as written, with every
+    DeprecationWarning an error: it uses no retired name."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    start = text.index("```python", text.index("## Quick tour")) + len("```python")
+    code = text[start:text.index("```", start)]
+    out = subprocess.run([sys.executable, "-W", "error::DeprecationWarning", "-c", code], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 import jaxship
-from jaxship import manoeuvres, metrics
+from jaxship import manoeuvres
+from jaxship.manoeuvres import metrics
 
 TOL = 0.10
 DT = 0.5
