@@ -271,6 +271,20 @@ class _Checkpoint:
         return {**state, **arrays}
 
 
+def _warn_unless_float64():
+    """`import identification` switches JAX to float64; something may have switched it back (the
+    deprecated jaxship.trials shim imports identification without leaving float64 on). A fit in
+    float32 loses the small coefficients, so say so rather than fit quietly."""
+    import warnings
+
+    import jax
+
+    if not jax.config.jax_enable_x64:
+        warnings.warn("identification runs with JAX in float32: the residual jacobian loses the small "
+                      "coefficients. Call jaxship.enable_x64() before creating any array (import identification "
+                      "does it; the deprecated jaxship.trials does not)", UserWarning, stacklevel=3)
+
+
 def fit(problem: Any, method: str | FitMethod = "lm", z0: ArrayLike | None = None, max_iter: int = MAX_ITER,
         tol: float = 1e-10, gtol: float = 1e-8, checkpoint: str | os.PathLike | None = None, resume: bool = False,
         progress: bool = True, callback: Callable | None = None, learning_rate: float = 1e-2,
@@ -291,6 +305,7 @@ def fit(problem: Any, method: str | FitMethod = "lm", z0: ArrayLike | None = Non
     (further iterations would not change any estimate by a visible amount).
     """
     solver = method_of(method, lam0=lam0, learning_rate=learning_rate)
+    _warn_unless_float64()
     z0 = np.asarray(problem.z0() if z0 is None else z0, dtype=float)
     check_start(problem, z0)
     for name, v in (("max_iter", max_iter), ("tol", tol), ("gtol", gtol), ("xtol_se", xtol_se)):

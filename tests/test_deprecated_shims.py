@@ -43,6 +43,13 @@ def test_trials_shim_warns_forwards_and_leaves_float64_alone():
         "assert jax.config.jax_enable_x64 == before == False, jax.config.jax_enable_x64\n"
         "import identification.trials\n"
         "assert read is identification.trials.read_trial\n"
+        "from identification.fit import _warn_unless_float64\n"
+        "warnings.simplefilter('error', UserWarning)\n"
+        "try:\n"
+        "    _warn_unless_float64()\n"
+        "    raise SystemExit('a float32 fit would go unnoticed')\n"
+        "except UserWarning as w:\n"
+        "    assert 'float32' in str(w)\n"
         "print('ok')\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]

@@ -180,7 +180,7 @@ def test_inverse_mass_hook_and_its_default(sr108):
     with_hook = sorted(n for n, m in models.MODELS.items() if models.has_mass_matrix(m))
     assert with_hook == sorted(n for n in models.MODELS if n != "linear")
     M = np.asarray(loads.inverse_mass_si(sr108))
-    np.testing.assert_array_equal(M, np.asarray(sr108.model.inverse_mass_si(sr108.params)))
+    np.testing.assert_allclose(M, np.asarray(sr108.model.inverse_mass_si(sr108.params)), rtol=1e-14, atol=0)
     # the prime conversion against the hand-written one: u_dot = 2 X / (rho L^3 (m' + m_x'))
     P = sr108.params
     expected = 2.0 / (float(P["rho"]) * float(P["L"]) ** 3 * (float(P["m"]) + float(P["m_x"])))

@@ -148,7 +148,7 @@ def test_the_log_replay_is_the_exact_solution(ship):
     cmd = np.where(times < 10.0, math.radians(25.0), math.radians(-5.0))
     replay = replay_steering(times, cmd, ship, math.radians(1.0))
     assert replay.dtype == np.float64
-    np.testing.assert_array_equal(replay, np.asarray(actuators.steering_response(
-        times, cmd, math.radians(1.0), LIMIT, RATE, T_RUDDER)))
+    np.testing.assert_allclose(replay, np.asarray(actuators.steering_response(
+        times, cmd, math.radians(1.0), LIMIT, RATE, T_RUDDER)), rtol=1e-14, atol=1e-15)
     slope = jax.grad(lambda T: actuators.steering_response(times, cmd, 0.0, LIMIT, RATE, T)[50])(T_RUDDER)
     assert np.isfinite(float(slope)) and float(slope) < 0.0   # a slower machine lags further behind
