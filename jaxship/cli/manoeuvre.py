@@ -48,7 +48,8 @@ def add_parser(sub):
     p = sub.add_parser("manoeuvre", help="standard manoeuvres and the IMO report", description=HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     add_ship_argument(p)
-    p.add_argument("kind", choices=KINDS, help="the manoeuvre: " + "; ".join(
+    # read when the parser is built, not at import: a manoeuvre registered later is a choice too
+    p.add_argument("kind", choices=registry.names() + ("imo", "course-keeping"), help="the manoeuvre: " + "; ".join(
         f"{m.name} ({m.description})" for m in registry.all_manoeuvres())
         + "; imo (the eight IMO trials); course-keeping (the autopilot in a sea state)")
     p.add_argument("spec", nargs="?", help="zigzag rudder/switch angles in deg, e.g. 10/10 or 20/20")
