@@ -50,6 +50,18 @@ def test_cli_and_montecarlo_choices_come_from_the_registry():
     assert mc.KINDS == names + ("imo",)
 
 
+def test_manoeuvre_options_show_their_unit_as_metavar():
+    # a rename of the DEG constant once turned --deviation's metavar into RAD_TO_DEG
+    for name in registry.names():
+        for flag, spec in registry.get(name).cli_options:
+            metavar = spec.get("metavar")
+            assert metavar is None or metavar.isupper() and "_TO_" not in metavar, (name, flag, metavar)
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for command in ("manoeuvre", "montecarlo"):
+        usage = sub.choices[command].format_usage()
+        assert "--deviation DEG" in usage and "--short-of DEG" in usage, usage
+
+
 def test_a_name_is_registered_once(monkeypatch):
     registry.names()
     monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))

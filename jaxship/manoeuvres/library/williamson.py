@@ -214,9 +214,9 @@ register(Manoeuvre(
     summary_metrics=("time_to_reciprocal_s", "lateral_offset_m", "lateral_offset_L", "max_excursion_L",
                      "max_heading_change_deg"),
     histogram_metrics=("time_to_reciprocal_s", "lateral_offset_L", "max_excursion_L", "max_heading_change_deg"),
-    cli_options=(("--deviation", {"type": float, "default": None, "metavar": "RAD_TO_DEG",
+    cli_options=(("--deviation", {"type": float, "default": None, "metavar": "DEG",
                                   "help": "heading change at which the rudder goes to the other side, deg (60)"}),
-                 ("--short-of", {"type": float, "default": None, "metavar": "RAD_TO_DEG",
+                 ("--short-of", {"type": float, "default": None, "metavar": "DEG",
                                  "help": "heading hold onto the reciprocal course from this many deg short "
                                          "of it (20)"})),
     manifest=("deviation", "short_of", "k_r"), environment=True))
