@@ -41,15 +41,15 @@ def size_of(batch) -> int:
     return int(np.prod(batch)) if batch else 1
 
 
-def _xp(a):
-    """jnp for traced values, NumPy for concrete ones (an eager jnp reshape is a compilation, or a
-    cache read, of its own: start-up time of every CLI command)."""
-    return jnp if isinstance(a, jax.core.Tracer) else np
+def array_module(*values):
+    """jnp if a value is traced, NumPy when every value is concrete (an eager jnp operation is a
+    compilation, or a cache read, of its own: start-up time of every CLI command)."""
+    return jnp if any(isinstance(v, jax.core.Tracer) for v in values) else np
 
 
 def flatten(a, batch, extra=0):
     """a broadcast to batch + its own `extra` trailing axes, flattened to (size, *trailing)."""
-    xp = _xp(a)
+    xp = array_module(a)
     a = xp.asarray(a)
     tail = tuple(a.shape[a.ndim - extra:]) if extra else ()
     return xp.reshape(xp.broadcast_to(a, tuple(batch) + tail), (size_of(batch),) + tail)

@@ -208,6 +208,43 @@ def private_imports(known=None):
     return bad
 
 
+def private_attributes(sources, known):
+    """`module._name` where `module` is another of our modules (in `known`) bound by an import
+    (`from jaxship.manoeuvres import runners` ... `runners._steps(...)`): the same reach into a
+    private name as importing it. A class's namedtuple API (`State._fields`) is not a module.
+    sources: {module name: source text}."""
+    bad = []
+    for name, text in sorted(sources.items()):
+        tree = ast.parse(text)
+        bound = {}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                for a in node.names:
+                    if a.name.startswith(PACKAGES):
+                        bound[a.asname or a.name.split(".")[0]] = a.name if a.asname else a.name.split(".")[0]
+            elif isinstance(node, ast.ImportFrom) and node.module and not node.level \
+                    and node.module.startswith(PACKAGES):
+                for a in node.names:
+                    bound[a.asname or a.name] = f"{node.module}.{a.name}"
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__") \
+                    and isinstance(node.value, ast.Name) and bound.get(node.value.id, name) in known - {name}:
+                bad.append(f"{name}:{node.lineno} uses {node.value.id}.{node.attr} of {bound[node.value.id]}")
+    return bad
+
+
 def test_no_private_names_imported_across_modules():
     bad = private_imports()
     assert not bad, "private names imported from another module (make them public or move them):\n" + "\n".join(bad)
+    known = modules()
+    bad = private_attributes({name: path.read_text() for name, path in known.items()}, set(known))
+    assert not bad, "private names of another module used (make them public or move them):\n" + "\n".join(bad)
+
+
+def test_the_private_name_check_finds_an_attribute_reach():
+    src = ("from jaxship.manoeuvres import runners\nimport jaxship.simulate as S\n"
+           "def f():\n    return runners._steps(1, 2), S._single, runners.turning, self._own\n")
+    known = {"jaxship.manoeuvres.runners", "jaxship.simulate", "jaxship.x"}
+    assert sorted(private_attributes({"jaxship.x": src}, known)) == [
+        "jaxship.x:4 uses S._single of jaxship.simulate",
+        "jaxship.x:4 uses runners._steps of jaxship.manoeuvres.runners"]

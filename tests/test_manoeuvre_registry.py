@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import jaxship
+from jaxship import batching
 from jaxship import montecarlo as mc
 from jaxship.cli import build_parser, main
 from jaxship.manoeuvres import library, registry, runners
@@ -80,7 +81,7 @@ def _steady_controller(rudder, n_c, execute_time):
 
 
 def _toy_run(ship, x0, n, s, env=None):
-    xp = runners._xp(n)
+    xp = batching.array_module(n)
     args = (xp.asarray(np.radians(s["rudder"]) * s["side"]), xp.asarray(n, dtype=float),
             xp.asarray(s["execute_time"], dtype=float))
     return runners.run_manoeuvre("toy-turn", ship, x0, args, s["dt"], s["duration"], s["method"], env=env)

@@ -30,9 +30,9 @@ from __future__ import annotations
 import math
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
+from jaxship.batching import array_module
 from jaxship.manoeuvres import metrics, runners
 
 ADVANCE_LIMIT_L = 4.5
@@ -48,21 +48,16 @@ __all__ = ["ADVANCE_LIMIT_L", "TACTICAL_LIMIT_L", "INITIAL_TURNING_LIMIT_L", "ST
            "report", "as_json", "format_text", "compare_sides", "worse_sides", "SAME_SIDES_REL"]
 
 
-def _xp(*values):
-    """jnp if a value is traced (the limits stay differentiable), NumPy for concrete ones (no eager compiles)."""
-    return jnp if any(isinstance(v, jax.core.Tracer) for v in values) else np
-
-
 def first_overshoot_limit_10(L_over_V):
     """10/10 zigzag first-overshoot limit, deg, as a function of L/V (s)."""
-    xp = _xp(L_over_V)
+    xp = array_module(L_over_V)
     lv = xp.asarray(L_over_V, dtype=float)
     return xp.where(lv < 10.0, 10.0, xp.where(lv >= 30.0, 20.0, 5.0 + 0.5 * lv))
 
 
 def second_overshoot_limit_10(L_over_V):
     """10/10 zigzag second-overshoot limit, deg, as a function of L/V (s)."""
-    xp = _xp(L_over_V)
+    xp = array_module(L_over_V)
     lv = xp.asarray(L_over_V, dtype=float)
     return xp.where(lv < 10.0, 25.0, xp.where(lv >= 30.0, 40.0, 17.5 + 0.75 * lv))
 
@@ -101,7 +96,7 @@ def report(ship, x0=None, n=None, u0=None, dt=runners.DEFAULT_DT, method="rk4",
     # whose switch heading is never reached. Order: turning stbd/port, zigzag
     # 10/10 stbd/port, 20/20 stbd/port, initial turning (10 deg) stbd/port.
     big = 1e6
-    xp = _xp(turning_rudder_deg)
+    xp = array_module(turning_rudder_deg)
     rudders = xp.array([turning_rudder_deg] * 2 + [10.0, 10.0, 20.0, 20.0, 10.0, 10.0])
     switches = np.array([big, big, 10.0, 10.0, 20.0, 20.0, big, big])
     firsts = np.array([1.0, -1.0] * 4)
@@ -248,7 +243,7 @@ def _f(v):
 
 
 def _tile(x0, k):
-    xp = _xp(*x0)
+    xp = array_module(*x0)
     return type(x0)(*(xp.broadcast_to(xp.asarray(f), (k,)) for f in x0))
 
 

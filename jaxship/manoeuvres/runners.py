@@ -81,7 +81,8 @@ def approach_state(ship, n, u_guess=8.0):
 # Runners (one compiled scan per manoeuvre; batched by vmap)
 # --------------------------------------------------------------------------
 
-def _steps(duration, dt):
+def step_count(duration, dt):
+    """The number of steps of a `duration` s trial at `dt` s; both are checked (one time-step check)."""
     from jaxship.errors import ParameterError
 
     checks.valid_dt(dt)   # the one time-step check (jaxship.checks)
@@ -119,7 +120,7 @@ def run_manoeuvre(kind, ship, x0, args, dt, duration, method="rk4", check=True, 
     shape (broadcast); the result then has that shape before the time axis.
     `fixed` arguments (schedules) come first and are shared by the whole batch.
     env: a jaxship.Environment (current, wind, waves) shared by the whole batch, or None."""
-    steps = _steps(duration, dt)
+    steps = step_count(duration, dt)
     if check and all(_concrete(f) is not None for f in x0):
         checks.time_step(ship, x0, dt, method, stacklevel=5)   # warns above the stability limit
     batch = batching.broadcast([np.shape(a) for a in jax.tree.leaves((ship, x0, args))], "batched arguments")
@@ -170,7 +171,7 @@ def _concrete(value):
 _MAX_CHECKED = 256
 
 
-def _x0(ship, x0, u0, n):
+def start_state(ship, x0, u0, n):
     """The initial state: x0 if given, else straight running at u0 (m/s) and n
     (rpm). u0 and n must be finite; whether a value is singular (U = 0, n = 0
     for a propeller model...) is the model's to say (validate_state), for each
@@ -194,13 +195,8 @@ def _x0(ship, x0, u0, n):
     return straight_state(u0, n)
 
 
-def _xp(*values):
-    """NumPy when every value is concrete (an eager jnp operation is a compilation, or a cache
-    read, of its own: start-up time of every CLI command), jnp when one is traced."""
-    return jnp if any(isinstance(v, jax.core.Tracer) for v in values) else np
-
-
-def _n_of(x0, n):
+def rpm_of(x0, n):
+    """The shaft speed a runner holds: n (rpm) if given, else the initial state's."""
     return x0.n if n is None else n
 
 
@@ -213,10 +209,10 @@ def turning(ship: Ship, rudder_deg: float | ArrayLike = 35.0, u0: float = 8.0, n
     rudder_deg, u0, n (and ship params, x0) may be arrays with a leading batch shape.
     A negative rudder_deg with side=+1 turns to port (the sign of side*rudder counts).
     """
-    x0 = _x0(ship, x0, u0, n)
-    xp = _xp(rudder_deg, side, _n_of(x0, n), execute_time)
+    x0 = start_state(ship, x0, u0, n)
+    xp = batching.array_module(rudder_deg, side, rpm_of(x0, n), execute_time)
     rudder = xp.deg2rad(xp.asarray(rudder_deg, dtype=float)) * xp.sign(xp.asarray(side, dtype=float))
-    args = (rudder, xp.asarray(_n_of(x0, n), dtype=float), xp.asarray(execute_time, dtype=float))
+    args = (rudder, xp.asarray(rpm_of(x0, n), dtype=float), xp.asarray(execute_time, dtype=float))
     return run_manoeuvre("turning", ship, x0, args, dt, duration, method, env=env)
 
 
@@ -225,16 +221,16 @@ def zigzag(ship: Ship, rudder_deg: float | ArrayLike = 10.0, switch_deg: float |
            x0: State | None = None, method: str = "rk4", env: Environment | None = None) -> Trajectory:
     """Zigzag rudder_deg/switch_deg (e.g. zigzag(ship, 10, 10)), first to first_side. -> Trajectory.
     env: a jaxship.Environment (e.g. a wind)."""
-    _check_zigzag(rudder_deg, switch_deg)
-    x0 = _x0(ship, x0, u0, n)
-    xp = _xp(rudder_deg, switch_deg, _n_of(x0, n), first_side, execute_time)
+    check_zigzag(rudder_deg, switch_deg)
+    x0 = start_state(ship, x0, u0, n)
+    xp = batching.array_module(rudder_deg, switch_deg, rpm_of(x0, n), first_side, execute_time)
     args = (xp.deg2rad(xp.asarray(rudder_deg, dtype=float)), xp.deg2rad(xp.asarray(switch_deg, dtype=float)),
-            xp.asarray(_n_of(x0, n), dtype=float), xp.asarray(first_side, dtype=float),
+            xp.asarray(rpm_of(x0, n), dtype=float), xp.asarray(first_side, dtype=float),
             xp.asarray(execute_time, dtype=float))
     return run_manoeuvre("zigzag", ship, x0, args, dt, duration, method, env=env)
 
 
-def _check_zigzag(rudder_deg, switch_deg):
+def check_zigzag(rudder_deg, switch_deg):
     """A zigzag needs a rudder angle and a heading switch angle > 0 (10/0 would reverse at every sample)."""
     from jaxship.errors import ParameterError
 
@@ -252,11 +248,11 @@ def pull_out(ship: Ship, rudder_deg: float | ArrayLike = 20.0, u0: float = 8.0, 
              method: str = "rk4") -> Trajectory:
     """Pull-out: turn with rudder side*rudder_deg until release_time (default
     execute_time + turn_time), then rudder 0 until duration (default release + 600 s)."""
-    x0 = _x0(ship, x0, u0, n)
+    x0 = start_state(ship, x0, u0, n)
     release = execute_time + turn_time if release_time is None else release_time
     duration = release + 600.0 if duration is None else duration
     rudder = jnp.deg2rad(jnp.asarray(rudder_deg, dtype=float)) * jnp.sign(jnp.asarray(side, dtype=float))
-    args = (rudder, jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(release, dtype=float),
+    args = (rudder, jnp.asarray(rpm_of(x0, n), dtype=float), jnp.asarray(release, dtype=float),
             jnp.asarray(execute_time, dtype=float))
     return run_manoeuvre("pull_out", ship, x0, args, dt, duration, method)
 
@@ -278,8 +274,8 @@ def spiral(ship: Ship, angles_deg: ArrayLike | None = None, hold_time: float = 5
 
     Returns (Trajectory, angles_deg). dt defaults to 0.5 s (long, slow trial)."""
     angles = spiral_schedule() if angles_deg is None else np.asarray(angles_deg, dtype=float)
-    x0 = _x0(ship, x0, u0, n)
-    args = (jnp.asarray(hold_time, dtype=float), jnp.asarray(_n_of(x0, n), dtype=float),
+    x0 = start_state(ship, x0, u0, n)
+    args = (jnp.asarray(hold_time, dtype=float), jnp.asarray(rpm_of(x0, n), dtype=float),
             jnp.asarray(execute_time, dtype=float))
     duration = execute_time + hold_time * len(angles)
     return run_manoeuvre("spiral", ship, x0, args, dt, duration, method,
@@ -294,7 +290,7 @@ def reverse_spiral(ship: Ship, rates_deg_s: ArrayLike | None = None, hold_time: 
 
     gain defaults to 4 L/U0 s per rad/s, integral_time to 2 L/U0 s (scaled with the
     ship's time constant L/U). Returns (Trajectory, rates_deg_s)."""
-    x0 = _x0(ship, x0, u0, n)
+    x0 = start_state(ship, x0, u0, n)
     if gain is None or integral_time is None:   # the ship's time constant L/U0 (concrete values only)
         U0 = float(np.max(np.asarray(x0.u)))
         L = float(np.max(np.asarray(ship.params["L"])))
@@ -303,7 +299,7 @@ def reverse_spiral(ship: Ship, rates_deg_s: ArrayLike | None = None, hold_time: 
     rates = np.asarray(rates_deg_s, dtype=float)
     gain = 4.0 * L / U0 if gain is None else gain
     integral_time = 2.0 * L / U0 if integral_time is None else integral_time
-    args = (jnp.asarray(hold_time, dtype=float), jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(gain, dtype=float),
+    args = (jnp.asarray(hold_time, dtype=float), jnp.asarray(rpm_of(x0, n), dtype=float), jnp.asarray(gain, dtype=float),
             jnp.asarray(integral_time, dtype=float), jnp.asarray(ship.params["delta_max"], dtype=float),
             jnp.asarray(execute_time, dtype=float))
     duration = execute_time + hold_time * len(rates)
@@ -340,8 +336,8 @@ def stopping(ship: Ship, n_astern: float | None = None, u0: float = 8.0, n: floa
     raises ManoeuvreNotSupported with the model's reason otherwise."""
     if not supports_astern(ship):
         raise ManoeuvreNotSupported(astern_reason(ship))
-    x0 = _x0(ship, x0, u0, n)
-    n_astern = -abs(float(np.max(np.asarray(_n_of(x0, n))))) if n_astern is None else n_astern
-    args = (jnp.asarray(_n_of(x0, n), dtype=float), jnp.asarray(n_astern, dtype=float),
+    x0 = start_state(ship, x0, u0, n)
+    n_astern = -abs(float(np.max(np.asarray(rpm_of(x0, n))))) if n_astern is None else n_astern
+    args = (jnp.asarray(rpm_of(x0, n), dtype=float), jnp.asarray(n_astern, dtype=float),
             jnp.asarray(execute_time, dtype=float))
     return run_manoeuvre("stopping", ship, x0, args, dt, duration, method)

@@ -115,7 +115,7 @@ def manoeuvre_metric(kind, ship, *, rudder=None, spec=None, side=1, rpm=None, st
         duration, dt = st["duration"], st["dt"]
         criteria = [c.name for c in (man.criteria(st) if man.criteria else ())]
         extra = {k: st[k] for k in man.manifest}
-    steps = R._steps(duration, dt)
+    steps = R.step_count(duration, dt)
 
     def start(ship_s, x0):
         n = jnp.asarray(x0.n if rpm is None else rpm, dtype=float)

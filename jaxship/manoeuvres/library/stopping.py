@@ -7,6 +7,7 @@ for t >= execute; time to stop when u first reaches 0, track reach along the
 track (metrics.stopping_metrics). Sources: IMO MSC.137(76) (track reach <= 15 L).
 """
 
+from jaxship import batching
 from jaxship.manoeuvres import imo, metrics, runners
 from jaxship.manoeuvres.controllers import stopping_controller
 from jaxship.manoeuvres.registry import Criterion, Manoeuvre, register
@@ -17,7 +18,7 @@ def settings(ship, o):
 
 
 def run(ship, x0, n, s, env=None):
-    xp = runners._xp(n)   # NumPy for a concrete rpm (no eager compile), jnp for a traced one
+    xp = batching.array_module(n)   # NumPy for a concrete rpm (no eager compile), jnp for a traced one
     return runners.stopping(ship, n_astern=-xp.abs(xp.asarray(n, dtype=float)), x0=x0, n=n, dt=s["dt"],
                             duration=s["duration"], execute_time=s["execute_time"], method=s["method"])
 

@@ -37,6 +37,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from jaxship import batching
 from jaxship.manoeuvres import runners
 from jaxship.manoeuvres.metrics import RAD_TO_DEG, batched, execute_index, nan_unless, rudder_info, at, first_crossing
 from jaxship.manoeuvres.registry import Manoeuvre, register
@@ -81,11 +82,11 @@ def williamson(ship, rudder_deg=35.0, deviation_deg=60.0, short_deg=20.0, u0=8.0
     the rudder to the other side; short_deg before the reciprocal course a heading hold onto
     it (gains k_psi rad/rad and k_r s, default the ship's L/U0). -> Trajectory.
     rudder_deg, deviation_deg, short_deg, side, u0, n may carry a leading batch shape."""
-    x0 = runners._x0(ship, x0, u0, n)
-    n_c = runners._n_of(x0, n)
+    x0 = runners.start_state(ship, x0, u0, n)
+    n_c = runners.rpm_of(x0, n)
     if k_r is None:   # the ship's time constant L/U0: a rate of L/U0 rad/s asks for 1 rad of rudder
         k_r = float(np.max(np.asarray(ship.params["L"]))) / float(np.max(np.asarray(x0.u)))
-    xp = runners._xp(rudder_deg, deviation_deg, short_deg, n_c, side, execute_time, k_psi, k_r)
+    xp = batching.array_module(rudder_deg, deviation_deg, short_deg, n_c, side, execute_time, k_psi, k_r)
     f = lambda v: xp.asarray(v, dtype=float)  # noqa: E731
     args = (xp.deg2rad(f(rudder_deg)), xp.deg2rad(f(deviation_deg)), xp.deg2rad(f(short_deg)), f(n_c), f(side),
             f(execute_time), f(k_psi), f(k_r))

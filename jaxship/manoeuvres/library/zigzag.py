@@ -23,7 +23,7 @@ def parse_spec(spec):
 
 def settings(ship, o):
     s = parse_spec(o["spec"] or "10/10")
-    runners._check_zigzag(s["rudder"], s["switch"])
+    runners.check_zigzag(s["rudder"], s["switch"])
     return {**s, "duration": float(o["duration"] or 600.0)}
 
 
