@@ -232,6 +232,8 @@ def fit_key(problem, method, z0) -> str:
 
 class _Checkpoint:
     def __init__(self, path, problem, method, z0=None):
+        # method: a FitMethod (its key(): name and settings) or a method name
+        method = method_of(method).key() if isinstance(method, (str, FitMethod)) else method
         self.path = Path(path) if path else None
         self.key = {"method": method, "kind": problem.kind, "names": list(problem.params.names),
                     "size": int(problem.size), "logs": [getattr(l, "name", "") for l in problem.logs]}
@@ -311,7 +313,7 @@ def fit(problem: Any, method: str | FitMethod = "lm", z0: ArrayLike | None = Non
     for name, v in (("max_iter", max_iter), ("tol", tol), ("gtol", gtol), ("xtol_se", xtol_se)):
         if not (isinstance(v, (int, float, np.number)) and math.isfinite(v) and v >= 0):
             raise ParameterError(f"{name} = {v!r} must be a finite number >= 0")
-    ck = _Checkpoint(checkpoint, problem, solver.name, z0)
+    ck = _Checkpoint(checkpoint, problem, solver, z0)
     saved = ck.load() if resume else None
     t0 = time.perf_counter()
     res = solver.run(problem, z0, Settings(max_iter, tol, gtol, progress, callback, xtol_se), ck, saved)
@@ -496,6 +498,11 @@ class FitMethod:
     def run(self, problem, z0, settings: Settings, checkpoint, saved) -> FitResult:
         raise NotImplementedError
 
+    def key(self) -> dict:
+        """What of this method determines a fit's result, for the checkpoint's key: its name
+        and its settings (a resumed fit with another lam0 or learning rate is another fit)."""
+        return {"name": self.name}
+
     def __repr__(self):
         return f"{type(self).__name__}({self.name!r})"
 
@@ -611,6 +618,9 @@ class LevenbergMarquardt(_LeastSquares):
     def __init__(self, lam0: float = 1e-3):
         self.lam0 = float(lam0)
 
+    def key(self):
+        return {"name": self.name, "lam0": self.lam0}
+
     def propose(self, H, g, z, lo, hi, held, blocks, res_fn, cost, lam, nu):
         D = np.maximum(np.diag(H), 1e-12 * max(np.max(np.diag(H)), 1e-300))
         for _ in range(30):
@@ -658,10 +668,16 @@ class Optax(FitMethod):
     optimizer's update wants value, grad and value_fn (optax.lbfgs and the
     other line-search methods); then a relative cost change below tol stops
     it too (else only the gradient, gtol). Optax.lbfgs() and Optax.adam(lr)
-    are the named "lbfgs" and "adam"."""
+    are the named "lbfgs" and "adam". A checkpoint keys on `name` and `config`
+    (an optax optimizer cannot say its own settings): give each optimizer you
+    resume its own name, or its settings in config."""
 
-    def __init__(self, optimizer, name: str = "optax", line_search: bool = False):
+    def __init__(self, optimizer, name: str = "optax", line_search: bool = False, config: dict | None = None):
         self.optimizer, self.name, self.line_search = optimizer, name, bool(line_search)
+        self.config = dict(config or {})
+
+    def key(self):
+        return {"name": self.name, "line_search": self.line_search, **self.config}
 
     @classmethod
     def lbfgs(cls):
@@ -671,7 +687,7 @@ class Optax(FitMethod):
     @classmethod
     def adam(cls, learning_rate: float = 1e-2):
         import optax
-        return cls(optax.adam(learning_rate), name="adam")
+        return cls(optax.adam(learning_rate), name="adam", config={"learning_rate": float(learning_rate)})
 
     def run(self, problem, z0, settings, ck, saved):
         import optax

@@ -133,6 +133,13 @@ def test_checkpoint_key_covers_dt_start_ship_and_logs(small, tmp_path):
     assert ck.load()["iteration"] == 1
     with pytest.raises(CheckpointError, match="belongs to another fit"):
         _Checkpoint(tmp_path / "ck.npz", idf.OutputError(ship, [log], free=["N_r"], dt=0.25), "lm").load()
+    # the method's settings are part of the fit: another lam0 or learning rate is another fit
+    from identification.fit import LevenbergMarquardt, Optax
+    assert _Checkpoint(tmp_path / "ck.npz", a, LevenbergMarquardt(1e-3)).load()["iteration"] == 1
+    for other in (LevenbergMarquardt(0.1), Optax.adam(1e-2)):
+        with pytest.raises(CheckpointError, match=r"differs in: .*method"):
+            _Checkpoint(tmp_path / "ck.npz", a, other).load()
+    assert _Checkpoint(None, a, Optax.adam(1e-2)).key["method"] != _Checkpoint(None, a, Optax.adam(1e-3)).key["method"]
     data = (tmp_path / "ck.npz").read_bytes()
     for cut in (0, 10, len(data) // 2, len(data) - 5):
         (tmp_path / "ck.npz").write_bytes(data[:cut])
