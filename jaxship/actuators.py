@@ -74,7 +74,9 @@ def steering_flow(delta, delta_c, tau, delta_max, delta_dot_max, T_rudder):
     band = delta_dot_max * T_rudder
     t_full = jnp.maximum(a - band, 0.0) / delta_dot_max     # time spent at the rate limit
     e_ramp = e - jnp.sign(e) * delta_dot_max * tau
-    e_lag = jnp.sign(e) * jnp.minimum(a, band) * jnp.exp(-(tau - t_full) / T_rudder)
+    # the lag branch only counts from t_full on; clamped, its exp cannot overflow on the ramp
+    # (where a small T_rudder or float32 would make it inf and the gradient NaN through the where)
+    e_lag = jnp.sign(e) * jnp.minimum(a, band) * jnp.exp(-jnp.maximum(tau - t_full, 0.0) / T_rudder)
     return c - jnp.where(tau <= t_full, e_ramp, e_lag)
 
 

@@ -152,3 +152,19 @@ def test_the_log_replay_is_the_exact_solution(ship):
         times, cmd, math.radians(1.0), LIMIT, RATE, T_RUDDER)), rtol=1e-14, atol=1e-15)
     slope = jax.grad(lambda T: actuators.steering_response(times, cmd, 0.0, LIMIT, RATE, T)[50])(T_RUDDER)
     assert np.isfinite(float(slope)) and float(slope) < 0.0   # a slower machine lags further behind
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("T", [1.0, 0.1, 0.001])
+def test_exact_solution_has_finite_gradients_on_the_ramp_for_any_lag(dtype, T):
+    """On the rate-limited ramp the lag branch is not taken; a fast servo (small T_rudder), above
+    all in float32, once overflowed its exp there and turned the gradient NaN. The gradient on the
+    ramp is the ramp's: d/dtau = rate, d/d(delta) = 1, d/d(delta_c) = 0."""
+    c = lambda v: jnp.asarray(v, dtype=dtype)  # noqa: E731
+    f = lambda tau, d, cmd: actuators.steering_flow(d, cmd, tau, c(LIMIT), c(RATE), c(T))  # noqa: E731
+    args = (c(0.5), c(-LIMIT), c(LIMIT))       # hard over to hard over: half a second into the ramp
+    value = f(*args)
+    grads = jax.grad(f, argnums=(0, 1, 2))(*args)
+    tol = 1e-5 if dtype == np.float32 else 1e-12
+    np.testing.assert_allclose(float(value), -LIMIT + 0.5 * RATE, rtol=0, atol=tol)
+    np.testing.assert_allclose([float(g) for g in grads], [RATE, 1.0, 0.0], rtol=0, atol=tol)
