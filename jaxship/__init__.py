@@ -4,9 +4,18 @@ Precision: jaxship follows JAX's global setting. Simulation works in float32
 and float64; identification and linearisation need float64, and
 `jaxship.enable_x64()` (called by `import identification` and by the CLI)
 switches it on. Call it before creating any array.
+
+XLA: imported before JAX starts its CPU backend, jaxship adds one option to XLA_FLAGS, so that one
+ship's time loop compiles as one kernel (about 7x faster for a single trial); see
+jaxship.xla_options (opt out with JAXSHIP_XLA_LOOPS=0; `jaxship.xla_options.status()` says what
+happened).
 """
 
-import jax
+from jaxship import xla_options as _xla_options
+
+_xla_options.apply()   # before anything creates an array: XLA reads XLA_FLAGS once
+
+import jax  # noqa: E402
 
 from jaxship._version import version as _installed_version
 from jaxship.errors import (CSVFormatError, JaxshipError, NonFiniteRolloutError, ParameterError, ShipFileError,

@@ -67,6 +67,21 @@ def inv3(A: ArrayLike) -> Array:
     return cof / (a * cof[0, 0] + b * cof[1, 0] + c * cof[2, 0])
 
 
+def pairwise_sum(terms: Sequence[ArrayLike], start: ArrayLike = 0.0) -> ArrayLike:
+    """start + the sum of terms, added as a balanced tree.
+
+    Why: a polynomial's terms summed left to right are one chain of dependent adds, which a
+    single ship's step (one scalar each, compiled as one kernel: jaxship.xla_options) runs at
+    the adder's latency; a tree exposes the independent adds (depth log2(n), not n). XLA does
+    not reorder floating-point adds itself. The result differs from the chain's in the last bits."""
+    level = list(terms)
+    if not level:
+        return start
+    while len(level) > 1:
+        level = [level[i] + level[i + 1] if i + 1 < len(level) else level[i] for i in range(0, len(level), 2)]
+    return level[0] + start
+
+
 def solve_elementwise(M: Sequence[Sequence[ArrayLike]], b: Sequence[ArrayLike]) -> list[None]:
     """x with M x = b, where M is a nested list (n x n) and b a list (n) of arrays
     that broadcast elementwise (e.g. a heeled mass matrix per ship of a batch).

@@ -15,6 +15,8 @@ if "--xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
 import jax  # noqa: E402
 import pytest  # noqa: E402
 
+import jaxship  # noqa: E402,F401  (first, as a user's script: its XLA loop option needs the backend unstarted)
+
 jax.config.update("jax_enable_x64", True)
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"

@@ -20,7 +20,7 @@ import numpy as np
 
 
 def container(x, ui, xG=0.0, T_rudder=1.0):
-    x = np.asarray(x, dtype=float)
+    x = np.asarray(x, dtype=np.float64)
     if x.shape != (10,):
         raise ValueError("x-vector must have dimension 10")
     L = 175.0

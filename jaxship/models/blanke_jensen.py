@@ -69,7 +69,7 @@ import numpy as np
 
 from jaxship import prime, rigid_body
 from jaxship.models import SHARED_SECTIONS, Bound, FastForm, IdentificationHints, prime_inverse_mass_si
-from jaxship.numerics import solve_elementwise
+from jaxship.numerics import pairwise_sum, solve_elementwise
 
 from typing import TYPE_CHECKING
 
@@ -199,9 +199,16 @@ def _gz(P, knots, phi):
     if knots is None:
         return poly
     x, y, m = knots
-    side = jax.lax.stop_gradient(jnp.where(phi >= 0, 1.0, -1.0))
-    table = side * _hermite(x, y, m, side * phi)
-    return jnp.where(has_table(P), table, poly)
+
+    def table():
+        side = jax.lax.stop_gradient(jnp.where(phi >= 0, 1.0, -1.0))
+        return side * _hermite(x, y, m, side * phi)
+
+    present = has_table(P)
+    if jnp.ndim(present) or jnp.shape(poly) != jnp.shape(phi):   # a batch of tables: select
+        return jnp.where(present, table(), poly)
+    # a branch, not a select: a ship without a table (the usual case) skips the spline's search
+    return jax.lax.cond(present, table, lambda: poly)
 
 
 def gz(P: Mapping[str, ArrayLike], phi: ArrayLike) -> Array:
@@ -332,7 +339,7 @@ def fast_prepare(P: Mapping[str, ArrayLike]) -> dict[str, Any]:
 
 
 def _force(terms, monomials, ext, like):
-    total = sum((c * monomials[k] for c, k in terms), 0.0 * like)
+    total = pairwise_sum([c * monomials[k] for c, k in terms], 0.0 * like)
     return total if ext is None else total + ext
 
 

@@ -146,23 +146,27 @@ Hooks of the model contract (jaxship.models): body_accelerations,
 validate_state, validate_params, inverse_mass_si (the SI masses for external
 loads), IDENTIFICATION (hull; wake & thrust deduction; rudder inflow; roll;
 exact products fixed), MANOEUVRE_HINTS, ASTERN_REASON; the actuators'
-SHARED_SECTIONS. No FAST form: the
-readable equations are already elementwise (the 2x2 sway-yaw mass matrix is
-solved in closed form), so the fast backend runs them as they are.
+SHARED_SECTIONS, FAST (the same equations with the constants folded once per
+rollout, U from one rsqrt, and F_N without the arctan: for u_R > 0,
+sin(a - atan(v_R/u_R)) = (u_R sin a - v_R cos a) / sqrt(u_R^2 + v_R^2), a the
+geometric rudder angle delta + delta_0 + delta_P; held to the readable form by
+tests/test_backends.py for every ship).
 """
 
 from __future__ import annotations
 
 import math
 
+import jax
 import jax.numpy as jnp
 
-from jaxship.models import SHARED_SECTIONS, Bound, IdentificationHints, Redundancy
+from jaxship.models import SHARED_SECTIONS, Bound, FastForm, IdentificationHints, Redundancy
+from jaxship.numerics import pairwise_sum
 
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:   # annotations only
-    from collections.abc import Mapping
+    from collections.abc import Callable, Mapping
     from jax import Array
     from jax.typing import ArrayLike
     from jaxship.state import State
@@ -333,6 +337,103 @@ def body_accelerations(P: Mapping[str, ArrayLike], s: State) -> tuple[Any, Any, 
          - 2.0 * P["zeta_roll"] * jnp.sqrt(I_xx * weight * P["GM"]) * s.p)
     p_dot = K / I_xx
     return u_dot, v_dot, p_dot, r_dot
+
+
+# --------------------------------------------------------------------------
+# Fast form: the equations above with every constant folded once per rollout
+# (outside the time loop), U and 1/U from one rsqrt, and the rudder's effective
+# inflow angle without arctan and sin (header). The wake's beta = atan(-v/u)
+# stays: the exponential needs the angle itself.
+# --------------------------------------------------------------------------
+
+def fast_prepare(P: Mapping[str, ArrayLike]) -> dict[str, Any]:
+    """Constants of the fast form (see body_accelerations for the equations they fold)."""
+    L, d, rho, D = P["L"], P["d"], P["rho"], P["D_P"]
+    m, m_x, m_y, J_z, I_zG = masses(P)
+    x_G = P["x_G"]
+    a11, a12, a22 = m + m_y, x_G * m, I_zG + x_G**2 * m + J_z
+    det = a11 * a22 - a12 * a12
+    weight = rho * P["g"] * P["nabla"]
+    I_xx = m * P["k_xx"] ** 2
+    below_G = P["d"] - P["KG"]
+    sigma = P["rotation"]
+    thrust = rho * D**4
+    return {
+        "L": L, "q0": 0.5 * rho * L * d,
+        "X": [P["X_vv"], P["X_vr"], P["X_rr"], P["X_vvvv"]], "R_0": P["R_0"],
+        "Y": [P[f"Y_{k}"] for k in ("v", "r", "vvv", "vvr", "vrr", "rrr", "phi")],
+        "N": [P[f"N_{k}"] * L for k in ("v", "r", "vvv", "vvr", "vrr", "rrr", "phi")],
+        "n_scale": (1.0 + P["rpm_excess"]) / 60.0, "x_P": P["x_P"], "C_1": P["C_1"],
+        "wake0": 1.0 - P["w_P0"], "C_2m1_pos": P["C_2_pos"] - 1.0, "C_2m1_neg": P["C_2_neg"] - 1.0,
+        "inv_D": 1.0 / D, "k_0": P["k_0"], "k_1": P["k_1"], "k_2": P["k_2"],
+        "X_P": (1.0 - P["t_P"]) * thrust, "Y_P": sigma * P["side_thrust"] * thrust,
+        "eta": D / P["H_R"], "slip": 8.0 * D**2 / math.pi, "swirl": -sigma * P["swirl_delta"],
+        "kappa": P["kappa"], "kappa_side": sigma * P["kappa_side"], "epsilon": P["epsilon"],
+        "l_R": P["l_R"], "gamma_neg": P["gamma_neg"], "gamma_pos": P["gamma_pos"], "delta_0": P["delta_0"],
+        "F_N": 0.5 * rho * P["A_R"] * P["f_alpha"],
+        "X_R": -(1.0 - P["t_R"]), "Y_R": -(1.0 + P["a_H"]), "N_R": -(P["x_R"] + P["a_H"] * P["x_H"]) * L,
+        "N_P": P["x_P"] * L,
+        "inv_mu": 1.0 / (m + m_x), "m_uy": m + m_y, "m_xG": x_G * m, "m_ux": m + m_x,
+        "vv": a22 / det, "vr": -a12 / det, "rr": a11 / det,
+        "arm_H": P["z_H"] - below_G, "arm_R": P["z_R"] - below_G, "m_y": m_y, "m_x": m_x,
+        "gz": [weight * P["GM"], weight * P["GZ_phi3"], weight * P["GZ_phi5"]],
+        "damp": 2.0 * P["zeta_roll"] * jnp.sqrt(I_xx * weight * P["GM"]), "inv_Ixx": 1.0 / I_xx,
+    }
+
+
+def fast_body_accelerations(F: Mapping[str, Any], s: State, sincos: Callable[[ArrayLike], tuple[Array, Array]]) -> tuple[Any, Any, Any, Any]:
+    """SI (u_dot, v_dot, p_dot, r_dot): body_accelerations with F = fast_prepare(P)."""
+    u, v, r, phi = s.u, s.v, s.r, s.phi
+    U2 = u * u + v * v
+    inv_U = jax.lax.rsqrt(U2)
+    U = U2 * inv_U
+    v1, r1 = v * inv_U, r * (F["L"] * inv_U)
+    beta = jnp.arctan(-v / u)
+    q = F["q0"] * U2
+    v2, r2 = v1 * v1, r1 * r1
+    X_H = q * (pairwise_sum([F["X"][0] * v2, F["X"][1] * v1 * r1, F["X"][2] * r2, F["X"][3] * v2 * v2]) - F["R_0"])
+    lateral = (v1, r1, v2 * v1, v2 * r1, v1 * r2, r2 * r1, phi)
+    Y_H = q * pairwise_sum([c * x for c, x in zip(F["Y"], lateral)])
+    N_H = q * pairwise_sum([c * x for c, x in zip(F["N"], lateral)])
+    # propeller (Y&Y eq. 10-17)
+    n_rps = F["n_scale"] * s.n
+    beta_P = beta - F["x_P"] * r1
+    C_2m1 = jnp.where(beta_P > 0.0, F["C_2m1_pos"], F["C_2m1_neg"])
+    u_P = F["wake0"] * (1.0 + (1.0 - jnp.exp(-F["C_1"] * jnp.abs(beta_P))) * C_2m1) * u
+    J_n = u_P * F["inv_D"]                                    # n J_P
+    n2KT = F["k_0"] * n_rps * n_rps + F["k_1"] * n_rps * J_n + F["k_2"] * J_n * J_n
+    X_P = F["X_P"] * n2KT
+    Y_P = F["Y_P"] * n2KT
+    # rudder (Y&Y eq. 24-30, single-screw terms of the header)
+    # slip = sqrt(1 + 8 K_T/(pi J^2)) = Q / u_P with Q = sqrt(u_P^2 + 8 D^2 n^2 K_T / pi) (u_P > 0):
+    # one rsqrt gives Q and 1/Q, and u_R needs no divide
+    Q2 = u_P * u_P + F["slip"] * n2KT
+    inv_Q = jax.lax.rsqrt(Q2)
+    Q = Q2 * inv_Q
+    sd, cd = sincos(s.delta)
+    kappa_R = F["kappa"] * (1.0 + F["kappa_side"] * jnp.where(s.delta < 0.0, -1.0, 1.0))
+    w = u_P + kappa_R * (Q - u_P)                               # u_P (1 + kappa_R (slip - 1))
+    u_R = F["epsilon"] * jnp.sqrt(F["eta"] * w * w + (1.0 - F["eta"]) * u_P * u_P)
+    beta_R = beta - F["l_R"] * r1
+    v_R = U * jnp.where(beta_R < 0.0, F["gamma_neg"], F["gamma_pos"]) * beta_R
+    se, ce = sincos(F["delta_0"] + F["swirl"] * (Q - u_P) * inv_Q)   # the angle added to delta
+    sa, ca = sd * ce + cd * se, cd * ce - sd * se                          # sin, cos of delta + that
+    F_N = F["F_N"] * jnp.sqrt(u_R * u_R + v_R * v_R) * (u_R * sa - v_R * ca)
+    X_R, Y_R, N_R = F["X_R"] * F_N * sd, F["Y_R"] * F_N * cd, F["N_R"] * F_N * cd
+    # sway-yaw through the folded inverse of the 2x2 mass matrix; surge; roll
+    ur = u * r
+    u_dot = (X_H + X_R + X_P + F["m_uy"] * v * r + F["m_xG"] * r * r) * F["inv_mu"]
+    b_v = Y_H + Y_R + Y_P - F["m_ux"] * ur
+    b_r = N_H + N_R + F["N_P"] * Y_P - F["m_xG"] * ur
+    v_dot = F["vv"] * b_v + F["vr"] * b_r
+    r_dot = F["rr"] * b_r + F["vr"] * b_v
+    phi2 = phi * phi
+    GZ_weight = phi * (F["gz"][0] + phi2 * (F["gz"][1] + phi2 * F["gz"][2]))
+    K = (-F["arm_H"] * (Y_H - F["m_y"] * v_dot - F["m_x"] * ur) - F["arm_R"] * Y_R - GZ_weight - F["damp"] * s.p)
+    return u_dot, v_dot, K * F["inv_Ixx"], r_dot
+
+
+FAST = FastForm(prepare=fast_prepare, body_accelerations=fast_body_accelerations)
 
 
 # --------------------------------------------------------------------------

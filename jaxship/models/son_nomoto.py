@@ -69,6 +69,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxship import prime
+from jaxship.numerics import pairwise_sum
 from jaxship.models import SHARED_SECTIONS, FastForm, IdentificationHints, Redundancy, prime_inverse_mass_si
 
 from typing import TYPE_CHECKING
@@ -379,7 +380,7 @@ def fast_body_accelerations(F: Folded, s: State, sincos: Callable[[ArrayLike], t
              + F.a_T * K_T * s.n * jnp.abs(s.n))
     mono = (v, r, p, phi, v2 * v, r2 * r, v2 * r, v * r2, v2 * phi, v * phi2, r2 * phi, r * phi2, F_N * cd, u * r)
     lat = F.lat
-    v_dot, p_dot, r_dot = (U2 * sum(lat[i, j] * mono[j] for j in range(len(mono))) + F.lat_phi[i] * phi
+    v_dot, p_dot, r_dot = (U2 * pairwise_sum([lat[i, j] * mono[j] for j in range(len(mono))]) + F.lat_phi[i] * phi
                            for i in range(3))
     return u_dot, v_dot, p_dot, r_dot
 

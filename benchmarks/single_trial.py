@@ -1,0 +1,172 @@
+"""One ship, one 600 s trial (6000 RK4 steps, dt 0.1 s, float64): the latency every fit iteration and
+interactive run pays (issue 23).
+
+    python -m benchmarks.single_trial [--reps N] [--no-child] [--out PATH]
+
+For sr108-mss, kvlcc2-bj and kvlcc2-mmg: jaxship.simulate with the ship as a jit argument (what a
+call of simulate compiles), final state (save="final") and whole trajectory; numba (benchmarks/
+numba_peer.py, the MSS container.m transcription of tests/mss_container.py under numba.njit) on
+sr108-mss, when numba is installed. All cases alternate in one process, in shuffled order each
+repetition; each figure is the minimum and the median over the repetitions, of wall time and of
+this process's CPU time (the fair number on a loaded machine). Then the same jaxship cases in a
+child process with JAXSHIP_XLA_LOOPS=0 (XLA's default loop threshold: the loop runs kernel by
+kernel), unless --no-child. Also recorded: the fused kernels per step in the compiled loop body,
+and whether the loop was compiled as one kernel (jaxship.xla_options).
+Writes benchmarks/results/single_trial.json (rendered into docs/benchmarks.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jaxship  # noqa: F401  (first: its XLA option must reach XLA before JAX starts)
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+jax.config.update("jax_enable_x64", True)
+
+from benchmarks import numba_peer  # noqa: E402
+from benchmarks.suite import count_loop_kernels, environment  # noqa: E402
+from jaxship import xla_options  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "benchmarks" / "results" / "single_trial.json"
+DT, STEPS = 0.1, 6000
+RUDDER = math.radians(10.0)
+SHIPS = {"sr108-mss": (8.0, 80.0), "kvlcc2-bj": (8.036910965296892, 91.6), "kvlcc2-mmg": (7.97, 91.6)}
+REFERENCE = "sr108-mss"
+
+
+def _jaxship_cases():
+    cases, info = {}, {}
+    for name, (u0, rpm) in SHIPS.items():
+        ship = jaxship.load_ship(name)
+        args = (ship, ship.initial_state(u=u0, n=rpm), jaxship.Control(jnp.asarray(RUDDER), jnp.asarray(rpm)))
+        for save in ("final", "trajectory"):
+            f = jax.jit(lambda s, x, c, save=save: jaxship.simulate(s, x, c, DT, STEPS, check=False, backend="fast",
+                                                                    save=save))
+            compiled = f.lower(*args).compile()
+            hlo = compiled.as_text()
+            cases[f"{name} {save}"] = (compiled, args)
+            info[f"{name} {save}"] = {"kernels_per_step": max(count_loop_kernels(hlo).values(), default=0),
+                                      "one_kernel_loop": "xla_cpu_small_call" in hlo}
+    return cases, info
+
+
+def _numba_cases():
+    if not numba_peer.available():
+        return {}
+    u0, rpm = SHIPS[REFERENCE]
+    x0 = np.array([u0, 0, 0, 0, 0, 0, 0, 0, 0, rpm], float)
+    controls = np.tile([RUDDER, rpm], (STEPS, 1))
+    numba_peer.final_state(x0, controls, DT)            # compile outside the timing
+    numba_peer.trajectory(x0, controls, DT)
+    return {f"numba {REFERENCE} final": (lambda: numba_peer.final_state(x0, controls, DT), ()),
+            f"numba {REFERENCE} trajectory": (lambda: numba_peer.trajectory(x0, controls, DT), ())}
+
+
+def interleaved(cases: dict, reps: int, seed: int = 0) -> dict:
+    """{case: {wall_min_ms, wall_median_ms, cpu_min_ms, cpu_median_ms}}, cases alternating in shuffled order."""
+    rng = random.Random(seed)
+    wall = {k: [] for k in cases}
+    cpu = {k: [] for k in cases}
+    for f, a in cases.values():
+        jax.block_until_ready(f(*a))
+    for _ in range(reps):
+        order = list(cases)
+        rng.shuffle(order)
+        for k in order:
+            f, a = cases[k]
+            t0, c0 = time.perf_counter(), time.process_time()
+            jax.block_until_ready(f(*a))
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    return {k: {"wall_min_ms": 1e3 * min(wall[k]), "wall_median_ms": 1e3 * float(np.median(wall[k])),
+                "cpu_min_ms": 1e3 * min(cpu[k]), "cpu_median_ms": 1e3 * float(np.median(cpu[k]))} for k in cases}
+
+
+def _agreement(cases):
+    """Max relative difference of numba's final state from jaxship's (same model, same inputs)."""
+    if f"numba {REFERENCE} final" not in cases:
+        return None
+    f, a = cases[f"{REFERENCE} final"]
+    ours = np.array([float(v) for v in f(*a)])
+    theirs = cases[f"numba {REFERENCE} final"][0]()
+    return float(np.max(np.abs(ours - theirs) / (np.abs(theirs) + 1e-9)))
+
+
+def ratios(times: dict, key: str = "cpu_min_ms") -> dict:
+    t = {k: v[key] for k, v in times.items()}
+    out = {}
+    for save in ("final", "trajectory"):
+        peer = t.get(f"numba {REFERENCE} {save}")
+        if peer:
+            out[f"{REFERENCE} {save} / numba"] = t[f"{REFERENCE} {save}"] / peer
+        for name in SHIPS:
+            if name != REFERENCE:
+                out[f"{name} / {REFERENCE} ({save})"] = t[f"{name} {save}"] / t[f"{REFERENCE} {save}"]
+    for name in SHIPS:
+        out[f"{name} trajectory / final"] = t[f"{name} trajectory"] / t[f"{name} final"]
+    return out
+
+
+def measure(reps: int, with_numba: bool = True) -> dict:
+    cases, info = _jaxship_cases()
+    if with_numba:
+        cases.update(_numba_cases())
+    times = interleaved(cases, reps)
+    return {"steps": STEPS, "dt": DT, "reps": reps, "xla_options": xla_options.status(), "cases": times,
+            "compiled": info, "ratios_cpu_min": ratios(times), "ratios_wall_min": ratios(times, "wall_min_ms"),
+            "numba": numba_peer.version() if with_numba and numba_peer.available() else None,
+            "numba_max_rel_diff_final": _agreement(cases) if with_numba else None}
+
+
+def child_without_option(reps: int) -> dict:
+    """The jaxship cases in a child process with XLA's default loop threshold (JAXSHIP_XLA_LOOPS=0)."""
+    env = dict(os.environ, JAXSHIP_XLA_LOOPS="0", XLA_FLAGS=xla_options.without(os.environ.get("XLA_FLAGS", "")))
+    code = ("import json, sys; from benchmarks.single_trial import measure; "
+            f"print('JSON' + json.dumps(measure({reps}, with_numba=False)))")
+    run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
+    line = next(ln for ln in run.stdout.splitlines() if ln.startswith("JSON"))
+    return json.loads(line[4:])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.single_trial", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--reps", type=int, default=25)
+    ap.add_argument("--no-child", action="store_true", help="skip the run with XLA's default loop threshold")
+    ap.add_argument("--out", default=str(OUT))
+    args = ap.parse_args(argv)
+    res = {"command": "python -m benchmarks.single_trial" + (f" --reps {args.reps}" if args.reps != 25 else "")
+           + (" --no-child" if args.no_child else ""), "environment": environment()}
+    res.update(measure(args.reps))
+    if not args.no_child:
+        res["without_option"] = child_without_option(args.reps)
+        res["option_speedup_cpu_min"] = {k: res["without_option"]["cases"][k]["cpu_min_ms"] / v["cpu_min_ms"]
+                                         for k, v in res["cases"].items() if k in res["without_option"]["cases"]}
+    res["environment"]["load_average_end"] = list(os.getloadavg())
+    for k, v in res["cases"].items():
+        print(f"  {k:32s} cpu min {v['cpu_min_ms']:7.2f} ms  wall min {v['wall_min_ms']:7.2f} ms")
+    for k, v in res["ratios_cpu_min"].items():
+        print(f"  {k:40s} {v:5.2f}")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(json.dumps(res, indent=1))
+    tmp.replace(out)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
