@@ -207,6 +207,7 @@ BASE_FIXED = FIXED       # FIXED plus --fix
 NAME = "kvlcc2-mmg-fit"  # --name: the written ship's name
 START = None            # --start: a ship file to start from instead of the calibrated captive set
 FREE_ONLY = ()          # --free-only: exactly these free (none of the default set)
+UNFIX_PRIOR = {}        # --unfix with --unfix-sd: {name: absolute prior sd} (relative sd x |captive value|)
 
 
 def free_names(ship, fixed=None):
@@ -410,7 +411,7 @@ def fit(d, train, test, out=None, max_iter=60, tol=1e-7, progress=True, dt=0.5, 
     pub, start, info = start_ship(d, train_logs, calibration)
     info["prior_sd"] = prior_sd
     t0, c0 = time.perf_counter(), time.process_time()
-    with absolute_priors({n: sd for n, sd in SINGLE_SCREW_PRIOR_SD.items() if n in EXTRA_FREE}):
+    with absolute_priors({**{n: sd for n, sd in SINGLE_SCREW_PRIOR_SD.items() if n in EXTRA_FREE}, **UNFIX_PRIOR}):
         res = _run(start, train, train_logs, test_logs, max_iter, tol, progress, dt, prior_sd, priors)
     info["output_error_fit_s"] = time.perf_counter() - t0
     info["closed_loop"] = None
@@ -476,6 +477,12 @@ def main(argv=None):
                     help="approach: read each log's rudder from its approach angle (rudder_zeroed: the neutral "
                          "rudder of the run); default logged (the rudder as printed)")
     ap.add_argument("--fix", default="", help="comma-separated coefficients also held at the captive values")
+    ap.add_argument("--unfix", default="", help="comma-separated coefficients of FIXED freed (e.g. the nonlinear "
+                                                "yaw terms N_vvr,N_vrr,N_rrr), each with the relative captive "
+                                                "prior (--prior-sd, or --unfix-sd) like every free coefficient")
+    ap.add_argument("--unfix-sd", type=float, default=None,
+                    help="relative prior sd of the --unfix coefficients about their captive values (default "
+                         "--prior-sd)")
     ap.add_argument("--loo-folds", default="", help="with --loo: only these held-out logs (comma-separated; "
                                                     "default all four)")
     ap.add_argument("--loo-out", default=None, help="the --loo JSON (default docs/img/kvlcc2_mmg_loo.json, "
@@ -487,7 +494,7 @@ def main(argv=None):
     ap.add_argument("--fit-json", default=None, help="the fit's JSON (default docs/img/kvlcc2_mmg_fit.json)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
-    global EXTRA_FREE, FIXED, START, FREE_ONLY, NAME, RUDDER_ZERO
+    global EXTRA_FREE, FIXED, START, FREE_ONLY, NAME, RUDDER_ZERO, UNFIX_PRIOR
     START, NAME, RUDDER_ZERO = args.start, args.name, args.rudder_zero
     FREE_ONLY = tuple(n.strip() for n in args.free_only.split(",") if n.strip())
     EXTRA_FREE = (("delta_0",) if args.asymmetry else ()) + SINGLE_SCREW[args.single_screw]
@@ -495,7 +502,14 @@ def main(argv=None):
     unknown = [n for n in extra_fixed if n not in jaxship.load_ship("kvlcc2-mmg").params]
     if unknown:
         ap.error(f"--fix: {unknown} are not kvlcc2-mmg coefficients")
-    FIXED = FIXED + extra_fixed
+    unfixed = tuple(n.strip() for n in args.unfix.split(",") if n.strip())
+    not_fixed = [n for n in unfixed if n not in FIXED]
+    if not_fixed:
+        ap.error(f"--unfix: {not_fixed} are not held (FIXED: {', '.join(FIXED)})")
+    FIXED = tuple(n for n in FIXED if n not in unfixed) + extra_fixed
+    if args.unfix_sd is not None:
+        captive = jaxship.load_ship("kvlcc2-mmg").params
+        UNFIX_PRIOR = {n: args.unfix_sd * abs(float(captive[n])) for n in unfixed}
     d = kvlcc2_data.data_dir(args.data)
     img = Path(args.img)
     img.mkdir(parents=True, exist_ok=True)
