@@ -140,3 +140,50 @@ def test_sobol_indices_do_not_change_when_a_constant_is_added():
     np.testing.assert_allclose(shifted.first_order, base.first_order, atol=1e-8)
     np.testing.assert_allclose(shifted.total, base.total, atol=1e-8)
     assert math.isclose(shifted.variance, base.variance, rel_tol=1e-9)
+
+
+# --- the fast forms of the permutation Q and the Newey-West lag sum, held to the direct formulas --------
+
+def test_permutation_q_of_rows_equals_ljung_box_of_each_row():
+    """_q_of_rows (the permutations' Q from the m lag sums) is ljung_box's Q of each row: catches a lag off
+    by one, a missing row, a wrong weight or denominator."""
+    rng = np.random.default_rng(3)
+    for n in (57, 400, 1031):
+        x = _ar1(rng, n, 0.4)
+        x = x - x.mean()
+        m = min(20, n // 5)
+        X = rng.permuted(np.tile(x, (9, 1)), axis=1)
+        q = adequacy._q_of_rows(X, m, float(x @ x))
+        ref = [adequacy.ljung_box(row, m)[0] for row in X]
+        assert q == pytest.approx(ref, rel=1e-12)
+
+
+def _sandwich_by_the_lag_loop(J, series, A_inv):
+    """The Newey-West sum as written in the module docstring: one product per lag."""
+    p = J.shape[1]
+    B = np.zeros((p, p))
+    for _, _, off, e in series:
+        G = J[off: off + len(e)] * e[:, None]
+        B += G.T @ G
+        L = adequacy.bandwidth(e)
+        for lag in range(1, L + 1):
+            C = G[lag:].T @ G[:-lag]
+            B += (1.0 - lag / (L + 1.0)) * (C + C.T)
+    return A_inv @ B @ A_inv
+
+
+def test_sandwich_equals_the_lag_loop_for_short_and_long_bandwidths():
+    """sandwich_covariance's filtered form (a direct sum up to 32 lags, an FFT convolution beyond) equals the
+    lag-by-lag sum, for bandwidths on both sides of 32 and a series shorter than its lags would reach."""
+    rng = np.random.default_rng(5)
+    series, off = [], 0
+    for n, phi in ((3000, 0.995), (800, 0.6), (300, 0.0), (12, 0.9)):
+        series.append(("l", "c", off, _ar1(rng, n, phi)))
+        off += n
+    widths = [adequacy.bandwidth(e) for *_, e in series]
+    assert max(widths) > 32 and min(widths) <= 32
+    J = rng.normal(size=(off, 7))
+    A_inv = np.linalg.inv(J.T @ J)
+    ref = _sandwich_by_the_lag_loop(J, series, A_inv)
+    got = adequacy.sandwich_covariance(J, series, A_inv)
+    assert np.max(np.abs(got - ref)) <= 1e-12 * np.max(np.abs(ref))
