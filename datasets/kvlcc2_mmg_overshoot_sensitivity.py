@@ -76,13 +76,21 @@ def solve(S, e, ridge=1e-6):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default=None)
-    ap.add_argument("--ship", default="kvlcc2-mmg-fit")
+    ap.add_argument("--ship", default="kvlcc2-mmg-fit",
+                    help="the ship linearised about; 'start': the calibrated captive set (fit_kvlcc2_mmg's start, "
+                         "which has seen no run's manoeuvre: every fold of the linearised LOO is then clean; "
+                         "kvlcc2-mmg-fit was fitted on zz_10 and zz_20, so only the zz_-10 and zz_-20 folds are)")
     ap.add_argument("--out", default=str(OUT))
     args = ap.parse_args(argv)
     d = kvlcc2_data.data_dir(args.data)
     keys = list(ZIGZAGS)
     logs = kvlcc2_data.read_logs(d, keys)
-    ship = jaxship.load_ship(args.ship).replace(rotation=np.float64(1.0))
+    if args.ship == "start":
+        from datasets import fit_kvlcc2_mmg
+        ship = fit_kvlcc2_mmg.start_ship(d, logs)[1]
+    else:
+        ship = jaxship.load_ship(args.ship)
+    ship = ship.replace(rotation=np.float64(1.0))
     measured = np.array([validation.validate(ship, [lg], rudder="zigzag")["logs"][0][k]["measured"]
                          for lg in logs for k in ("overshoot_1_deg", "overshoot_2_deg")])
     base = overshoots(ship, logs)
