@@ -217,6 +217,20 @@ def free_names(ship, fixed=None):
     return [n for n in models.default_free(ship) if n not in fixed] + list(EXTRA_FREE)
 
 
+def unfix(fixed, names, rel_sd=None):
+    """(fixed less names, {name: absolute prior sd}) for --unfix / --unfix-sd: the named coefficients of
+    `fixed` freed; with rel_sd each gets the prior sd rel_sd x |its captive (kvlcc2-mmg) value|, else
+    none (the fit's relative prior). ValueError for a name that `fixed` does not hold."""
+    not_fixed = [n for n in names if n not in fixed]
+    if not_fixed:
+        raise ValueError(f"--unfix: {not_fixed} are not held (FIXED: {', '.join(fixed)})")
+    priors = {}
+    if rel_sd is not None:
+        captive = jaxship.load_ship("kvlcc2-mmg").params
+        priors = {n: rel_sd * abs(float(captive[n])) for n in names}
+    return tuple(n for n in fixed if n not in names), priors
+
+
 @contextlib.contextmanager
 def absolute_priors(sd_by_name):
     """While the block runs, the relative priors of the names in sd_by_name have these absolute sds
@@ -502,14 +516,11 @@ def main(argv=None):
     unknown = [n for n in extra_fixed if n not in jaxship.load_ship("kvlcc2-mmg").params]
     if unknown:
         ap.error(f"--fix: {unknown} are not kvlcc2-mmg coefficients")
-    unfixed = tuple(n.strip() for n in args.unfix.split(",") if n.strip())
-    not_fixed = [n for n in unfixed if n not in FIXED]
-    if not_fixed:
-        ap.error(f"--unfix: {not_fixed} are not held (FIXED: {', '.join(FIXED)})")
-    FIXED = tuple(n for n in FIXED if n not in unfixed) + extra_fixed
-    if args.unfix_sd is not None:
-        captive = jaxship.load_ship("kvlcc2-mmg").params
-        UNFIX_PRIOR = {n: args.unfix_sd * abs(float(captive[n])) for n in unfixed}
+    try:
+        FIXED, UNFIX_PRIOR = unfix(FIXED, [n.strip() for n in args.unfix.split(",") if n.strip()], args.unfix_sd)
+    except ValueError as e:
+        ap.error(str(e))
+    FIXED = FIXED + extra_fixed
     d = kvlcc2_data.data_dir(args.data)
     img = Path(args.img)
     img.mkdir(parents=True, exist_ok=True)

@@ -61,6 +61,20 @@ SETS = [("delta_0",), ("side_thrust",), ("swirl_delta",), ("kappa_side",), ("gam
          "N_vrr", "N_rrr")]
 
 
+NAMES = [f"{k}:{i}" for k in ZIGZAGS for i in ("first", "second")]
+
+
+def antisym(v):
+    """The port/starboard split, (port swing - starboard swing) / 2, of the eight overshoots v (NAMES' order)
+    per amplitude and overshoot. zz_10 and zz_20 go to port first (MARIN's sign), zz_-10 and zz_-20 to
+    starboard: the first overshoot of zz_10 is a port swing, its second a starboard one."""
+    a = dict(zip(NAMES, v))
+    return {"10/10 first": (a["zz_10:first"] - a["zz_-10:first"]) / 2,
+            "10/10 second": (a["zz_-10:second"] - a["zz_10:second"]) / 2,
+            "20/20 first": (a["zz_20:first"] - a["zz_-20:first"]) / 2,
+            "20/20 second": (a["zz_-20:second"] - a["zz_20:second"]) / 2}
+
+
 def overshoots(ship, logs):
     return np.array([v for lg in logs for v in replay(ship, lg)])
 
@@ -94,7 +108,7 @@ def main(argv=None):
     measured = np.array([validation.validate(ship, [lg], rudder="zigzag")["logs"][0][k]["measured"]
                          for lg in logs for k in ("overshoot_1_deg", "overshoot_2_deg")])
     base = overshoots(ship, logs)
-    names = [f"{k}:{i}" for k in keys for i in ("first", "second")]
+    names = NAMES
     S = np.zeros((8, len(TERMS)))
     for j, (t, (h, _, _)) in enumerate(TERMS.items()):
         v = float(ship.params[t])
@@ -124,15 +138,6 @@ def main(argv=None):
         print(f"{'+'.join(terms)}: in-sample max error {np.max(np.abs(resid)):.2f} deg; LOO folds met "
               f"{results[-1]['loo_folds_met']} of 4: "
               + ", ".join(f"{k} {np.round(f['errors_deg'], 2).tolist()}" for k, f in folds.items()), flush=True)
-
-    def antisym(v):
-        # zz_10 and zz_20 are first to port (MARIN's sign), zz_-10 and zz_-20 first to starboard: the first
-        # overshoot of zz_10 is a port swing, its second a starboard one; (port - starboard) / 2 per amplitude
-        a = dict(zip(names, v))
-        return {"10/10 first": (a["zz_10:first"] - a["zz_-10:first"]) / 2,
-                "10/10 second": (a["zz_-10:second"] - a["zz_10:second"]) / 2,
-                "20/20 first": (a["zz_20:first"] - a["zz_-20:first"]) / 2,
-                "20/20 second": (a["zz_-20:second"] - a["zz_20:second"]) / 2}
 
     out = {"command": "python -m datasets.kvlcc2_mmg_overshoot_sensitivity " + " ".join(argv or sys.argv[1:]),
            "ship": args.ship, "overshoots": names, "measured_deg": measured.tolist(),

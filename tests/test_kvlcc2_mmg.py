@@ -129,3 +129,52 @@ def test_fit_script_side_thrust_is_freed_with_its_physical_prior():
     with script.absolute_priors(script.SINGLE_SCREW_PRIOR_SD):
         held = losses.relative_prior(params, free, 0.1)
     assert held["side_thrust"] == (0.0, 0.03)
+
+
+def test_fit_script_unfix_frees_held_terms_with_their_captive_prior():
+    """--unfix N_vvr,N_rrr --unfix-sd 0.3: the two leave FIXED (and enter the free set), each with the absolute
+    prior sd 0.3 x |captive value| while the fit runs; a name FIXED does not hold is refused (ValueError, and
+    main's usage error before any data is read). Catches a term left held, a prior on the wrong scale or
+    centre, or a silently ignored name."""
+    from datasets import fit_kvlcc2_mmg as script
+    from identification import losses
+
+    fixed, priors = script.unfix(script.FIXED, ["N_vvr", "N_rrr"], 0.3)
+    assert "N_vvr" not in fixed and "N_rrr" not in fixed and "N_vrr" in fixed
+    assert len(fixed) == len(script.FIXED) - 2
+    assert priors == {"N_vvr": pytest.approx(0.3 * 0.294), "N_rrr": pytest.approx(0.3 * 0.013)}
+    assert script.unfix(script.FIXED, ["N_vvr"])[1] == {}
+    ship = jaxship.load_ship("kvlcc2-mmg")
+    free = script.free_names(ship, fixed)
+    assert {"N_vvr", "N_rrr"} <= set(free) and "N_vrr" not in free
+    params = losses.ParameterSet(ship, free)
+    with script.absolute_priors(priors):
+        held = losses.relative_prior(params, free, 0.1)
+    assert held["N_vvr"] == (pytest.approx(-0.294), pytest.approx(0.0882))
+    assert held["Y_v"][1] == pytest.approx(0.1 * 0.315)
+    with pytest.raises(ValueError, match="Y_v"):
+        script.unfix(script.FIXED, ["Y_v"])
+    saved = script.FIXED
+    try:
+        with pytest.raises(SystemExit):
+            script.main(["--unfix", "Y_v", "--data", "/nonexistent"])
+    finally:
+        script.FIXED = saved
+
+
+def test_overshoot_sensitivity_split_and_solve():
+    """datasets.kvlcc2_mmg_overshoot_sensitivity: antisym takes (port swing - starboard swing) / 2 with the
+    runs' first sides (zz_10, zz_20 to port first); solve is least squares with scaled columns. Catches a
+    swapped side or overshoot, or a solve that does not reproduce an exact linear response."""
+    import numpy as np
+
+    from datasets import kvlcc2_mmg_overshoot_sensitivity as sens
+
+    measured = [9.35, 15.18, 15.67, 12.75, 8.12, 22.00, 12.59, 16.03]   # NAMES' order: zz_10, zz_20, zz_-10, zz_-20
+    a = sens.antisym(measured)
+    assert a["10/10 first"] == pytest.approx(0.615) and a["10/10 second"] == pytest.approx(3.41)
+    assert a["20/20 first"] == pytest.approx(1.54) and a["20/20 second"] == pytest.approx(1.64)
+    rng = np.random.default_rng(0)
+    S = rng.normal(size=(8, 3)) * np.array([1.0, 1e3, 1e-3])
+    x = np.array([0.5, -2e-3, 40.0])
+    np.testing.assert_allclose(sens.solve(S, S @ x, ridge=0.0), x, rtol=1e-9)
