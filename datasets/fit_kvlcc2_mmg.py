@@ -43,6 +43,10 @@ other coefficient is not identified (relative se > 10%).
 Free: the model's default free set (hull; wake and thrust deduction; rudder
 inflow epsilon, kappa, l'_R, gamma_R; roll lever arms and damping) less FIXED
 (plus delta_0 with --asymmetry); the exact products stay fixed.
+--unfix NAMES frees coefficients of FIXED (e.g. the nonlinear yaw terms
+N_vvr,N_vrr,N_rrr), with --unfix-sd REL a prior of sd REL x |captive value|
+(fit_kvlcc2_mmg.unfix); docs/kvlcc2.md section 5, third round, has the
+leave-one-out with them.
 The output-error fit (identification.workflow, LM) prescribes the logged
 rudder (the input the model saw). With --closed-loop, fit_closed_loop then
 refines the heading-response coefficients on the same logs simulated as the
