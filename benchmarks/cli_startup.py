@@ -8,8 +8,8 @@ Each command runs once into a fresh cache folder (the cold run: it compiles and
 fills the cache), then --repeats more times (warm: every compilation is read back
 from the cache). Baselines measured in the same run, the same way: `python -c pass`
 (the interpreter) and `python -c "import jax"` (the floor that no jaxship command
-can go below). Reported: the median warm wall time, its ratio to the import-jax
-floor, and the cold time. The issue's target is a warm `manoeuvre sr108 turning`
+can go below). Reported: the median and the minimum warm wall time, their ratios to the import-jax
+floor's median and minimum (the warm runs go round robin over the commands), and the cold time. The issue's target is a warm `manoeuvre sr108 turning`
 of at most 2 s on 2 cores; a loaded machine inflates every figure alike, so read
 the load average printed with them.
 """
@@ -55,23 +55,31 @@ def main(argv=None):
         env = {k: v for k, v in os.environ.items() if not k.startswith("JAXSHIP_")}
         env["JAXSHIP_CACHE_DIR"] = os.path.join(tmp, "cache")
         base = {"python -c pass": [py, "-c", "pass"], "python -c 'import jax'": [py, "-c", "import jax"]}
+        argvs = dict(base)
         for name, cmd in base.items():
             _wall(cmd, env)
-            rows[name] = {"warm_s": [_wall(cmd, env) for _ in range(args.repeats)]}
+            rows[name] = {"warm_s": []}
         for cmd in COMMANDS:
             name = "jaxship " + " ".join(cmd)
-            full = [py, "-m", "jaxship.cli"] + cmd
-            cold = _wall(full, env)
-            rows[name] = {"cold_s": cold, "warm_s": [_wall(full, env) for _ in range(args.repeats)]}
+            argvs[name] = [py, "-m", "jaxship.cli"] + cmd
+            rows[name] = {"cold_s": _wall(argvs[name], env), "warm_s": []}
+        # warm runs round robin, so that a change of load reaches every command alike
+        for _ in range(args.repeats):
+            for name, full in argvs.items():
+                rows[name]["warm_s"].append(_wall(full, env))
     floor = statistics.median(rows["python -c 'import jax'"]["warm_s"])
+    floor_min = min(rows["python -c 'import jax'"]["warm_s"])
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"load average (1 min) {load:.2f}; {args.repeats} warm runs each; median [min-max] wall")
+    print(f"load average (1 min) {load:.2f}; {args.repeats} warm runs each, round robin; median [min-max] wall; "
+          f"ratios of medians, and of minima")
     for name, r in rows.items():
         r["median_s"] = statistics.median(r["warm_s"])
         r["ratio_to_import_jax"] = r["median_s"] / floor
+        r["min_s"] = min(r["warm_s"])
+        r["min_ratio_to_import_jax"] = r["min_s"] / floor_min
         cold = f"   cold {r['cold_s']:.2f} s" if "cold_s" in r else ""
         print(f"  {name:42s} {r['median_s']:5.2f} s [{min(r['warm_s']):.2f}-{max(r['warm_s']):.2f}]"
-              f"  {r['ratio_to_import_jax']:4.2f}x import jax{cold}")
+              f"  {r['ratio_to_import_jax']:4.2f}x  (min {r['min_ratio_to_import_jax']:4.2f}x) import jax{cold}")
     if args.out:
         from jaxship import atomic
 

@@ -185,11 +185,56 @@ def cli_section(path=None):
          f"(cold), then {c['repeats']} more times (warm); medians of the wall time, with the interpreter and "
          f"`import jax` measured the same way in the same run. Target: a warm `manoeuvre sr108 turning` "
          f"<= 2 s on 2 cores.", "",
-         "| command | warm wall (median) | min-max | / import jax | cold |", "| --- | --- | --- | --- | --- |"]
+         "| command | warm wall (median) | min-max | / import jax (medians) | / import jax (minima) | cold |",
+         "| --- | --- | --- | --- | --- | --- |"]
     for name, r in c["rows"].items():
         cold = f"{r['cold_s']:.2f} s" if "cold_s" in r else ""
+        low = f"{r['min_ratio_to_import_jax']:.2f}x" if "min_ratio_to_import_jax" in r else ""
         L.append(f"| `{name}` | {r['median_s']:.2f} s | {min(r['warm_s']):.2f}-{max(r['warm_s']):.2f} s | "
-                 f"{r['ratio_to_import_jax']:.2f}x | {cold} |")
+                 f"{r['ratio_to_import_jax']:.2f}x | {low} | {cold} |")
+    L.append("")
+    return L
+
+
+def single_trial_section(path=None):
+    """One ship, one trial, against numba, from single_trial.json (python -m benchmarks.single_trial)."""
+    path = Path(path) if path else ROOT / "benchmarks" / "results" / "single_trial.json"
+    if not path.exists():
+        return []
+    t = json.loads(path.read_text())
+    env = t["environment"]
+    off = t.get("without_option", {}).get("cases", {})
+    L = ["## One trial, one ship: against numba (issue 23)", "",
+         f"`{t['command']}` ({env['date']}, load average {env['load_average_start'][0]:.1f} at start, "
+         f"{env.get('load_average_end', [float('nan')])[0]:.1f} at end; {env['processor']}). 600 s, "
+         f"{t['steps']} RK4 steps of {t['dt']} s, float64, one ship, held rudder 10 deg; jaxship.simulate with the "
+         f"ship as a jit argument (what a call of simulate compiles). numba {t.get('numba') or '(not installed)'}: "
+         f"tests/mss_container.py (MSS container.m) under numba.njit, on sr108-mss (final states agree to "
+         f"{t.get('numba_max_rel_diff_final') or float('nan'):.1e} relative). All cases alternate in one process, "
+         f"{t['reps']} repetitions; minima of the wall time (this process's CPU time, median, in brackets). 'Loop option off': "
+         f"the same in a child process with JAXSHIP_XLA_LOOPS=0 (XLA's default: the loop runs kernel by kernel).",
+         "", f"jaxship.xla_options: {t['xla_options']['reason']}.", "",
+         "| case | wall min | (CPU median) | loop option off | fused kernels in the loop body | one-kernel loop |",
+         "| --- | --- | --- | --- | --- | --- |"]
+    for k, v in t["cases"].items():
+        o = off.get(k)
+        c = t["compiled"].get(k, {})
+        ko = t.get("without_option", {}).get("compiled", {}).get(k, {})
+        L.append(f"| {k} | {v['wall_min_ms']:.2f} ms | ({v['cpu_median_ms']:.2f} ms) | "
+                 f"{'' if o is None else format(o['wall_min_ms'], '.2f') + ' ms'} | "
+                 f"{c.get('kernels_per_step', '')}{' (' + str(ko['kernels_per_step']) + ' off)' if ko else ''} | "
+                 f"{c.get('one_kernel_loop', '')} |")
+    L += ["", "| ratio | wall minima | CPU medians | target |", "| --- | --- | --- | --- |"]
+    targets = {"sr108-mss final / numba": "<= 2", "sr108-mss trajectory / numba": "<= 2.6",
+               "kvlcc2-bj / sr108-mss (final)": "<= 1.5", "kvlcc2-mmg / sr108-mss (final)": "<= 1.5",
+               "kvlcc2-bj / sr108-mss (trajectory)": "<= 1.5", "kvlcc2-mmg / sr108-mss (trajectory)": "<= 1.5",
+               "sr108-mss trajectory / final": "<= 1.3"}
+    for k, v in t["ratios_wall_min"].items():
+        L.append(f"| {k} | {v:.2f} | {t['ratios_cpu_median'].get(k, float('nan')):.2f} | {targets.get(k, '')} |")
+    if t.get("levers"):
+        L += ["", "The lever `lax.scan(unroll=k)`, on a bare scan of the same stacked step (sr108-mss, final state, "
+              "same run; wall minima): " + ", ".join(f"{k.split()[-1]} {v['wall_min_ms']:.2f} ms" for k, v in t["levers"].items())
+              + "."]
     L.append("")
     return L
 
@@ -285,6 +330,7 @@ def render(res: dict) -> str:
     L += compare_section()
     L += compare_section(ARCHITECTURE_COMPARE, "## The architecture change (issue 21) against the commit before it",
                          old_label="823c71f (jaxship_823c71f.simulate)")
+    L += single_trial_section()
     L += cli_section()
 
     if base:

@@ -8,7 +8,8 @@ call of simulate compiles), final state (save="final") and whole trajectory; num
 numba_peer.py, the MSS container.m transcription of tests/mss_container.py under numba.njit) on
 sr108-mss, when numba is installed. All cases alternate in one process, in shuffled order each
 repetition; each figure is the minimum and the median over the repetitions, of wall time and of
-this process's CPU time (the fair number on a loaded machine). Then the same jaxship cases in a
+this process's CPU time. The ratios are of wall minima (take them on a quiet machine), and of CPU
+medians (less moved by other processes' load). Then the same jaxship cases in a
 child process with JAXSHIP_XLA_LOOPS=0 (XLA's default loop threshold: the loop runs kernel by
 kernel), unless --no-child. Also recorded: the fused kernels per step in the compiled loop body,
 and whether the loop was compiled as one kernel (jaxship.xla_options).
@@ -104,7 +105,7 @@ def _agreement(cases):
     return float(np.max(np.abs(ours - theirs) / (np.abs(theirs) + 1e-9)))
 
 
-def ratios(times: dict, key: str = "cpu_min_ms") -> dict:
+def ratios(times: dict, key: str = "wall_min_ms") -> dict:
     t = {k: v[key] for k, v in times.items()}
     out = {}
     for save in ("final", "trajectory"):
@@ -119,13 +120,33 @@ def ratios(times: dict, key: str = "cpu_min_ms") -> dict:
     return out
 
 
+def unroll_cases(name: str = REFERENCE, unrolls=(1, 2, 4, 8)) -> dict:
+    """The lever `lax.scan(unroll=k)`: the same stacked RK4 step as simulate's fast backend
+    (benchmarks.suite.stacked_step), final state, in a bare scan for each k."""
+    from benchmarks.suite import stacked_step
+
+    u0, rpm = SHIPS[name]
+    ship = jaxship.load_ship(name)
+    v0 = jnp.stack(list(ship.initial_state(u=u0, n=rpm)))
+    c = jaxship.Control(jnp.asarray(RUDDER), jnp.asarray(rpm))
+    cases = {}
+    for k in unrolls:
+        def run(s, v, c, k=k):
+            _, step = stacked_step(s)
+            return jax.lax.scan(lambda x, _: (step(x, c), None), v, None, length=STEPS, unroll=k)[0]
+        cases[f"bare scan unroll={k}"] = (jax.jit(run).lower(ship, v0, c).compile(), (ship, v0, c))
+    return cases
+
+
 def measure(reps: int, with_numba: bool = True) -> dict:
     cases, info = _jaxship_cases()
     if with_numba:
         cases.update(_numba_cases())
-    times = interleaved(cases, reps)
-    return {"steps": STEPS, "dt": DT, "reps": reps, "xla_options": xla_options.status(), "cases": times,
-            "compiled": info, "ratios_cpu_min": ratios(times), "ratios_wall_min": ratios(times, "wall_min_ms"),
+    levers = unroll_cases()
+    times = interleaved({**cases, **levers}, reps)
+    lever_times = {k: times.pop(k) for k in levers}
+    return {"levers": lever_times, "steps": STEPS, "dt": DT, "reps": reps, "xla_options": xla_options.status(), "cases": times,
+            "compiled": info, "ratios_wall_min": ratios(times, "wall_min_ms"), "ratios_cpu_median": ratios(times, "cpu_median_ms"),
             "numba": numba_peer.version() if with_numba and numba_peer.available() else None,
             "numba_max_rel_diff_final": _agreement(cases) if with_numba else None}
 
@@ -152,12 +173,12 @@ def main(argv=None) -> int:
     res.update(measure(args.reps))
     if not args.no_child:
         res["without_option"] = child_without_option(args.reps)
-        res["option_speedup_cpu_min"] = {k: res["without_option"]["cases"][k]["cpu_min_ms"] / v["cpu_min_ms"]
+        res["option_speedup_wall_min"] = {k: res["without_option"]["cases"][k]["wall_min_ms"] / v["wall_min_ms"]
                                          for k, v in res["cases"].items() if k in res["without_option"]["cases"]}
     res["environment"]["load_average_end"] = list(os.getloadavg())
     for k, v in res["cases"].items():
-        print(f"  {k:32s} cpu min {v['cpu_min_ms']:7.2f} ms  wall min {v['wall_min_ms']:7.2f} ms")
-    for k, v in res["ratios_cpu_min"].items():
+        print(f"  {k:32s} wall min {v['wall_min_ms']:7.2f} ms  cpu median {v['cpu_median_ms']:7.2f} ms")
+    for k, v in res["ratios_wall_min"].items():
         print(f"  {k:40s} {v:5.2f}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -58,6 +58,15 @@ def sincos(x: ArrayLike) -> tuple[Array, Array]:
     return jnp.where(q >= 2.0, -sin, sin), jnp.where(odd ^ (q >= 2.0), -cos, cos)
 
 
+def sincos_small(x: ArrayLike) -> tuple[Array, Array]:
+    """(sin x, cos x) for |x| <= pi/4 only: sincos's polynomial kernels without the range reduction
+    (the same values there; beyond pi/4 the error grows). For an angle a model bounds that way."""
+    x = jnp.asarray(x)
+    kind = "float64" if x.dtype == jnp.float64 else "float32"
+    z = x * x
+    return x + x * z * _horner(_SIN[kind], z), 1.0 - 0.5 * z + z * z * _horner(_COS[kind], z)
+
+
 def inv3(A: ArrayLike) -> Array:
     """Inverse of a 3x3 matrix by its adjugate: no LU, cheap to compile and differentiate."""
     (a, b, c), (d, e, f), (g, h, i) = [[A[r, k] for k in range(3)] for r in range(3)]

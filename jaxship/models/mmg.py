@@ -161,7 +161,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxship.models import SHARED_SECTIONS, Bound, FastForm, IdentificationHints, Redundancy
-from jaxship.numerics import pairwise_sum
+from jaxship.numerics import pairwise_sum, sincos_small
 
 from typing import TYPE_CHECKING
 
@@ -369,7 +369,8 @@ def fast_prepare(P: Mapping[str, ArrayLike]) -> dict[str, Any]:
         "X_P": (1.0 - P["t_P"]) * thrust, "Y_P": sigma * P["side_thrust"] * thrust,
         "eta": D / P["H_R"], "slip": 8.0 * D**2 / math.pi, "swirl": -sigma * P["swirl_delta"],
         "kappa": P["kappa"], "kappa_side": sigma * P["kappa_side"], "epsilon": P["epsilon"],
-        "l_R": P["l_R"], "gamma_neg": P["gamma_neg"], "gamma_pos": P["gamma_pos"], "delta_0": P["delta_0"],
+        "l_R": P["l_R"], "gamma_neg": P["gamma_neg"], "gamma_pos": P["gamma_pos"],
+        "sincos_delta_0": (jnp.sin(P["delta_0"]), jnp.cos(P["delta_0"])),
         "F_N": 0.5 * rho * P["A_R"] * P["f_alpha"],
         "X_R": -(1.0 - P["t_R"]), "Y_R": -(1.0 + P["a_H"]), "N_R": -(P["x_R"] + P["a_H"] * P["x_H"]) * L,
         "N_P": P["x_P"] * L,
@@ -416,7 +417,10 @@ def fast_body_accelerations(F: Mapping[str, Any], s: State, sincos: Callable[[Ar
     u_R = F["epsilon"] * jnp.sqrt(F["eta"] * w * w + (1.0 - F["eta"]) * u_P * u_P)
     beta_R = beta - F["l_R"] * r1
     v_R = U * jnp.where(beta_R < 0.0, F["gamma_neg"], F["gamma_pos"]) * beta_R
-    se, ce = sincos(F["delta_0"] + F["swirl"] * (Q - u_P) * inv_Q)   # the angle added to delta
+    # the angle added to delta: delta_0 + delta_P, with |delta_P| < |swirl_delta| <= pi/4 (validate_params)
+    sP, cP = sincos_small(F["swirl"] * (Q - u_P) * inv_Q)
+    s0, c0 = F["sincos_delta_0"]
+    se, ce = s0 * cP + c0 * sP, c0 * cP - s0 * sP
     sa, ca = sd * ce + cd * se, cd * ce - sd * se                          # sin, cos of delta + that
     F_N = F["F_N"] * jnp.sqrt(u_R * u_R + v_R * v_R) * (u_R * sa - v_R * ca)
     X_R, Y_R, N_R = F["X_R"] * F_N * sd, F["Y_R"] * F_N * cd, F["N_R"] * F_N * cd
@@ -480,7 +484,8 @@ IDENTIFICATION = IdentificationHints(
 BOUNDS = {**{k: Bound(0.0) for k in ("L", "B", "d", "rho", "g", "nabla", "k_zz", "D_P", "H_R", "A_R", "GM", "k_xx",
                                       "C_1")},
           **{k: Bound(0.0, 1.0, lo_closed=True) for k in ("w_P0", "t_P", "t_R")},
-          "zeta_roll": Bound(0.0, lo_closed=True)}
+          "zeta_roll": Bound(0.0, lo_closed=True),
+          "swirl_delta": Bound(-math.pi / 4, math.pi / 4, lo_closed=True, hi_closed=True)}
 
 
 SIDE_THRUST_MAX = 0.2     # |Y_P / T| checked below: a lateral force of a fifth of the thrust is no propeller's
@@ -508,6 +513,9 @@ def validate_params(P: Mapping[str, ArrayLike]) -> list[Any]:
             if float(P[key]) != 0.0:
                 msgs.append(f"[propeller_rudder] {key} = {float(P[key])} has no effect with rotation = 0: give "
                             "rotation = 1 (right-handed propeller) or -1 (left-handed)")
+    if not abs(float(P["swirl_delta"])) <= math.pi / 4:
+        msgs.append(f"[propeller_rudder] swirl_delta must be within +-pi/4 rad (got {float(P['swirl_delta'])}): "
+                    "the propeller's swirl turns the rudder inflow by a few degrees, not by 45")
     if not abs(float(P["kappa_side"])) < 1.0:
         msgs.append(f"[propeller_rudder] kappa_side must be in (-1, 1) (got {float(P['kappa_side'])}): "
                     "kappa (1 +- kappa_side) is the slipstream factor of each side")
