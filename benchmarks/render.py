@@ -231,10 +231,15 @@ def single_trial_section(path=None):
                "sr108-mss trajectory / final": "<= 1.3"}
     for k, v in t["ratios_wall_min"].items():
         L.append(f"| {k} | {v:.2f} | {t['ratios_cpu_median'].get(k, float('nan')):.2f} | {targets.get(k, '')} |")
-    if t.get("levers"):
-        L += ["", "The lever `lax.scan(unroll=k)`, on a bare scan of the same stacked step (sr108-mss, final state, "
-              "same run; wall minima): " + ", ".join(f"{k.split()[-1]} {v['wall_min_ms']:.2f} ms" for k, v in t["levers"].items())
-              + "."]
+    lev = t.get("levers", {})
+    if lev:
+        unroll = {k: v for k, v in lev.items() if k.startswith("bare scan")}
+        undone = {k: v for k, v in lev.items() if not k.startswith("bare scan")}
+        L += ["", "Levers, same run (wall minima):", "",
+              "- `lax.scan(unroll=k)` on a bare scan of the same stacked step (sr108-mss, final state): "
+              + ", ".join(f"{k.split()[-1]} {v['wall_min_ms']:.2f} ms" for k, v in unroll.items()) + ".",
+              "- each kept change undone alone (final state; against the table's row for the same ship): "
+              + "; ".join(f"{k} {v['wall_min_ms']:.2f} ms" for k, v in undone.items()) + "."]
     L.append("")
     return L
 

@@ -138,11 +138,66 @@ def unroll_cases(name: str = REFERENCE, unrolls=(1, 2, 4, 8)) -> dict:
     return cases
 
 
+def _final_case(name):
+    u0, rpm = SHIPS[name]
+    ship = jaxship.load_ship(name)
+    args = (ship, ship.initial_state(u=u0, n=rpm), jaxship.Control(jnp.asarray(RUDDER), jnp.asarray(rpm)))
+    jax.clear_caches()   # trace anew: simulate's own jit would reuse a trace made before the patch
+    f = jax.jit(lambda s, x, c: jaxship.simulate(s, x, c, DT, STEPS, check=False, backend="fast", save="final"))
+    return f.lower(*args).compile(), args
+
+
+def _chain_sum(terms, start=0.0):
+    return sum(terms, start)
+
+
+class _SelectCond:
+    """jax.lax.cond as a select (both branches computed): the GZ table as it was before the branch."""
+
+    def __getattr__(self, name):
+        return getattr(jax.lax, name)
+
+    @staticmethod
+    def cond(pred, true_fun, false_fun):
+        return jnp.where(pred, true_fun(), false_fun())
+
+
+class _JaxWithSelectCond:
+    lax = _SelectCond()
+
+    def __getattr__(self, name):
+        return getattr(jax, name)
+
+
+def variant_cases() -> dict:
+    """Each kept change of issue 23 undone alone, final state (the levers' effects, same run)."""
+    from jaxship.models import blanke_jensen, mmg, son_nomoto
+
+    cases = {}
+    undo = {  # label: (ship, [(object, attribute, replacement)])
+        "sr108-mss, hull sums left to right": ("sr108-mss", [(son_nomoto, "pairwise_sum", _chain_sum)]),
+        "kvlcc2-bj, hull sums left to right": ("kvlcc2-bj", [(blanke_jensen, "pairwise_sum", _chain_sum)]),
+        "kvlcc2-bj, GZ table by select": ("kvlcc2-bj", [(blanke_jensen, "jax", _JaxWithSelectCond())]),
+        "kvlcc2-mmg, no fast form": ("kvlcc2-mmg", [(mmg, "FAST", None)]),
+    }
+    for label, (name, patches) in undo.items():
+        saved = [(obj, attr, getattr(obj, attr)) for obj, attr, _ in patches]
+        try:
+            for obj, attr, new in patches:
+                setattr(obj, attr, new)
+            cases[label] = _final_case(name)
+        finally:
+            for obj, attr, old in saved:
+                setattr(obj, attr, old)
+    jax.clear_caches()
+    return cases
+
+
 def measure(reps: int, with_numba: bool = True) -> dict:
     cases, info = _jaxship_cases()
     if with_numba:
         cases.update(_numba_cases())
-    levers = unroll_cases()
+    levers = {**unroll_cases(), **variant_cases()}
     times = interleaved({**cases, **levers}, reps)
     lever_times = {k: times.pop(k) for k in levers}
     return {"levers": lever_times, "steps": STEPS, "dt": DT, "reps": reps, "xla_options": xla_options.status(), "cases": times,

@@ -29,6 +29,8 @@ def test_declared_bounds_are_the_ranges_validate_params_checks(ship_name):
             eps = 1e-9 * max(1.0, abs(edge))
             if name == "D_P":      # D_P <= H_R: keep the coupled check out of the way
                 P2 = dict(P, H_R=1e9)
+            elif name == "swirl_delta":   # a single-screw term: valid at all only with rotation +-1
+                P2 = dict(P, rotation=1.0)
             else:
                 P2 = dict(P)
             bad = ship.model.validate_params({**P2, name: edge + sign * eps})
