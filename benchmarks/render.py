@@ -224,6 +224,15 @@ def single_trial_section(path=None):
                  f"{'' if o is None else format(o['wall_min_ms'], '.2f') + ' ms'} | "
                  f"{c.get('kernels_per_step', '')}{' (' + str(ko['kernels_per_step']) + ' off)' if ko else ''} | "
                  f"{c.get('one_kernel_loop', '')} |")
+    census = {k: v.get("kernel_census") for k, v in t["compiled"].items() if k.endswith("final") and v.get("kernel_census")}
+    if census:
+        L += ["", "What splits a step into many kernels (the fused kernels of the loop body, final state, by what "
+              "each contains; benchmarks.single_trial.kernel_census; 4 RK4 stages a step): "
+              + "; ".join(f"{k.split()[0]}: " + ", ".join(f"{n} {lab}" for lab, n in sorted(c.items(), key=lambda i: -i[1]))
+                          for k, c in census.items())
+              + ". XLA's CPU fusion ends a kernel at each of these. With the loop compiled as one kernel "
+              "(jaxship.xla_options) they are calls inside one function, and the count no longer costs a dispatch "
+              "each."]
     L += ["", "| ratio | wall minima | CPU medians | target |", "| --- | --- | --- | --- |"]
     targets = {"sr108-mss final / numba": "<= 2", "sr108-mss trajectory / numba": "<= 2.6",
                "kvlcc2-bj / sr108-mss (final)": "<= 1.5", "kvlcc2-mmg / sr108-mss (final)": "<= 1.5",

@@ -47,6 +47,26 @@ SHIPS = {"sr108-mss": (8.0, 80.0), "kvlcc2-bj": (8.036910965296892, 91.6), "kvlc
 REFERENCE = "sr108-mss"
 
 
+CENSUS = (("sincos (range reduction: floor)", ("floor",)), ("sqrt, rsqrt, divide", ("sqrt", "rsqrt", "divide")),
+          ("library transcendental", ("sine", "cosine", "atan2", "exponential", "tanh", "log")),
+          ("clip or select (actuators, signs)", ("maximum", "minimum", "select")))
+
+
+def kernel_census(hlo: str) -> dict:
+    """The fused kernels of the innermost loop body by what they contain (first match of CENSUS, in
+    order; 'other' for the rest): what splits a step into many kernels."""
+    import re
+
+    comps = dict(re.findall(r"\n%?([\w.\-]+) [^\n]*\{\n(.*?)\n\}", hlo, re.S))
+    out: dict = {}
+    for body in set(re.findall(r"body=%?([\w.\-]+)", hlo)):
+        for callee in re.findall(r"kind=\w+, calls=%?([\w.\-]+)", comps.get(body, "")):
+            ops = set(re.findall(r"= \S+ (\w[\w\-]*)\(", comps.get(callee, "")))
+            label = next((name for name, marks in CENSUS if ops & set(marks)), "other")
+            out[label] = out.get(label, 0) + 1
+    return out
+
+
 def _jaxship_cases():
     cases, info = {}, {}
     for name, (u0, rpm) in SHIPS.items():
@@ -59,7 +79,8 @@ def _jaxship_cases():
             hlo = compiled.as_text()
             cases[f"{name} {save}"] = (compiled, args)
             info[f"{name} {save}"] = {"kernels_per_step": max(count_loop_kernels(hlo).values(), default=0),
-                                      "one_kernel_loop": "xla_cpu_small_call" in hlo}
+                                      "one_kernel_loop": "xla_cpu_small_call" in hlo,
+                                      "kernel_census": kernel_census(hlo)}
     return cases, info
 
 
