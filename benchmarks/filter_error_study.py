@@ -36,7 +36,7 @@ import jax.numpy as jnp
 import jaxship
 from identification import adequacy, uncertainty
 from identification.fit import fit as fit_problem
-from identification.filter_error import DEFAULT_PROCESS_NOISE, FilterError
+from identification.filter_error import DEFAULT_PROCESS_NOISE, FilterError, fit_wave_starts
 from identification.losses import OutputError
 from identification.trials import from_trajectory
 from jaxship import atomic, environment
@@ -60,6 +60,8 @@ SEA = (2.5, 8.0, 30.0)      # Hs m, Tp s, from deg (JONSWAP)
 GEN_DT, FIT_DT, SAMPLE_DT = 0.1, 1.0, 1.0
 # the filter-error problem's options (FilterError keywords), set by main from --disturbance / --linearisation
 FE_OPTIONS = {}
+# filter error's starting wave periods (s; --wave-period-starts): a multi-start, the best likelihood kept
+WAVE_STARTS = ()
 
 
 def env_tag():
@@ -112,9 +114,14 @@ def generate(ship, seed, duration, approach_point):
 
 
 def summarise(problem, res, truth, names):
-    """Verdict, whiteness, coverage and errors of one fit."""
+    """Verdict, whiteness, coverage and errors of one fit; with the model-based
+    se (the CRLB: uncertainty.analyse), the sandwich se (uncertainty.sandwich_se,
+    lag 0 and Newey-West lags) and their coverage."""
     ident = uncertainty.analyse(problem, res.z)
     ad = adequacy.assess(problem, res.z)
+    J = np.asarray(problem.compiled()[1](jnp.asarray(res.z))[0])
+    robust = {"sandwich": uncertainty.sandwich_se(problem, res.z, J=J, lags=0)[0],
+              "hac": uncertainty.sandwich_se(problem, res.z, J=J, lags=None)[0]}
     est = res.values
     rows = {}
     for k, n in enumerate(names):
@@ -122,6 +129,9 @@ def summarise(problem, res, truth, names):
         se = float(ident.se[k])
         rows[n] = {"estimate": est[n], "true": tv, "se": se, "error_over_se": (est[n] - tv) / se,
                    "covered": bool(abs(est[n] - tv) <= 1.959964 * se)}
+        for kind, ses in robust.items():
+            rows[n][f"se_{kind}"] = float(ses[k])
+            rows[n][f"covered_{kind}"] = bool(abs(est[n] - tv) <= 1.959964 * float(ses[k]))
     white = all(r["white"] for ch in ad["channels"].values() for r in ch.values())
     return {"verdict": ad["verdict"], "white": bool(white), "reduced_chi2": ad["reduced_chi2"],
             "status": res.status, "iterations": res.iterations, "fit_s": res.elapsed,
@@ -161,7 +171,10 @@ def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=T
         for kind, base in (("output_error", oe), ("filter_error", fe)):
             problem = base.with_data([lg])
             try:
-                res = fit_problem(problem, max_iter=max_iter, progress=False)
+                if kind == "filter_error" and WAVE_STARTS and problem.n_waves:
+                    res = fit_wave_starts(problem, WAVE_STARTS, max_iter=max_iter, progress=False)
+                else:
+                    res = fit_problem(problem, max_iter=max_iter, progress=False)
                 row = summarise(problem, res, truth, free)
             except Exception as exc:  # noqa: BLE001 (a failed fit is a result of the study, recorded)
                 row = {"verdict": "failed", "white": False, "error": repr(exc)[:300], "coefficients": {},
@@ -174,6 +187,8 @@ def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=T
                 if problem.n_waves:
                     row["wave_intensity"] = problem.wave_intensities(res.z)
                     row["wave_period_s"] = 2 * math.pi / problem.wave_frequency(res.z)
+                    if WAVE_STARTS:
+                        row["wave_starts"] = res.message
             out[kind].append(row)
         out["seeds_run"] = s + 1
         out["summary"] = {k: table_row(out[k]) for k in ("output_error", "filter_error")}
@@ -197,6 +212,9 @@ def table_row(rows):
             "inadequate_frac": float(np.mean([r["verdict"] == "inadequate" for r in rows])),
             "white_frac": float(np.mean([r["white"] for r in rows])),
             "coverage_95": float(np.mean(cov)), "intervals": len(cov),
+            **{f"coverage_95_{k}": float(np.mean([c[f"covered_{k}"] for r in rows for c in r["coefficients"].values()
+                                                  if f"covered_{k}" in c] or [float("nan")]))
+               for k in ("sandwich", "hac")},
             "mean_error_over_se": {n: float(np.mean(v)) for n, v in by_coef.items()},
             "rms_error_over_se": float(np.sqrt(np.mean(err**2))),
             "failed": int(sum(r["verdict"] == "failed" for r in rows)),
@@ -281,6 +299,10 @@ def main(argv=None):
                          "frequency), e.g. v,r")
     ap.add_argument("--wave-period", type=float, default=6.0,
                     help="filter error: the wave states' starting period (s; the encounter period, fitted)")
+    ap.add_argument("--wave-period-starts", default="",
+                    help="filter error: a multi-start over the wave states' period, e.g. 3,5,8 (s): one fit from "
+                         "each (identification.filter_error.fit_wave_starts), the best likelihood kept; each must "
+                         "lie within --wave-period x exp(+-1.5)")
     ap.add_argument("--linearisation", default="step", help="filter error's linearisation (step or continuous)")
     ap.add_argument("--wind", default=None, help="mean wind SPEED,FROM_DEG (m/s, deg; NORSOK gusts on it), or none")
     ap.add_argument("--sea", default=None, help="HS,TP,FROM_DEG (m, s, deg; JONSWAP), or none")
@@ -322,7 +344,8 @@ def main(argv=None):
         print(json.dumps(res, indent=1))
         return res
     keys = [k.strip() for k in args.families.split(",") if k.strip()]
-    global WIND, SEA, SIGMAS
+    global WIND, SEA, SIGMAS, WAVE_STARTS
+    WAVE_STARTS = tuple(float(v) for v in args.wave_period_starts.split(",") if v.strip())
     chans = [c.strip() for c in args.channels.split(",") if c.strip()]
     known = {**SIGMAS, **MORE_SIGMAS}
     bad = [c for c in chans if c not in known]
@@ -345,6 +368,7 @@ def main(argv=None):
                                        "disturbance_model": "random walk" if args.disturbance_time is None
                                        else "first-order Gauss-Markov", "waves": list(wv),
                                        "wave_period_start_s": args.wave_period if wv else None,
+                                       "wave_period_starts_s": list(WAVE_STARTS) or None,
                                        "linearisation": args.linearisation},
               "sigmas": SIGMAS, "duration_s": args.duration, "fit_dt": FIT_DT, "sample_dt": SAMPLE_DT,
               "families": {}}

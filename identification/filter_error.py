@@ -685,6 +685,19 @@ class FilterError(Loss):
         e, nu = fn(jnp.asarray(z), self.data)
         return [np.asarray(a) for a in e], [np.asarray(a) for a in nu]
 
+    def score_groups(self) -> tuple[np.ndarray, np.ndarray]:
+        """(log index, filter node) of each data row (the normalised innovations,
+        then the log-det rows, in data_residuals' order): the grouping of the
+        per-node scores for the sandwich covariance (uncertainty.sandwich_se)."""
+        parts = {}
+        for batch, lay in zip(self.base._batches, self._layouts):
+            for b, i in enumerate(batch.log_index):
+                parts[i] = np.asarray(lay["node"][b], dtype=int)
+        nodes = [parts[i] for i in range(len(self.base.prepared))]
+        logs = [np.full(len(n), i, dtype=int) for i, n in enumerate(nodes)]
+        log_ids, node_ids = np.concatenate(logs), np.concatenate(nodes)
+        return np.concatenate([log_ids, log_ids]), np.concatenate([node_ids, node_ids])
+
     def innovations(self, z: np.ndarray | jax.Array) -> list[np.ndarray]:
         """Per log, the normalised innovations at its samples (output error's row order)."""
         return self._outputs(z)[0]
@@ -801,6 +814,49 @@ class FilterError(Loss):
                            disturbance=self.disturbance_fields, disturbance_time=self.disturbance_time,
                            disturbance_initial_sd=self.disturbance_initial_sd, waves=self.wave_fields,
                            wave_period=self.wave_period, wave_damping=self.wave_damping)
+
+
+def start_at_wave_period(problem: FilterError, period: float, z0: ArrayLike | None = None) -> np.ndarray:
+    """z0 (default problem.z0()) with the wave states' frequency set to 2 pi / period: its
+    log(omega / omega_start) entry, which must lie within the bound +-Z_OMEGA_BOUND."""
+    if not problem.n_waves:
+        raise ValueError("start_at_wave_period: the problem has no wave states (waves=...)")
+    z = np.array(problem.z0() if z0 is None else z0, dtype=float)
+    v = math.log(problem.wave_period / float(period))
+    if not (math.isfinite(v) and abs(v) <= Z_OMEGA_BOUND):
+        lo, hi = problem.wave_period * math.exp(-Z_OMEGA_BOUND), problem.wave_period * math.exp(Z_OMEGA_BOUND)
+        raise ValueError(f"wave period start {period!r} s: outside the fitted range {lo:.3g}..{hi:.3g} s "
+                         f"(wave_period {problem.wave_period:g} s x exp(+-{Z_OMEGA_BOUND:g}))")
+    z[problem.base.size + problem.n_q] = v
+    return z
+
+
+def fit_wave_starts(problem: FilterError, periods: Sequence[float], z0: ArrayLike | None = None,
+                    **fit_kwargs: Any) -> FitResult:
+    """Multi-start over the wave states' period: one fit (identification.fit,
+    fit_kwargs passed on) from each starting period of `periods` (s), the
+    other parameters from z0; returns the fit with the least cost (the
+    innovations' negative log-likelihood plus the priors'), its
+    `message` naming every start's period, final period and cost.
+
+    Why: the wave state's frequency makes the likelihood multimodal. On
+    sr108-bj with roll measured, fits started at 5 s (the true encounter
+    period) stopped at 2.5-2.7 s in 2 of 4 logs (benchmarks/filter_error_study,
+    --wave-period-starts). The compiled residuals are shared by every start
+    (the frequency is a parameter, not a constant)."""
+    from identification.fit import fit as fit_problem
+
+    if not len(periods):
+        raise ValueError("fit_wave_starts: no starting periods")
+    best, notes = None, []
+    for period in periods:
+        res = fit_problem(problem, z0=start_at_wave_period(problem, float(period), z0), **fit_kwargs)
+        notes.append(f"{float(period):g} s -> {2 * math.pi / problem.wave_frequency(res.z):.3g} s "
+                     f"cost {res.cost:.6g} ({res.status})")
+        if best is None or (math.isfinite(res.cost) and not res.cost >= best.cost):
+            best = res
+    best.message = (best.message + "; " if best.message else "") + "wave-period starts: " + ", ".join(notes)
+    return best
 
 
 def em_residuals(prepared: list, smoothed: list) -> dict:

@@ -19,6 +19,7 @@ A coefficient is poorly identified if its relative standard error exceeds
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 
@@ -242,3 +243,64 @@ def fisher(problem: Loss, z: ArrayLike, data_only: bool = True) -> np.ndarray:
     J, _ = jacobian(problem, z)
     rows = J[: problem.n_data] if data_only else J
     return rows.T @ rows
+
+
+def newey_west_lags(n: int) -> int:
+    """The Newey-West (1994) automatic bandwidth floor(4 (n / 100)^(2/9)) for n scores."""
+    return int(math.floor(4.0 * (max(n, 1) / 100.0) ** (2.0 / 9.0)))
+
+
+def sandwich_se(problem: Loss, z: ArrayLike, J: ArrayLike | None = None, lags: int | None = 0,
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Standard errors of the free coefficients (theta units) from the sandwich
+    (quasi-maximum-likelihood, White 1982) covariance A B A, with A the
+    Gauss-Newton inverse that `analyse` reports (the model-based CRLB, every
+    parameter of z in it: coefficients, nuisance parameters, noise
+    intensities) and B the outer product of the per-node scores g_k = J_k^T r_k
+    of the data rows (plus J^T J of the prior and anchor rows, which are part
+    of the model, not of the data). Under a correct noise model E[B] = A^-1
+    and the two covariances agree; when the noise model is wrong (gusts or
+    waves whose spectrum the filter's states do not have), the CRLB is too
+    narrow and the sandwich is not.
+
+    The rows are grouped by the problem's score_groups() (FilterError: one
+    group per filter node of each log: the innovations of one update), else
+    one group per data row: score_groups() -> (log id, node id) per data row,
+    the data rows being the first len(log id) rows. lags: Bartlett-weighted autocovariances of the
+    scores within a log up to this lag (Newey-West); 0: none (the scores of a
+    correct filter are martingale differences); None: newey_west_lags(nodes
+    per log). Returns (se, covariance of all of z)."""
+    z = np.asarray(z, dtype=float)
+    _, jac = problem.compiled()
+    if J is None:
+        J, r = jac(jnp.asarray(z))
+    else:
+        r = problem.compiled()[0](jnp.asarray(z))
+    J, r = np.asarray(J), np.asarray(r)
+    groups = problem.score_groups() if hasattr(problem, "score_groups") else None
+    if groups is None:
+        n_rows = int(getattr(problem, "n_data", J.shape[0]))
+        logs, nodes = np.zeros(n_rows, dtype=int), np.arange(n_rows)
+    else:
+        logs, nodes = (np.asarray(a, dtype=int) for a in groups)
+        n_rows = len(logs)
+    scores = J[:n_rows] * r[:n_rows, None]
+    B = J[n_rows:].T @ J[n_rows:]
+    for lg in np.unique(logs):
+        sel = logs == lg
+        nd = nodes[sel]
+        G = np.zeros((int(nd.max()) + 1, J.shape[1]))
+        np.add.at(G, nd, scores[sel])
+        B += G.T @ G
+        L = newey_west_lags(len(np.unique(nd))) if lags is None else int(lags)
+        for l in range(1, min(L, G.shape[0] - 1) + 1):
+            C = G[l:].T @ G[:-l]
+            B += (1.0 - l / (L + 1.0)) * (C + C.T)
+    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+    tiny = S.max() * 1e-14 if S.size else 0.0
+    inv2 = np.where(S > tiny, 1.0 / np.maximum(S, 1e-300) ** 2, 0.0)
+    A = (Vt.T * inv2) @ Vt
+    cov = A @ B @ A
+    npar = problem.params.size
+    se = np.sqrt(np.maximum(np.diag(cov)[:npar], 0.0)) * problem.params.scale
+    return se, cov
