@@ -225,11 +225,13 @@ def table_row(rows):
 MARIN_FREE = ("Y_v", "Y_r", "N_v", "N_r", "l_R")
 
 
-def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
+def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE, losses=("output-error", "filter-error"),
+          fe_options=None):
     """kvlcc2-mmg fitted to MARIN zigzags (JAXSHIP_KVLCC2_DIR) by output error and by filter error, with
     datasets/fit_kvlcc2_mmg.py's start, priors (relative, sd PRIOR_SD) and dt, a short free set (CPU),
     on the training log thinned to every `every`-th sample (the same data for both); the other zigzags
-    predicted (identification.validation, logged rudder, full rate)."""
+    predicted (identification.validation, logged rudder, full rate). fe_options: more
+    workflow.Options for the filter-error fit (disturbance, sigmas, waves, ...)."""
     from datasets import fit_kvlcc2_mmg as mm, kvlcc2_data
     from identification import validation, workflow
     from identification.trials import TrialLog
@@ -247,11 +249,13 @@ def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
     fit_logs = [thin(lg) for lg in train_logs]
     out = {"train": list(train), "held_out": test, "every": every,
            "sample_interval_s": float(np.median(np.diff(fit_logs[0].t))), "free": list(free)}
-    for loss in ("output-error", "filter-error"):
+    out["filter_error_options"] = dict(fe_options or {})
+    for loss in losses:
         t0 = time.perf_counter()
+        more = dict(fe_options or {}) if loss == "filter-error" else {}
         res = workflow.run(start, fit_logs, [], workflow.Options(
             free=list(free), priors="relative", prior_sd=mm.PRIOR_SD, threshold=0.1, dt=0.5,
-            max_iter=max_iter, tol=1e-7, progress=False, loss=loss))
+            max_iter=max_iter, tol=1e-7, progress=False, loss=loss, **more))
         row = {"status": res.status, "iterations": res.result.iterations, "wall_s": time.perf_counter() - t0,
                "verdict": res.report["verdict"], "reduced_chi2": res.report["adequacy"]["reduced_chi2"],
                "non_white": res.report["adequacy"]["non_white"],
@@ -260,6 +264,7 @@ def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
                "fitted": validation.validate(res.ship, train_logs)}
         if loss == "filter-error":
             row["process_noise"] = res.report["process_noise"]
+            row["sigmas_used"] = res.report.get("sigmas_used")
         out[loss] = row
         print(loss, json.dumps({k: row[k] for k in ("status", "iterations", "wall_s", "verdict", "reduced_chi2")}),
               flush=True)
@@ -267,17 +272,24 @@ def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
 
 
 def markdown_table(result):
-    """The docs table (docs/identification.md, "Which loss") from a study JSON."""
+    """The docs table (docs/identification.md, "Which loss") from a study JSON: coverage by the
+    model-based se (the CRLB), and, where the JSON has them, by the sandwich se (lag 0, Newey-West lags)."""
     names = {"sn": "Son & Nomoto (sr108)", "bj": "Blanke & Jensen (sr108-bj)", "mmg": "MMG (kvlcc2-mmg)"}
-    lines = ["| family | loss | seeds | adequate | innovations/residuals white | 95% coverage | "
-             "mean (estimate - true) / se per coefficient | median iterations |",
-             "|---|---|---|---|---|---|---|---|"]
+    robust = any("coverage_95_sandwich" in fam["summary"]["filter_error"] for fam in result["families"].values())
+    extra = " 95% coverage, sandwich se (HAC) |" if robust else ""
+    lines = ["| family | loss | seeds | adequate | innovations/residuals white | 95% coverage |" + extra
+             + " mean (estimate - true) / se per coefficient | median iterations |",
+             "|---|---|---|---|---|---|" + ("---|" if robust else "") + "---|---|"]
     for key, fam in result["families"].items():
         for kind, label in (("output_error", "output error"), ("filter_error", "filter error")):
             t = fam["summary"][kind]
             bias = ", ".join(f"{n} {v:+.2f}" for n, v in t["mean_error_over_se"].items())
+            rob = ""
+            if robust:
+                rob = (f" {t['coverage_95_sandwich']:.0%} ({t['coverage_95_hac']:.0%}) |"
+                       if "coverage_95_sandwich" in t else " - |")
             lines.append(f"| {names.get(key, key)} | {label} | {t['fits']} | {t['adequate_frac']:.0%} | "
-                         f"{t['white_frac']:.0%} | {t['coverage_95']:.0%} of {t['intervals']} | {bias} | "
+                         f"{t['white_frac']:.0%} | {t['coverage_95']:.0%} of {t['intervals']} |{rob} {bias} | "
                          f"{t['median_iterations']:g} |")
     return "\n".join(lines)
 
@@ -309,7 +321,7 @@ def main(argv=None):
     ap.add_argument("--channels", default="psi,r,u",
                     help="measured channels of the generated logs (default psi,r,u; phi, p, v may be added: "
                          f"sigmas {dict((k, round(v, 6)) for k, v in MORE_SIGMAS.items())} SI)")
-    ap.add_argument("--cache", default=None, help="folder for the generated logs (pickles; a rerun reuses them)")
+    ap.add_argument("--cache", default=None, help="folder for the generated logs (the trial format, CSV + JSON; a rerun reuses them)")
     ap.add_argument("--timing", action="store_true",
                     help="only the time per LM iteration, output error vs filter error, on the README main job "
                          "(writes benchmarks/results/loss_iteration_timing.json)")
@@ -317,11 +329,24 @@ def main(argv=None):
                     help="merge the JSONs of runs of single families (run in parallel) into --out")
     ap.add_argument("--marin", action="store_true",
                     help="the real-data case: kvlcc2-mmg on the MARIN zigzags (JAXSHIP_KVLCC2_DIR), output error "
-                         "vs filter error (writes benchmarks/results/filter_error_marin.json)")
+                         "vs filter error (writes --marin-out); --disturbance and --sigmas apply to its filter-error fit")
+    ap.add_argument("--marin-losses", default="output-error,filter-error",
+                    help="--marin: the losses to fit (comma list; default output-error,filter-error)")
+    ap.add_argument("--marin-out", default=str(ROOT / "benchmarks" / "results" / "filter_error_marin.json"),
+                    help="--marin: the result JSON (default benchmarks/results/filter_error_marin.json)")
+    ap.add_argument("--sigmas", default=None,
+                    help="--marin: the filter-error fit's sigmas (auto, log or estimate: workflow.Options.sigmas)")
     args = ap.parse_args(argv)
     if args.marin:
-        res = {"command": COMMAND + " --marin", **marin()}
-        path = ROOT / "benchmarks" / "results" / "filter_error_marin.json"
+        fe_opts = {}
+        if args.disturbance:
+            fe_opts["disturbance"] = args.disturbance
+        if args.sigmas:
+            fe_opts["sigmas"] = args.sigmas
+        losses = tuple(x.strip() for x in args.marin_losses.split(",") if x.strip())
+        res = {"command": COMMAND + " " + " ".join(argv if argv is not None else sys.argv[1:]),
+               **marin(losses=losses, fe_options=fe_opts)}
+        path = Path(args.marin_out)
         atomic.write_text(path, json.dumps(res, indent=1, default=float) + "\n")
         print(f"wrote {path}")
         return res

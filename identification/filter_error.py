@@ -915,7 +915,8 @@ def report_lines(rep_noise: dict[str, dict[str, float]]) -> list:
 
 def from_options(oe: OutputError, opts: Any) -> FilterError:
     """The FilterError of workflow.run: over its output-error problem (logs, free set,
-    priors, nuisance parameters), with opts.process_noise and opts.disturbance (comma strings or lists)."""
+    priors, nuisance parameters), with opts.process_noise, opts.disturbance and opts.waves (comma
+    strings or lists), opts.wave_period; opts.wave_period_starts checked against the wave period's range."""
     spec = opts.process_noise
     fields = [s.strip() for s in spec.split(",") if s.strip()] if isinstance(spec, str) else list(spec or ())
     bad = [f for f in fields if f not in NOISE_FIELDS]
@@ -930,7 +931,38 @@ def from_options(oe: OutputError, opts: Any) -> FilterError:
         from jaxship.errors import ParameterError
         raise ParameterError(f"disturbance (--disturbance) {','.join(bad)}: not velocity fields; "
                              f"choose among {','.join(DISTURBANCE_FIELDS)}")
-    return FilterError(oe, process_noise=tuple(fields), disturbance=tuple(dist))
+    spec = getattr(opts, "waves", "") or ""
+    wv = [s.strip() for s in spec.split(",") if s.strip()] if isinstance(spec, str) else list(spec)
+    bad = [f for f in wv if f not in DISTURBANCE_FIELDS]
+    if bad:
+        from jaxship.errors import ParameterError
+        raise ParameterError(f"waves (--waves) {','.join(bad)}: not velocity fields; "
+                             f"choose among {','.join(DISTURBANCE_FIELDS)}")
+    period = float(getattr(opts, "wave_period", WAVE_PERIOD) or WAVE_PERIOD)
+    problem = FilterError(oe, process_noise=tuple(fields), disturbance=tuple(dist), waves=tuple(wv),
+                          wave_period=period)
+    starts = wave_starts_of(opts)
+    if starts and not wv:
+        from jaxship.errors import ParameterError
+        raise ParameterError("wave_period_starts (--wave-period-starts): needs wave states (--waves)")
+    for p in starts:
+        try:
+            start_at_wave_period(problem, p)
+        except ValueError as exc:
+            from jaxship.errors import ParameterError
+            raise ParameterError(f"--wave-period-starts: {exc}") from None
+    return problem
+
+
+def wave_starts_of(opts: Any) -> tuple[float, ...]:
+    """opts.wave_period_starts (a comma string of seconds, or a sequence) as a tuple of floats."""
+    spec = getattr(opts, "wave_period_starts", "") or ""
+    items = [s.strip() for s in spec.split(",") if s.strip()] if isinstance(spec, str) else list(spec)
+    try:
+        return tuple(float(v) for v in items)
+    except ValueError:
+        from jaxship.errors import ParameterError
+        raise ParameterError(f"wave_period_starts (--wave-period-starts) {spec!r}: comma list of periods in s") from None
 
 
 def smoothed_path(report_path: str | os.PathLike) -> Path:

@@ -118,6 +118,9 @@ class Options:
     sigmas: str = "auto"              # noise sigmas: "auto" | "log" | "estimate" (identification.noise)
     process_noise: object = "u,v,r,p"  # filter-error: the state fields with a fitted process-noise intensity
     disturbance: object = ""          # filter-error: velocity fields with a disturbance state (random walk)
+    waves: object = ""                # filter-error: velocity fields with a wave state (shaping filter)
+    wave_period: float = 6.0          # filter-error: the wave states' starting encounter period, s (fitted)
+    wave_period_starts: object = ""   # filter-error: a multi-start over the wave period (s), best likelihood kept
 
 
 @dataclass
@@ -229,6 +232,9 @@ def run(ship: jaxship.Ship | str | Path, logs: Iterable, validation: Iterable = 
     if any(sigma_plan) and opts.resume:
         raise ParameterError("--resume with estimated noise sigmas (--sigmas): the relaxation restarts from its "
                              "first round; run without --resume")
+    if opts.loss == "filter-error" and filter_error.wave_starts_of(opts) and opts.resume:
+        raise ParameterError("--resume with --wave-period-starts: the multi-start restarts from its first period; "
+                             "run without --resume")
     if redundant:
         notes.append("fixed at the ship file's values, because the trials cannot separate them from the free "
                      "terms (exact products; --keep-redundant frees them): "
@@ -273,7 +279,7 @@ def run(ship: jaxship.Ship | str | Path, logs: Iterable, validation: Iterable = 
         z0 = problem.z0(z0[: problem.params.size])
     elif opts.loss == "filter-error":
         problem = filter_error.from_options(oe, opts)
-        z0 = np.concatenate([z0, np.zeros(problem.n_noise)])
+        z0 = np.concatenate([z0, np.zeros(problem.size - len(z0))])   # intensities, wave frequency at the start
     else:
         problem = oe
     _say(opts, f"jaxship fit: {ship.name}, {len(free)} free coefficients, {len(logs)} log(s), {problem.n_data} "
@@ -282,12 +288,25 @@ def run(ship: jaxship.Ship | str | Path, logs: Iterable, validation: Iterable = 
         _say(opts, f"jaxship fit: WARNING: {w}", file=sys.stderr)
     view = problem.output_error_view()
     rms_start = math.sqrt(2 * float(view.cost(np.asarray(z0)[: view.size])) / view.n_data)
+    starts = filter_error.wave_starts_of(opts) if opts.loss == "filter-error" else ()
+    if starts:
+        _say(opts, f"jaxship fit: wave-period multi-start: {', '.join(f'{p:g}' for p in starts)} s", file=sys.stderr)
     if any(sigma_plan):
+        first = [True]
+
         def fit_round(pr, z, budget):
+            if starts and first[0]:     # the multi-start in the first round; later rounds go on from its best
+                first[0] = False
+                return filter_error.fit_wave_starts(pr, starts, z0=z, method=opts.method, max_iter=budget,
+                                                    tol=opts.tol, progress=opts.progress)
             return fit_problem(pr, method=opts.method, z0=z, max_iter=budget, tol=opts.tol,
                                checkpoint=opts.checkpoint, progress=opts.progress)
         raw = noise.relax(problem, fit_round, z0, sigma_plan, max_iter=opts.max_iter,
                           echo=lambda m: _say(opts, m, file=sys.stderr))
+    elif starts:
+        raw = filter_error.fit_wave_starts(problem, starts, z0=z0, method=opts.method, max_iter=opts.max_iter,
+                                           tol=opts.tol, checkpoint=opts.checkpoint, progress=opts.progress)
+        notes.append(raw.message.split("; ")[-1])
     else:
         raw = fit_problem(problem, method=opts.method, z0=z0, max_iter=opts.max_iter, tol=opts.tol,
                           checkpoint=opts.checkpoint, resume=opts.resume, progress=opts.progress)

@@ -185,6 +185,42 @@ def test_cli_loss_filter_error_reaches_the_workflow(monkeypatch, tmp_path):
     assert made.noise_fields == ("r",) and made.disturbance_fields == ("v", "r")
 
 
+def test_cli_wave_options_reach_the_workflow_and_are_checked(monkeypatch):
+    """Catches --waves, --wave-period or --wave-period-starts not reaching
+    workflow.Options or FilterError, and starts outside the fitted period
+    range, starts without wave states or a non-number accepted."""
+    from identification import workflow
+    from jaxship.cli import main
+
+    seen = {}
+
+    class Done(Exception):
+        pass
+
+    def fake_run(ship, logs, validation, opts):
+        seen["opts"] = opts
+        raise Done
+
+    monkeypatch.setattr(workflow, "run", fake_run)
+    with pytest.raises(Done):
+        main(["fit", "sr108", "--default", "--loss", "filter-error", "--waves", "r", "--wave-period", "5",
+              "--wave-period-starts", "3,5,8", "--no-progress"])
+    o = seen["opts"]
+    assert (o.waves, o.wave_period, o.wave_period_starts) == ("r", 5.0, "3,5,8")
+    assert fe.wave_starts_of(o) == (3.0, 5.0, 8.0)
+    oe, _ = _problems(*CASES[0])
+    made = fe.from_options(oe, workflow.Options(waves="r", wave_period=5.0, wave_period_starts="3,8"))
+    assert made.wave_fields == ("r",) and made.wave_period == 5.0 and made.size == oe.size + 4 + 1 + 1
+    with pytest.raises(jaxship.errors.ParameterError, match="outside the fitted range"):
+        fe.from_options(oe, workflow.Options(waves="r", wave_period=5.0, wave_period_starts="3,40"))
+    with pytest.raises(jaxship.errors.ParameterError, match="needs wave states"):
+        fe.from_options(oe, workflow.Options(wave_period_starts="3,8"))
+    with pytest.raises(jaxship.errors.ParameterError, match="--waves"):
+        fe.from_options(oe, workflow.Options(waves="psi"))
+    with pytest.raises(jaxship.errors.ParameterError, match="comma list"):
+        fe.wave_starts_of(workflow.Options(wave_period_starts="3,five"))
+
+
 def test_disturbance_states_match_dynamax_with_the_augmented_matrices():
     """Catches a disturbance state entering the wrong equation, a wrong sign or
     rate of its Gauss-Markov decay, a wave state's oscillator wrong (omega,

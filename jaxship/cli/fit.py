@@ -90,6 +90,16 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="filter-error: comma list of velocity fields (u,v,r,p) whose equation gets a slowly varying "
                         "disturbance state (an acceleration, random walk, fitted intensity): for a mean wind or "
                         "current force the model does not know (default none)")
+    p.add_argument("--waves", default="",
+                   help="filter-error: comma list of velocity fields (u,v,r,p) whose equation gets a wave state (a "
+                        "narrowband shaping filter at the encounter frequency, fitted intensity and frequency): for "
+                        "first-order wave forcing (default none)")
+    p.add_argument("--wave-period", type=float, default=6.0,
+                   help="filter-error: the wave states' starting encounter period, s (fitted within x exp(+-1.5); "
+                        "default 6)")
+    p.add_argument("--wave-period-starts", default="",
+                   help="filter-error: a multi-start over the wave period, e.g. 3,5,8 (s): one fit from each, the "
+                        "best likelihood kept (the wave frequency has local optima); default none")
     p.add_argument("--segments", type=int, default=4, help="multiple shooting: segments per log (default 4)")
     p.add_argument("--initial-guess", action="store_true",
                    help="start from an equation-error regression (needs u v r p phi measured)")
@@ -208,7 +218,8 @@ def run(args: argparse.Namespace) -> int:
         command=command, meta={"description": f"{name} fitted by jaxship fit"}, echo=print,
         rudder_input=args.rudder_input, initial_state=args.initial_state,
         validate_rudder=args.validate_rudder, sigmas=args.sigmas, process_noise=args.process_noise,
-        disturbance=args.disturbance)
+        disturbance=args.disturbance, waves=args.waves, wave_period=args.wave_period,
+        wave_period_starts=args.wave_period_starts)
     workflow.check_options(opts)    # clear errors (--dt 0, --duration -5) before reading or compiling anything
     logs, validation = [read_any(p) for p in paths], [read_any(p) for p in args.validate]
     for path, lg in zip(list(paths) + list(args.validate), logs + validation):
