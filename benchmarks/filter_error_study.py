@@ -329,7 +329,7 @@ def main(argv=None):
                     help="merge the JSONs of runs of single families (run in parallel) into --out")
     ap.add_argument("--marin", action="store_true",
                     help="the real-data case: kvlcc2-mmg on the MARIN zigzags (JAXSHIP_KVLCC2_DIR), output error "
-                         "vs filter error (writes --marin-out); --disturbance and --sigmas apply to its filter-error fit")
+                         "vs filter error (writes --marin-out); --disturbance, --sigmas and --linearisation apply to its filter-error fit")
     ap.add_argument("--marin-losses", default="output-error,filter-error",
                     help="--marin: the losses to fit (comma list; default output-error,filter-error)")
     ap.add_argument("--marin-out", default=str(ROOT / "benchmarks" / "results" / "filter_error_marin.json"),
@@ -343,6 +343,8 @@ def main(argv=None):
             fe_opts["disturbance"] = args.disturbance
         if args.sigmas:
             fe_opts["sigmas"] = args.sigmas
+        if args.linearisation != "step":
+            fe_opts["linearisation"] = args.linearisation
         losses = tuple(x.strip() for x in args.marin_losses.split(",") if x.strip())
         res = {"command": COMMAND + " " + " ".join(argv if argv is not None else sys.argv[1:]),
                **marin(losses=losses, fe_options=fe_opts)}

@@ -916,7 +916,7 @@ def report_lines(rep_noise: dict[str, dict[str, float]]) -> list:
 def from_options(oe: OutputError, opts: Any) -> FilterError:
     """The FilterError of workflow.run: over its output-error problem (logs, free set,
     priors, nuisance parameters), with opts.process_noise, opts.disturbance and opts.waves (comma
-    strings or lists), opts.wave_period; opts.wave_period_starts checked against the wave period's range."""
+    strings or lists), opts.wave_period, opts.linearisation; opts.wave_period_starts checked against the wave period's range."""
     spec = opts.process_noise
     fields = [s.strip() for s in spec.split(",") if s.strip()] if isinstance(spec, str) else list(spec or ())
     bad = [f for f in fields if f not in NOISE_FIELDS]
@@ -940,7 +940,7 @@ def from_options(oe: OutputError, opts: Any) -> FilterError:
                              f"choose among {','.join(DISTURBANCE_FIELDS)}")
     period = float(getattr(opts, "wave_period", WAVE_PERIOD) or WAVE_PERIOD)
     problem = FilterError(oe, process_noise=tuple(fields), disturbance=tuple(dist), waves=tuple(wv),
-                          wave_period=period)
+                          wave_period=period, linearisation=getattr(opts, "linearisation", "step") or "step")
     starts = wave_starts_of(opts)
     if starts and not wv:
         from jaxship.errors import ParameterError

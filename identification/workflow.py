@@ -121,6 +121,7 @@ class Options:
     waves: object = ""                # filter-error: velocity fields with a wave state (shaping filter)
     wave_period: float = 6.0          # filter-error: the wave states' starting encounter period, s (fitted)
     wave_period_starts: object = ""   # filter-error: a multi-start over the wave period (s), best likelihood kept
+    linearisation: str = "step"       # filter-error: "step" (jacfwd of the discrete step) or "continuous"
 
 
 @dataclass
