@@ -134,3 +134,25 @@ def test_fit_wave_starts_keeps_the_least_cost():
     assert all(f"{p:g} s ->" in best.message for p in periods)
     with pytest.raises(ValueError, match="no starting periods"):
         fe.fit_wave_starts(wav, ())
+
+
+def test_workflow_fits_filter_error_with_disturbance_waves_and_starts():
+    """Catches workflow.run padding z0 with only the process-noise intensities
+    (a disturbance or wave state then has no start: a shape error), or the
+    multi-start not reaching the fit: sr108, a 12 s log, N_r free,
+    disturbance and wave states on r, starts 4 and 8 s; the fitted z has the
+    filter's full size and the report names both starts."""
+    import jaxship
+    from identification import workflow
+    from tests.test_filter_error import _log
+
+    ship = jaxship.load_ship("sr108")
+    opts = workflow.Options(free=["N_r"], loss="filter-error", dt=1.0, max_iter=2, progress=False,
+                            disturbance="r", waves="r", wave_period=5.0,
+                            wave_period_starts="4,8", sigmas="log")
+    res = workflow.run(ship, [_log(ship, dt=0.5, every=1)], [], opts)
+    problem = res.raw.problem
+    assert problem.n_disturbance == 1 and problem.n_waves == 1
+    assert len(res.raw.z) == problem.size
+    assert any("wave-period starts: 4 s ->" in n and "8 s ->" in n for n in res.report["notes"])
+    assert "waves_r" in res.report["process_noise"]
