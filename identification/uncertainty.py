@@ -260,8 +260,10 @@ def sandwich_se(problem: Loss, z: ArrayLike, J: ArrayLike | None = None, lags: i
     of the data rows (plus J^T J of the prior and anchor rows, which are part
     of the model, not of the data). Under a correct noise model E[B] = A^-1
     and the two covariances agree; when the noise model is wrong (gusts or
-    waves whose spectrum the filter's states do not have), the CRLB is too
-    narrow and the sandwich is not.
+    waves whose spectrum the filter's states do not have), the CRLB may be
+    too narrow while the sandwich stays consistent (asymptotically; it does
+    not see an error common to a whole log). adequacy.assess's se_robust is
+    another sandwich: per channel, over the data rows alone.
 
     The rows are grouped by the problem's score_groups() (FilterError: one
     group per filter node of each log: the innovations of one update), else
