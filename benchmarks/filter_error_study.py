@@ -36,7 +36,7 @@ import jax.numpy as jnp
 import jaxship
 from identification import adequacy, uncertainty
 from identification.fit import fit as fit_problem
-from identification.filter_error import DEFAULT_PROCESS_NOISE, FilterError
+from identification.filter_error import DEFAULT_PROCESS_NOISE, FilterError, fit_wave_starts
 from identification.losses import OutputError
 from identification.trials import from_trajectory
 from jaxship import atomic, environment
@@ -60,6 +60,8 @@ SEA = (2.5, 8.0, 30.0)      # Hs m, Tp s, from deg (JONSWAP)
 GEN_DT, FIT_DT, SAMPLE_DT = 0.1, 1.0, 1.0
 # the filter-error problem's options (FilterError keywords), set by main from --disturbance / --linearisation
 FE_OPTIONS = {}
+# filter error's starting wave periods (s; --wave-period-starts): a multi-start, the best likelihood kept
+WAVE_STARTS = ()
 
 
 def env_tag():
@@ -112,9 +114,14 @@ def generate(ship, seed, duration, approach_point):
 
 
 def summarise(problem, res, truth, names):
-    """Verdict, whiteness, coverage and errors of one fit."""
+    """Verdict, whiteness, coverage and errors of one fit; with the model-based
+    se (the CRLB: uncertainty.analyse), the sandwich se (uncertainty.sandwich_se,
+    lag 0 and Newey-West lags) and their coverage."""
     ident = uncertainty.analyse(problem, res.z)
     ad = adequacy.assess(problem, res.z)
+    J = np.asarray(problem.compiled()[1](jnp.asarray(res.z))[0])
+    robust = {"sandwich": uncertainty.sandwich_se(problem, res.z, J=J, lags=0)[0],
+              "hac": uncertainty.sandwich_se(problem, res.z, J=J, lags=None)[0]}
     est = res.values
     rows = {}
     for k, n in enumerate(names):
@@ -122,6 +129,9 @@ def summarise(problem, res, truth, names):
         se = float(ident.se[k])
         rows[n] = {"estimate": est[n], "true": tv, "se": se, "error_over_se": (est[n] - tv) / se,
                    "covered": bool(abs(est[n] - tv) <= 1.959964 * se)}
+        for kind, ses in robust.items():
+            rows[n][f"se_{kind}"] = float(ses[k])
+            rows[n][f"covered_{kind}"] = bool(abs(est[n] - tv) <= 1.959964 * float(ses[k]))
     white = all(r["white"] for ch in ad["channels"].values() for r in ch.values())
     return {"verdict": ad["verdict"], "white": bool(white), "reduced_chi2": ad["reduced_chi2"],
             "status": res.status, "iterations": res.iterations, "fit_s": res.elapsed,
@@ -161,7 +171,10 @@ def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=T
         for kind, base in (("output_error", oe), ("filter_error", fe)):
             problem = base.with_data([lg])
             try:
-                res = fit_problem(problem, max_iter=max_iter, progress=False)
+                if kind == "filter_error" and WAVE_STARTS and problem.n_waves:
+                    res = fit_wave_starts(problem, WAVE_STARTS, max_iter=max_iter, progress=False)
+                else:
+                    res = fit_problem(problem, max_iter=max_iter, progress=False)
                 row = summarise(problem, res, truth, free)
             except Exception as exc:  # noqa: BLE001 (a failed fit is a result of the study, recorded)
                 row = {"verdict": "failed", "white": False, "error": repr(exc)[:300], "coefficients": {},
@@ -174,6 +187,8 @@ def run_family(key, seeds, duration, max_iter, echo=lambda *a: print(*a, flush=T
                 if problem.n_waves:
                     row["wave_intensity"] = problem.wave_intensities(res.z)
                     row["wave_period_s"] = 2 * math.pi / problem.wave_frequency(res.z)
+                    if WAVE_STARTS:
+                        row["wave_starts"] = res.message
             out[kind].append(row)
         out["seeds_run"] = s + 1
         out["summary"] = {k: table_row(out[k]) for k in ("output_error", "filter_error")}
@@ -197,6 +212,9 @@ def table_row(rows):
             "inadequate_frac": float(np.mean([r["verdict"] == "inadequate" for r in rows])),
             "white_frac": float(np.mean([r["white"] for r in rows])),
             "coverage_95": float(np.mean(cov)), "intervals": len(cov),
+            **{f"coverage_95_{k}": float(np.mean([c[f"covered_{k}"] for r in rows for c in r["coefficients"].values()
+                                                  if f"covered_{k}" in c] or [float("nan")]))
+               for k in ("sandwich", "hac")},
             "mean_error_over_se": {n: float(np.mean(v)) for n, v in by_coef.items()},
             "rms_error_over_se": float(np.sqrt(np.mean(err**2))),
             "failed": int(sum(r["verdict"] == "failed" for r in rows)),
@@ -207,11 +225,13 @@ def table_row(rows):
 MARIN_FREE = ("Y_v", "Y_r", "N_v", "N_r", "l_R")
 
 
-def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
+def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE, losses=("output-error", "filter-error"),
+          fe_options=None):
     """kvlcc2-mmg fitted to MARIN zigzags (JAXSHIP_KVLCC2_DIR) by output error and by filter error, with
     datasets/fit_kvlcc2_mmg.py's start, priors (relative, sd PRIOR_SD) and dt, a short free set (CPU),
     on the training log thinned to every `every`-th sample (the same data for both); the other zigzags
-    predicted (identification.validation, logged rudder, full rate)."""
+    predicted (identification.validation, logged rudder, full rate). fe_options: more
+    workflow.Options for the filter-error fit (disturbance, sigmas, waves, ...)."""
     from datasets import fit_kvlcc2_mmg as mm, kvlcc2_data
     from identification import validation, workflow
     from identification.trials import TrialLog
@@ -229,11 +249,13 @@ def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
     fit_logs = [thin(lg) for lg in train_logs]
     out = {"train": list(train), "held_out": test, "every": every,
            "sample_interval_s": float(np.median(np.diff(fit_logs[0].t))), "free": list(free)}
-    for loss in ("output-error", "filter-error"):
+    out["filter_error_options"] = dict(fe_options or {})
+    for loss in losses:
         t0 = time.perf_counter()
+        more = dict(fe_options or {}) if loss == "filter-error" else {}
         res = workflow.run(start, fit_logs, [], workflow.Options(
             free=list(free), priors="relative", prior_sd=mm.PRIOR_SD, threshold=0.1, dt=0.5,
-            max_iter=max_iter, tol=1e-7, progress=False, loss=loss))
+            max_iter=max_iter, tol=1e-7, progress=False, loss=loss, **more))
         row = {"status": res.status, "iterations": res.result.iterations, "wall_s": time.perf_counter() - t0,
                "verdict": res.report["verdict"], "reduced_chi2": res.report["adequacy"]["reduced_chi2"],
                "non_white": res.report["adequacy"]["non_white"],
@@ -242,6 +264,7 @@ def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
                "fitted": validation.validate(res.ship, train_logs)}
         if loss == "filter-error":
             row["process_noise"] = res.report["process_noise"]
+            row["sigmas_used"] = res.report.get("sigmas_used")
         out[loss] = row
         print(loss, json.dumps({k: row[k] for k in ("status", "iterations", "wall_s", "verdict", "reduced_chi2")}),
               flush=True)
@@ -249,17 +272,24 @@ def marin(every=4, max_iter=30, train=("zz_10",), free=MARIN_FREE):
 
 
 def markdown_table(result):
-    """The docs table (docs/identification.md, "Which loss") from a study JSON."""
+    """The docs table (docs/identification.md, "Which loss") from a study JSON: coverage by the
+    model-based se (the CRLB), and, where the JSON has them, by the sandwich se (lag 0, Newey-West lags)."""
     names = {"sn": "Son & Nomoto (sr108)", "bj": "Blanke & Jensen (sr108-bj)", "mmg": "MMG (kvlcc2-mmg)"}
-    lines = ["| family | loss | seeds | adequate | innovations/residuals white | 95% coverage | "
-             "mean (estimate - true) / se per coefficient | median iterations |",
-             "|---|---|---|---|---|---|---|---|"]
+    robust = any("coverage_95_sandwich" in fam["summary"]["filter_error"] for fam in result["families"].values())
+    extra = " 95% coverage, sandwich se (HAC) |" if robust else ""
+    lines = ["| family | loss | seeds | adequate | innovations/residuals white | 95% coverage |" + extra
+             + " mean (estimate - true) / se per coefficient | median iterations |",
+             "|---|---|---|---|---|---|" + ("---|" if robust else "") + "---|---|"]
     for key, fam in result["families"].items():
         for kind, label in (("output_error", "output error"), ("filter_error", "filter error")):
             t = fam["summary"][kind]
             bias = ", ".join(f"{n} {v:+.2f}" for n, v in t["mean_error_over_se"].items())
+            rob = ""
+            if robust:
+                rob = (f" {t['coverage_95_sandwich']:.0%} ({t['coverage_95_hac']:.0%}) |"
+                       if "coverage_95_sandwich" in t else " - |")
             lines.append(f"| {names.get(key, key)} | {label} | {t['fits']} | {t['adequate_frac']:.0%} | "
-                         f"{t['white_frac']:.0%} | {t['coverage_95']:.0%} of {t['intervals']} | {bias} | "
+                         f"{t['white_frac']:.0%} | {t['coverage_95']:.0%} of {t['intervals']} |{rob} {bias} | "
                          f"{t['median_iterations']:g} |")
     return "\n".join(lines)
 
@@ -281,13 +311,17 @@ def main(argv=None):
                          "frequency), e.g. v,r")
     ap.add_argument("--wave-period", type=float, default=6.0,
                     help="filter error: the wave states' starting period (s; the encounter period, fitted)")
+    ap.add_argument("--wave-period-starts", default="",
+                    help="filter error: a multi-start over the wave states' period, e.g. 3,5,8 (s): one fit from "
+                         "each (identification.filter_error.fit_wave_starts), the best likelihood kept; each must "
+                         "lie within --wave-period x exp(+-1.5)")
     ap.add_argument("--linearisation", default="step", help="filter error's linearisation (step or continuous)")
     ap.add_argument("--wind", default=None, help="mean wind SPEED,FROM_DEG (m/s, deg; NORSOK gusts on it), or none")
     ap.add_argument("--sea", default=None, help="HS,TP,FROM_DEG (m, s, deg; JONSWAP), or none")
     ap.add_argument("--channels", default="psi,r,u",
                     help="measured channels of the generated logs (default psi,r,u; phi, p, v may be added: "
                          f"sigmas {dict((k, round(v, 6)) for k, v in MORE_SIGMAS.items())} SI)")
-    ap.add_argument("--cache", default=None, help="folder for the generated logs (pickles; a rerun reuses them)")
+    ap.add_argument("--cache", default=None, help="folder for the generated logs (the trial format, CSV + JSON; a rerun reuses them)")
     ap.add_argument("--timing", action="store_true",
                     help="only the time per LM iteration, output error vs filter error, on the README main job "
                          "(writes benchmarks/results/loss_iteration_timing.json)")
@@ -295,11 +329,26 @@ def main(argv=None):
                     help="merge the JSONs of runs of single families (run in parallel) into --out")
     ap.add_argument("--marin", action="store_true",
                     help="the real-data case: kvlcc2-mmg on the MARIN zigzags (JAXSHIP_KVLCC2_DIR), output error "
-                         "vs filter error (writes benchmarks/results/filter_error_marin.json)")
+                         "vs filter error (writes --marin-out); --disturbance, --sigmas and --linearisation apply to its filter-error fit")
+    ap.add_argument("--marin-losses", default="output-error,filter-error",
+                    help="--marin: the losses to fit (comma list; default output-error,filter-error)")
+    ap.add_argument("--marin-out", default=str(ROOT / "benchmarks" / "results" / "filter_error_marin.json"),
+                    help="--marin: the result JSON (default benchmarks/results/filter_error_marin.json)")
+    ap.add_argument("--sigmas", default=None,
+                    help="--marin: the filter-error fit's sigmas (auto, log or estimate: workflow.Options.sigmas)")
     args = ap.parse_args(argv)
     if args.marin:
-        res = {"command": COMMAND + " --marin", **marin()}
-        path = ROOT / "benchmarks" / "results" / "filter_error_marin.json"
+        fe_opts = {}
+        if args.disturbance:
+            fe_opts["disturbance"] = args.disturbance
+        if args.sigmas:
+            fe_opts["sigmas"] = args.sigmas
+        if args.linearisation != "step":
+            fe_opts["linearisation"] = args.linearisation
+        losses = tuple(x.strip() for x in args.marin_losses.split(",") if x.strip())
+        res = {"command": COMMAND + " " + " ".join(argv if argv is not None else sys.argv[1:]),
+               **marin(losses=losses, fe_options=fe_opts)}
+        path = Path(args.marin_out)
         atomic.write_text(path, json.dumps(res, indent=1, default=float) + "\n")
         print(f"wrote {path}")
         return res
@@ -322,7 +371,8 @@ def main(argv=None):
         print(json.dumps(res, indent=1))
         return res
     keys = [k.strip() for k in args.families.split(",") if k.strip()]
-    global WIND, SEA, SIGMAS
+    global WIND, SEA, SIGMAS, WAVE_STARTS
+    WAVE_STARTS = tuple(float(v) for v in args.wave_period_starts.split(",") if v.strip())
     chans = [c.strip() for c in args.channels.split(",") if c.strip()]
     known = {**SIGMAS, **MORE_SIGMAS}
     bad = [c for c in chans if c not in known]
@@ -345,6 +395,7 @@ def main(argv=None):
                                        "disturbance_model": "random walk" if args.disturbance_time is None
                                        else "first-order Gauss-Markov", "waves": list(wv),
                                        "wave_period_start_s": args.wave_period if wv else None,
+                                       "wave_period_starts_s": list(WAVE_STARTS) or None,
                                        "linearisation": args.linearisation},
               "sigmas": SIGMAS, "duration_s": args.duration, "fit_dt": FIT_DT, "sample_dt": SAMPLE_DT,
               "families": {}}
