@@ -183,8 +183,8 @@ def cli_section(path=None):
          f"`python -m benchmarks.cli_startup --repeats {c['repeats']} --out {path.relative_to(ROOT)}`"
          f" ({c.get('date', '')}, load average {c['load_average']:.2f}): each command once into a fresh cache "
          f"(cold), then {c['repeats']} more times (warm); medians of the wall time, with the interpreter and "
-         f"`import jax` measured the same way in the same run. Target: a warm `manoeuvre sr108 turning` "
-         f"<= 2 s on 2 cores.", "",
+         f"`import jax` measured the same way in the same run, round robin. Targets: a warm `manoeuvre sr108 turning` "
+         f"<= 2 s on 2 cores; every warm command <= 2.5x `import jax` (issue 23, minima of 3).", "",
          "| command | warm wall (median) | min-max | / import jax (medians) | / import jax (minima) | cold |",
          "| --- | --- | --- | --- | --- | --- |"]
     for name, r in c["rows"].items():
@@ -233,13 +233,15 @@ def single_trial_section(path=None):
               + ". XLA's CPU fusion ends a kernel at each of these. With the loop compiled as one kernel "
               "(jaxship.xla_options) they are calls inside one function, and the count no longer costs a dispatch "
               "each."]
-    L += ["", "| ratio | wall minima | CPU medians | target |", "| --- | --- | --- | --- |"]
+    L += ["", "Ratios of the wall minima (the process's CPU time above exceeds the wall time in some cases: other "
+              "threads of the process run too, so it is not the cleaner measure here):", "",
+          "| ratio | wall minima | target |", "| --- | --- | --- |"]
     targets = {"sr108-mss final / numba": "<= 2", "sr108-mss trajectory / numba": "<= 2.6",
                "kvlcc2-bj / sr108-mss (final)": "<= 1.5", "kvlcc2-mmg / sr108-mss (final)": "<= 1.5",
                "kvlcc2-bj / sr108-mss (trajectory)": "<= 1.5", "kvlcc2-mmg / sr108-mss (trajectory)": "<= 1.5",
                "sr108-mss trajectory / final": "<= 1.3"}
     for k, v in t["ratios_wall_min"].items():
-        L.append(f"| {k} | {v:.2f} | {t['ratios_cpu_median'].get(k, float('nan')):.2f} | {targets.get(k, '')} |")
+        L.append(f"| {k} | {v:.2f} | {targets.get(k, '')} |")
     lev = t.get("levers", {})
     if lev:
         unroll = {k: v for k, v in lev.items() if k.startswith("bare scan")}
