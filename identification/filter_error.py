@@ -913,31 +913,26 @@ def report_lines(rep_noise: dict[str, dict[str, float]]) -> list:
 
 # --- the fit workflow's hooks (identification.workflow, `jaxship fit --loss filter-error`) ---
 
+def _option_fields(opts: Any, key: str, allowed: tuple, what: str) -> list:
+    """opts.<key> (a comma string or a list) as a list of field names, each one of `allowed`, or a
+    ParameterError naming the option (--process-noise, --disturbance, --waves) and the bad names."""
+    spec = getattr(opts, key, "") or ""
+    names = [f.strip() for f in spec.split(",") if f.strip()] if isinstance(spec, str) else list(spec)
+    bad = [f for f in names if f not in allowed]
+    if bad:
+        from jaxship.errors import ParameterError
+        raise ParameterError(f"{key} (--{key.replace('_', '-')}) {','.join(bad)}: {what}; "
+                             f"choose among {','.join(allowed)}")
+    return names
+
+
 def from_options(oe: OutputError, opts: Any) -> FilterError:
     """The FilterError of workflow.run: over its output-error problem (logs, free set,
     priors, nuisance parameters), with opts.process_noise, opts.disturbance and opts.waves (comma
     strings or lists), opts.wave_period, opts.linearisation; opts.wave_period_starts checked against the wave period's range."""
-    spec = opts.process_noise
-    fields = [s.strip() for s in spec.split(",") if s.strip()] if isinstance(spec, str) else list(spec or ())
-    bad = [f for f in fields if f not in NOISE_FIELDS]
-    if bad:
-        from jaxship.errors import ParameterError
-        raise ParameterError(f"process_noise (--process-noise) {','.join(bad)}: not state fields with process noise; "
-                             f"choose among {','.join(NOISE_FIELDS)}")
-    spec = getattr(opts, "disturbance", "") or ""
-    dist = [s.strip() for s in spec.split(",") if s.strip()] if isinstance(spec, str) else list(spec)
-    bad = [f for f in dist if f not in DISTURBANCE_FIELDS]
-    if bad:
-        from jaxship.errors import ParameterError
-        raise ParameterError(f"disturbance (--disturbance) {','.join(bad)}: not velocity fields; "
-                             f"choose among {','.join(DISTURBANCE_FIELDS)}")
-    spec = getattr(opts, "waves", "") or ""
-    wv = [s.strip() for s in spec.split(",") if s.strip()] if isinstance(spec, str) else list(spec)
-    bad = [f for f in wv if f not in DISTURBANCE_FIELDS]
-    if bad:
-        from jaxship.errors import ParameterError
-        raise ParameterError(f"waves (--waves) {','.join(bad)}: not velocity fields; "
-                             f"choose among {','.join(DISTURBANCE_FIELDS)}")
+    fields = _option_fields(opts, "process_noise", NOISE_FIELDS, "not state fields with process noise")
+    dist = _option_fields(opts, "disturbance", DISTURBANCE_FIELDS, "not velocity fields")
+    wv = _option_fields(opts, "waves", DISTURBANCE_FIELDS, "not velocity fields")
     period = float(getattr(opts, "wave_period", WAVE_PERIOD) or WAVE_PERIOD)
     problem = FilterError(oe, process_noise=tuple(fields), disturbance=tuple(dist), waves=tuple(wv),
                           wave_period=period, linearisation=getattr(opts, "linearisation", "step") or "step")

@@ -154,9 +154,8 @@ def test_with_sigmas_replaces_R_and_shares_the_compilation():
         quiet.with_sigmas({"psi": -1.0})
 
 
-def test_cli_loss_filter_error_reaches_the_workflow(monkeypatch, tmp_path):
-    """Catches --loss filter-error or --process-noise not reaching
-    workflow.Options (workflow.run stubbed: no fit), and a bad field accepted."""
+def _fit_options(monkeypatch, argv):
+    """The workflow.Options that `jaxship fit ARGV` hands to workflow.run (the run itself stopped)."""
     from identification import workflow
     from jaxship.cli import main
 
@@ -171,8 +170,17 @@ def test_cli_loss_filter_error_reaches_the_workflow(monkeypatch, tmp_path):
 
     monkeypatch.setattr(workflow, "run", fake_run)
     with pytest.raises(Done):
-        main(["fit", "sr108", "--default", "--loss", "filter-error", "--process-noise", "r,v", "--disturbance", "v,r",
-              "--no-progress"])
+        main(argv)
+    return seen["opts"]
+
+
+def test_cli_loss_filter_error_reaches_the_workflow(monkeypatch, tmp_path):
+    """Catches --loss filter-error or --process-noise not reaching
+    workflow.Options (workflow.run stubbed: no fit), and a bad field accepted."""
+    from identification import workflow
+
+    seen = {"opts": _fit_options(monkeypatch, ["fit", "sr108", "--default", "--loss", "filter-error", "--process-noise", "r,v", "--disturbance", "v,r",
+              "--no-progress"])}
     assert seen["opts"].loss == "filter-error" and seen["opts"].process_noise == "r,v"
     assert seen["opts"].disturbance == "v,r"
     assert "filter-error" in workflow.LOSSES
@@ -190,21 +198,9 @@ def test_cli_wave_options_reach_the_workflow_and_are_checked(monkeypatch):
     workflow.Options or FilterError, and starts outside the fitted period
     range, starts without wave states or a non-number accepted."""
     from identification import workflow
-    from jaxship.cli import main
 
-    seen = {}
-
-    class Done(Exception):
-        pass
-
-    def fake_run(ship, logs, validation, opts):
-        seen["opts"] = opts
-        raise Done
-
-    monkeypatch.setattr(workflow, "run", fake_run)
-    with pytest.raises(Done):
-        main(["fit", "sr108", "--default", "--loss", "filter-error", "--waves", "r", "--wave-period", "5",
-              "--wave-period-starts", "3,5,8", "--no-progress"])
+    seen = {"opts": _fit_options(monkeypatch, ["fit", "sr108", "--default", "--loss", "filter-error", "--waves", "r", "--wave-period", "5",
+              "--wave-period-starts", "3,5,8", "--no-progress"])}
     o = seen["opts"]
     assert (o.waves, o.wave_period, o.wave_period_starts) == ("r", 5.0, "3,5,8")
     assert fe.wave_starts_of(o) == (3.0, 5.0, 8.0)
