@@ -6,7 +6,7 @@ and float64; identification and linearisation need float64, and
 switches it on. Call it before creating any array.
 
 XLA: imported before JAX starts its CPU backend, jaxship adds one option to XLA_FLAGS, so that one
-ship's time loop compiles as one kernel (about 7x faster for a single trial); see
+ship's time loop compiles as one kernel (a single trial 6-8x faster); see
 jaxship.xla_options (opt out with JAXSHIP_XLA_LOOPS=0; `jaxship.xla_options.status()` says what
 happened).
 """

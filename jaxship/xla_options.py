@@ -8,8 +8,9 @@ than `xla_cpu_small_while_loop_byte_threshold` bytes is instead compiled whole, 
 loop (about 20-26 kB here). jaxship raises it to LOOP_BYTES, which takes in a single ship and
 small batches (a fit's jacobian, a few ships at once) but leaves large batches (Monte-Carlo,
 B = 10^4: hundreds of MB) on XLA's default path, where their kernels use every core.
-Measured (benchmarks/suite.py, section "trial"; docs/benchmarks.md): sr108-mss, 6000 RK4 steps,
-final state 22 ms -> 3 ms; compile time falls too.
+Measured (`python -m benchmarks.single_trial`; docs/benchmarks.md): sr108-mss, 6000 RK4 steps,
+final state 22.2 -> 3.5 ms, trajectory 29.5 -> 3.9 ms; compile time about the same (0.9-1.1 s).
+A loop with a custom call (a LAPACK solve: the readable backend's mass matrices) is never hoisted.
 
 When: XLA reads XLA_FLAGS once, when JAX creates its CPU backend (the first array). So this runs
 at `import jaxship`, and only if
